@@ -1,0 +1,69 @@
+cmake_minimum_required(VERSION 3.25)
+project(graindrop VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(GRAINDROP_WERROR "Treat warnings as errors" ON)
+option(GRAINDROP_NATIVE "Optimise for this machine's CPU (-march=native)" ON)
+option(GRAINDROP_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+option(GRAINDROP_TESTS "Build the tests" ON)
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
+find_package(OpenMP REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wno-unknown-pragmas)
+if(GRAINDROP_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(GRAINDROP_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(GRAINDROP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+# ---- The engine: no renderer, no command line ----------------------------------------------------------
+add_library(graindrop_engine STATIC
+  src/core/grains.cpp
+  src/collision/bullet_world.cpp
+  src/collision/stl.cpp
+  src/contact/contact_table.cpp
+  src/solver/integrator.cpp
+  src/solver/world.cpp
+)
+target_include_directories(graindrop_engine PUBLIC src)
+# PkgConfig::BULLET carries -DBT_USE_DOUBLE_PRECISION; its headers are system headers (no warnings).
+target_link_libraries(graindrop_engine PUBLIC PkgConfig::BULLET OpenMP::OpenMP_CXX)
+
+# ---- Scenes, outputs and the command line ---------------------------------------------------------------
+add_library(graindrop_scene STATIC
+  src/scene/units.cpp
+  src/scene/scene.cpp
+  src/scene/fill.cpp
+  src/scene/build.cpp
+  src/io/output.cpp
+  src/cli/run_command.cpp
+)
+target_link_libraries(graindrop_scene PUBLIC graindrop_engine tomlplusplus::tomlplusplus CLI11::CLI11)
+
+add_executable(graindrop src/cli/main.cpp)
+target_link_libraries(graindrop PRIVATE graindrop_scene)
+
+install(TARGETS graindrop RUNTIME DESTINATION bin)
+install(DIRECTORY shaders/ DESTINATION share/graindrop/shaders OPTIONAL)
+
+if(GRAINDROP_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,182 @@
+#include "cli/run_command.hpp"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include "io/output.hpp"
+#include "scene/scene.hpp"
+
+namespace gd {
+
+namespace {
+
+std::atomic<bool> gStop{false};
+extern "C" void onSignal(int) { gStop.store(true); }
+
+// Progress on stderr: a bar on a terminal, a plain line every few seconds otherwise.
+class Progress {
+ public:
+  Progress(bool quiet, std::uint64_t total, double dt)
+      : quiet_(quiet), tty_(isatty(STDERR_FILENO)), total_(total), dt_(dt), start_(clock::now()), last_(start_) {}
+  void update(std::uint64_t step, bool final = false) {
+    if (quiet_) return;
+    const auto now = clock::now();
+    const double sinceLast = seconds(now - last_);
+    if (!final && sinceLast < (tty_ ? 0.2 : 5.0)) return;
+    last_ = now;
+    const double elapsed = seconds(now - start_);
+    const double rate = elapsed > 0 ? double(step) / elapsed : 0.0;
+    const double eta = rate > 0 ? double(total_ - step) / rate : 0.0;
+    const double fraction = total_ ? double(step) / double(total_) : 1.0;
+    if (tty_) {
+      const int width = 30, filled = int(fraction * width);
+      std::fprintf(stderr, "\r[%s%s] %3.0f%%  t = %.4g s  %.0f steps/s  ETA %.0f s ", std::string(filled, '=').c_str(),
+                   std::string(width - filled, ' ').c_str(), 100 * fraction, double(step) * dt_, rate, eta);
+      if (final) std::fputc('\n', stderr);
+    } else {
+      std::fprintf(stderr, "graindrop: step %llu/%llu (%.0f%%), t = %.4g s, %.0f steps/s, ETA %.0f s\n",
+                   (unsigned long long)step, (unsigned long long)total_, 100 * fraction, double(step) * dt_, rate, eta);
+    }
+    std::fflush(stderr);
+  }
+
+ private:
+  using clock = std::chrono::steady_clock;
+  static double seconds(clock::duration d) { return std::chrono::duration<double>(d).count(); }
+  bool quiet_, tty_;
+  std::uint64_t total_;
+  double dt_;
+  clock::time_point start_, last_;
+};
+
+double kineticEnergy(const Grains& g) {
+  double e = 0.0;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    e += 0.5 * g.mass[i] * norm2(g.velocity[i]) + 0.5 / g.inverseInertia[i] * norm2(g.angularVelocity[i]);
+  return e;
+}
+
+std::string summaryJson(const SceneDesc& scene, World& world, double wallTime, double stepTime, bool interrupted,
+                        int threads) {
+  const Grains& g = world.grains();
+  const StageProfile& p = world.profile();
+  double meanHeight = 0.0;
+  for (const Vec3& x : g.position) meanHeight += x.z;
+  meanHeight = g.size() ? meanHeight / double(g.size()) : 0.0;
+  Json j;
+  j.begin();
+  j.field("scene", scene.path).field("steps", world.stepCount()).field("simulated_time", world.time());
+  j.field("wall_time_s", wallTime).field("grains", std::uint64_t(g.size()));
+  j.field("particle_steps_per_s", stepTime > 0 ? double(g.size()) * double(world.stepCount()) / stepTime : 0.0);
+  j.field("max_overlap_over_diameter", world.tally().maxOverlapRatio);
+  j.field("dt", world.dt()).field("dt_over_tc", world.dt() / world.contactTime());
+  j.field("contact_time_s", world.contactTime());
+  j.field("integrator", integratorName(world.settings().integrator)).field("threads", threads);
+  j.field("interrupted", interrupted);
+  j.key("model").begin();
+  j.field("friction", world.modelsFriction()).field("cohesion", world.modelsCohesion());
+  j.field("wall_cohesion", world.modelsWallCohesion());
+  j.field("skin_m", world.skin()).field("neighbour_cutoff_beyond_contact_m", world.neighbourReach());
+  j.end();
+  j.key("profile").begin();
+  j.field("pairs_s", p.pairs).field("forces_s", p.forces).field("integration_s", p.integration);
+  j.field("output_s", p.output).field("pair_updates", p.pairUpdates).field("spatial_sorts", p.spatialSorts);
+  j.field("aabb_updates", world.pairFinderStats().aabbUpdates);
+  j.field("broadphase_pairs", world.pairFinderStats().broadphasePairs);
+  j.end();
+  j.key("final").begin();
+  j.field("kinetic_energy_J", kineticEnergy(g)).field("mean_height_m", meanHeight);
+  j.field("active_contacts", world.tally().activeContacts);
+  j.field("wall_crossings", world.tally().wallCrossings);
+  j.end();
+  j.field("machine", machineDescription());
+  j.end();
+  return j.str();
+}
+
+}  // namespace
+
+int runCommand(const RunOptions& options) {
+  using clock = std::chrono::steady_clock;
+  const auto start = clock::now();
+  SceneDesc scene;
+  std::unique_ptr<World> world;
+  const int threads = options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  try {
+    std::vector<Override> overrides;
+    for (const auto& s : options.sets) overrides.push_back(parseOverride(s));
+    scene = loadScene(options.scene, overrides);
+    world = buildWorld(scene, threads);
+  } catch (const SceneError& e) {
+    std::cerr << "graindrop: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "graindrop: error: " << options.scene << ": " << e.what() << "\n";
+    return 2;
+  }
+
+  std::string outDir = options.outDir;
+  if (outDir.empty()) outDir = scene.output.directory;
+  if (outDir.empty()) outDir = (std::filesystem::path("renders") / scene.name).string();
+  try {
+    std::filesystem::create_directories(outDir);
+  } catch (const std::exception& e) {
+    std::cerr << "graindrop: error: cannot create output directory " << outDir << ": " << e.what() << "\n";
+    return 1;
+  }
+
+  gStop.store(false);
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  bool interrupted = false;
+  try {
+    const std::uint64_t total = scene.steps();
+    const std::uint64_t every =
+        scene.output.every > 0 ? std::max<std::uint64_t>(1, std::uint64_t(std::llround(scene.output.every / scene.dt)))
+                               : total;
+    std::unique_ptr<TrajectoryCsv> trajectory;
+    if (scene.output.trajectory) trajectory = std::make_unique<TrajectoryCsv>(outDir + "/trajectory.csv");
+    auto output = [&] {
+      StageTimer t(world->profile().output);
+      if (trajectory) trajectory->write(world->stepCount(), world->time(), world->grains());
+    };
+    Progress progress(options.quiet, total, scene.dt);
+    output();
+    const auto stepStart = clock::now();
+    double stepTime = 0.0;
+    while (world->stepCount() < total) {
+      world->step();
+      const std::uint64_t s = world->stepCount();
+      if (s % every == 0 || s == total) output();
+      progress.update(s);
+      if (gStop.load()) {
+        interrupted = true;
+        if (s % every != 0 && s != total) output();
+        break;
+      }
+    }
+    stepTime = std::chrono::duration<double>(clock::now() - stepStart).count() - world->profile().output;
+    progress.update(world->stepCount(), true);
+    if (trajectory) trajectory->commit();
+    const double wallTime = std::chrono::duration<double>(clock::now() - start).count();
+    writeFileAtomically(outDir + "/summary.json", summaryJson(scene, *world, wallTime, stepTime, interrupted, threads));
+  } catch (const std::exception& e) {
+    std::cerr << "graindrop: error: " << e.what() << "\n";
+    return 1;
+  }
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (!options.quiet)
+    std::cerr << "graindrop: " << (interrupted ? "interrupted; " : "") << "results in " << outDir << "/\n";
+  return interrupted ? 130 : 0;
+}
+
+}  // namespace gd

@@ -1,0 +1,344 @@
+#include "collision/bullet_world.hpp"
+
+#include <btBulletCollisionCommon.h>
+
+#include <BulletCollision/BroadphaseCollision/btDbvtBroadphase.h>
+#include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
+#include <BulletCollision/CollisionShapes/btTriangleCallback.h>
+#include <algorithm>
+#include <cmath>
+#include <new>
+#include <stdexcept>
+
+namespace gd {
+
+namespace {
+
+static_assert(sizeof(btScalar) == sizeof(double), "graindrop needs Bullet's double-precision build (bullet-float64)");
+
+constexpr int kGrainGroup = btBroadphaseProxy::DefaultFilter;
+constexpr int kWallGroup = btBroadphaseProxy::StaticFilter;
+constexpr double kLarge = 1e30;  // m, extent of unbounded walls
+
+btVector3 toBt(const Vec3& v) { return {v.x, v.y, v.z}; }
+Vec3 fromBt(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
+
+// Bullet shape for the analytic two-sided walls (inside of a cylinder, plate with a hole): a custom concave
+// shape whose contacts come only from graindrop's exact algorithm.
+class AnalyticWallShape : public btConcaveShape {
+ public:
+  explicit AnalyticWallShape(const WallGeometry* g) : geometry_(g) { m_shapeType = CUSTOM_CONCAVE_SHAPE_TYPE; }
+  void getAabb(const btTransform& t, btVector3& aabbMin, btVector3& aabbMax) const override {
+    const WallGeometry& g = *geometry_;
+    const Vec3 a = g.axis;
+    Vec3 lo, hi;
+    auto extentOfDisc = [&](double radius, double halfThickness, int k) {
+      const double ak = a[k];
+      const double r = std::isfinite(radius) ? radius * std::sqrt(std::max(0.0, 1.0 - ak * ak)) : kLarge;
+      return r + std::fabs(ak) * halfThickness;
+    };
+    const Vec3 base = fromBt(t.getOrigin()) + g.point;
+    if (g.kind == WallKind::Cylinder) {
+      const Vec3 top = std::isfinite(g.length) ? base + a * g.length : base + a * kLarge;
+      for (int k = 0; k < 3; ++k) {
+        const double e = extentOfDisc(g.radius, 0.0, k);
+        (&lo.x)[k] = std::min(base[k], top[k]) - e;
+        (&hi.x)[k] = std::max(base[k], top[k]) + e;
+      }
+    } else {
+      for (int k = 0; k < 3; ++k) {
+        const double e = extentOfDisc(g.outerRadius, 0.5 * g.thickness, k);
+        (&lo.x)[k] = base[k] - e;
+        (&hi.x)[k] = base[k] + e;
+      }
+    }
+    aabbMin = toBt(lo);
+    aabbMax = toBt(hi);
+  }
+  void processAllTriangles(btTriangleCallback*, const btVector3&, const btVector3&) const override {}
+  void calculateLocalInertia(btScalar, btVector3& inertia) const override { inertia.setZero(); }
+  void setLocalScaling(const btVector3& s) override { scaling_ = s; }
+  const btVector3& getLocalScaling() const override { return scaling_; }
+  const char* getName() const override { return "graindrop analytic wall"; }
+
+ private:
+  const WallGeometry* geometry_;
+  btVector3 scaling_{1, 1, 1};
+};
+
+// Triangles of a mesh near a sphere, from Bullet's BVH.
+struct TriangleIndices : btTriangleCallback {
+  std::vector<std::uint32_t> found;
+  void processTriangle(btVector3*, int, int triangleIndex) override { found.push_back(std::uint32_t(triangleIndex)); }
+};
+
+// Exact sphere-versus-wall contact for every wall kind: reports each feature whose distance to the sphere
+// surface is below the query's threshold, with the feature (triangle) as shape index.
+class SphereWallAlgorithm : public btCollisionAlgorithm {
+ public:
+  SphereWallAlgorithm(const btCollisionAlgorithmConstructionInfo& ci, bool swapped)
+      : btCollisionAlgorithm(ci), swapped_(swapped) {}
+
+  void processCollision(const btCollisionObjectWrapper* body0, const btCollisionObjectWrapper* body1,
+                        const btDispatcherInfo&, btManifoldResult* out) override {
+    const btCollisionObjectWrapper* sphere = swapped_ ? body1 : body0;
+    const btCollisionObjectWrapper* wall = swapped_ ? body0 : body1;
+    const auto* geometry = static_cast<const WallGeometry*>(wall->getCollisionObject()->getUserPointer());
+    if (!geometry) return;
+    const double r = static_cast<const btSphereShape*>(sphere->getCollisionShape())->getRadius();
+    const Vec3 centre = fromBt(sphere->getWorldTransform().getOrigin());
+    double threshold = out->m_closestPointDistanceThreshold;
+    if (out->getPersistentManifold())
+      threshold = std::max(threshold, double(out->getPersistentManifold()->getContactBreakingThreshold()));
+
+    auto report = [&](std::uint32_t feature) {
+      const SurfacePoint s = closestPoint(*geometry, centre, feature, sideOf(*geometry, centre, feature));
+      const double depth = s.distance - r;
+      if (depth >= threshold) return;
+      if (!swapped_) {
+        out->setShapeIdentifiersB(0, int(feature));
+        out->addContactPoint(toBt(s.normal), toBt(s.point), depth);
+      } else {
+        out->setShapeIdentifiersA(0, int(feature));
+        out->addContactPoint(toBt(-s.normal), toBt(centre - s.normal * r), depth);
+      }
+    };
+    if (geometry->kind != WallKind::Mesh) {
+      report(0);
+      return;
+    }
+    const auto* shape = static_cast<const btBvhTriangleMeshShape*>(wall->getCollisionShape());
+    const Vec3 local = centre - geometry->offset;
+    const double reach = r + std::max(threshold, 0.0);
+    TriangleIndices near;
+    shape->processAllTriangles(&near, toBt(local - Vec3{reach, reach, reach}), toBt(local + Vec3{reach, reach, reach}));
+    std::sort(near.found.begin(), near.found.end());
+    near.found.erase(std::unique(near.found.begin(), near.found.end()), near.found.end());
+    for (std::uint32_t t : near.found) report(t);
+  }
+  btScalar calculateTimeOfImpact(btCollisionObject*, btCollisionObject*, const btDispatcherInfo&,
+                                 btManifoldResult*) override {
+    return 1.0;
+  }
+  void getAllContactManifolds(btManifoldArray&) override {}
+
+  struct CreateFunc : btCollisionAlgorithmCreateFunc {
+    btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
+                                                   const btCollisionObjectWrapper*,
+                                                   const btCollisionObjectWrapper*) override {
+      void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(SphereWallAlgorithm));
+      return new (mem) SphereWallAlgorithm(ci, m_swapped);
+    }
+  };
+
+ private:
+  bool swapped_;
+};
+
+SphereWallAlgorithm::CreateFunc gDirect, gSwapped;
+
+// Collects the features an algorithm reports (no persistent manifold, no 4-point cache).
+class FeatureCollector : public btManifoldResult {
+ public:
+  explicit FeatureCollector(double threshold) {
+    setPersistentManifold(nullptr);
+    m_closestPointDistanceThreshold = threshold;
+  }
+  void setShapeIdentifiersA(int, int index) override { feature_ = index; }
+  void setShapeIdentifiersB(int, int index) override { feature_ = index; }
+  void addContactPoint(const btVector3&, const btVector3&, btScalar depth) override {
+    if (depth < m_closestPointDistanceThreshold) features.push_back(std::uint32_t(std::max(feature_, 0)));
+  }
+  std::vector<std::uint32_t> features;
+
+ private:
+  int feature_ = 0;
+};
+
+}  // namespace
+
+void registerExactWallAlgorithms(btCollisionDispatcher& dispatcher) {
+  gSwapped.m_swapped = true;
+  for (int wallType : {int(STATIC_PLANE_PROXYTYPE), int(CUSTOM_CONCAVE_SHAPE_TYPE), int(TRIANGLE_MESH_SHAPE_PROXYTYPE)}) {
+    dispatcher.registerCollisionCreateFunc(SPHERE_SHAPE_PROXYTYPE, wallType, &gDirect);
+    dispatcher.registerCollisionCreateFunc(wallType, SPHERE_SHAPE_PROXYTYPE, &gSwapped);
+    dispatcher.registerClosestPointsCreateFunc(SPHERE_SHAPE_PROXYTYPE, wallType, &gDirect);
+    dispatcher.registerClosestPointsCreateFunc(wallType, SPHERE_SHAPE_PROXYTYPE, &gSwapped);
+  }
+}
+
+struct BulletWorld::Impl {
+  btDefaultCollisionConfiguration configuration;
+  btCollisionDispatcher dispatcher{&configuration};
+  btDbvtBroadphase broadphase;
+  btCollisionWorld world{&dispatcher, &broadphase, &configuration};
+};
+
+BulletWorld::BulletWorld(const PairFinderSettings& settings) : settings_(settings) {
+  // Bullet's defaults are for metre-sized bodies: a 0.02 m contact threshold and a 0.05 m Dbvt leaf margin
+  // would make every 100 um grain overlap every other. Grain scale: the skin is our margin.
+  gContactBreakingThreshold = settings.grainShell + settings.skin;
+  gDbvtMargin = 0.05 * settings.skin;
+  impl_ = std::make_unique<Impl>();
+  registerExactWallAlgorithms(impl_->dispatcher);
+}
+
+BulletWorld::~BulletWorld() {
+  for (auto& o : grainObjects_)
+    if (o) impl_->world.removeCollisionObject(o.get());
+  for (auto& w : walls_)
+    if (w.active) impl_->world.removeCollisionObject(w.object.get());
+}
+
+btCollisionWorld& BulletWorld::collisionWorld() { return impl_->world; }
+
+btSphereShape* BulletWorld::sphereShape(double radius) {
+  for (auto& s : sphereShapes_)
+    if (s.first == radius) return s.second.get();
+  sphereShapes_.emplace_back(radius, std::make_unique<btSphereShape>(radius));
+  return sphereShapes_.back().second.get();
+}
+
+void BulletWorld::setGrainAabb(Grains& grains, std::uint32_t i) {
+  grains.skinReference[i] = grains.position[i];
+  btCollisionObject* o = grainObjects_[i].get();
+  btTransform t;
+  t.setIdentity();
+  t.setOrigin(toBt(grains.position[i]));
+  o->setWorldTransform(t);
+  const double h = grains.radius[i] + 0.5 * (settings_.grainShell + settings_.skin);
+  const Vec3 e{h, h, h};
+  impl_->broadphase.setAabb(o->getBroadphaseHandle(), toBt(grains.position[i] - e), toBt(grains.position[i] + e),
+                            &impl_->dispatcher);
+  ++stats_.aabbUpdates;
+}
+
+void BulletWorld::addGrains(Grains& grains, std::size_t first) {
+  grainObjects_.resize(grains.size());
+  for (std::size_t i = first; i < grains.size(); ++i) {
+    auto o = std::make_unique<btCollisionObject>();
+    o->setCollisionShape(sphereShape(grains.radius[i]));
+    o->setUserIndex(int(i));
+    btTransform t;
+    t.setIdentity();
+    t.setOrigin(toBt(grains.position[i]));
+    o->setWorldTransform(t);
+    impl_->world.addCollisionObject(o.get(), kGrainGroup, btBroadphaseProxy::AllFilter);
+    grainObjects_[i] = std::move(o);
+    setGrainAabb(grains, std::uint32_t(i));
+  }
+}
+
+void BulletWorld::compactGrains(const std::vector<std::uint32_t>& newIndex) {
+  std::vector<std::unique_ptr<btCollisionObject>> kept;
+  for (std::size_t old = 0; old < grainObjects_.size(); ++old) {
+    if (newIndex[old] == UINT32_MAX) {
+      impl_->world.removeCollisionObject(grainObjects_[old].get());
+      continue;
+    }
+    grainObjects_[old]->setUserIndex(int(newIndex[old]));
+    kept.push_back(std::move(grainObjects_[old]));
+  }
+  grainObjects_ = std::move(kept);
+}
+
+void BulletWorld::permuteGrains(const std::vector<std::uint32_t>& order) {
+  std::vector<std::unique_ptr<btCollisionObject>> moved(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    moved[k] = std::move(grainObjects_[order[k]]);
+    moved[k]->setUserIndex(int(k));
+  }
+  grainObjects_ = std::move(moved);
+}
+
+std::uint32_t BulletWorld::addWall(const WallGeometry* geometry) {
+  Wall w;
+  w.geometry = geometry;
+  if (geometry->kind == WallKind::Plane) {
+    w.shape = std::make_unique<btStaticPlaneShape>(toBt(geometry->axis), dot(geometry->axis, geometry->point));
+  } else if (geometry->kind == WallKind::Mesh) {
+    auto mesh = std::make_shared<btTriangleMesh>(true, false);
+    const TriangleMesh& m = *geometry->mesh;
+    for (const auto& t : m.triangles)
+      mesh->addTriangle(toBt(m.vertices[t[0]]), toBt(m.vertices[t[1]]), toBt(m.vertices[t[2]]), false);
+    w.shape = std::make_unique<btBvhTriangleMeshShape>(mesh.get(), true);
+    w.meshData = mesh;
+  } else {
+    w.shape = std::make_unique<AnalyticWallShape>(geometry);
+  }
+  w.object = std::make_unique<btCollisionObject>();
+  w.object->setCollisionShape(w.shape.get());
+  w.object->setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
+  w.object->setUserPointer(const_cast<WallGeometry*>(geometry));
+  w.object->setUserIndex(int(walls_.size()));
+  btTransform t;
+  t.setIdentity();
+  t.setOrigin(toBt(geometry->offset));
+  w.object->setWorldTransform(t);
+  impl_->world.addCollisionObject(w.object.get(), kWallGroup, kGrainGroup);
+  w.active = true;
+  walls_.push_back(std::move(w));
+  return std::uint32_t(walls_.size() - 1);
+}
+
+void BulletWorld::removeWall(std::uint32_t wall) {
+  Wall& w = walls_.at(wall);
+  if (!w.active) return;
+  impl_->world.removeCollisionObject(w.object.get());
+  w.active = false;
+}
+
+void BulletWorld::moveWall(std::uint32_t wall) {
+  Wall& w = walls_.at(wall);
+  if (!w.active) return;
+  btTransform t;
+  t.setIdentity();
+  t.setOrigin(toBt(w.geometry->offset));
+  w.object->setWorldTransform(t);
+  btVector3 lo, hi;
+  w.shape->getAabb(t, lo, hi);
+  impl_->broadphase.setAabb(w.object->getBroadphaseHandle(), lo, hi, &impl_->dispatcher);
+}
+
+void BulletWorld::findCandidates(Grains& grains, bool all, std::vector<PairCandidate>& pairs,
+                                 std::vector<WallCandidate>& wallCandidates) {
+  ++stats_.updates;
+  const double half2 = 0.25 * settings_.skin * settings_.skin;
+  for (std::uint32_t i = 0; i < grains.size(); ++i)
+    if (all || norm2(grains.position[i] - grains.skinReference[i]) > half2) setGrainAabb(grains, i);
+  impl_->broadphase.calculateOverlappingPairs(&impl_->dispatcher);
+
+  btBroadphasePairArray& array = impl_->broadphase.getOverlappingPairCache()->getOverlappingPairArray();
+  stats_.broadphasePairs = std::uint64_t(array.size());
+  pairs.clear();
+  wallCandidates.clear();
+  const double reachPairs = settings_.grainShell + settings_.skin;
+  btDispatcherInfo info;
+  for (int k = 0; k < array.size(); ++k) {
+    btBroadphasePair& p = array[k];
+    const bool grain0 = p.m_pProxy0->m_collisionFilterGroup == kGrainGroup;
+    const bool grain1 = p.m_pProxy1->m_collisionFilterGroup == kGrainGroup;
+    auto* o0 = static_cast<btCollisionObject*>(p.m_pProxy0->m_clientObject);
+    auto* o1 = static_cast<btCollisionObject*>(p.m_pProxy1->m_clientObject);
+    if (grain0 && grain1) {
+      std::uint32_t i = std::uint32_t(o0->getUserIndex()), j = std::uint32_t(o1->getUserIndex());
+      if (i > j) std::swap(i, j);
+      const double reach = grains.radius[i] + grains.radius[j] + reachPairs;
+      if (norm2(grains.skinReference[i] - grains.skinReference[j]) < reach * reach) pairs.push_back({i, j});
+      continue;
+    }
+    if (!grain0 && !grain1) continue;
+    // Grain against wall: Bullet's dispatcher runs the registered exact algorithm at the reference position.
+    btCollisionObjectWrapper w0(nullptr, o0->getCollisionShape(), o0, o0->getWorldTransform(), -1, -1);
+    btCollisionObjectWrapper w1(nullptr, o1->getCollisionShape(), o1, o1->getWorldTransform(), -1, -1);
+    if (!p.m_algorithm) p.m_algorithm = impl_->dispatcher.findAlgorithm(&w0, &w1, nullptr, BT_CONTACT_POINT_ALGORITHMS);
+    if (!p.m_algorithm) continue;
+    FeatureCollector collector(settings_.wallShell + settings_.skin);
+    p.m_algorithm->processCollision(&w0, &w1, info, &collector);
+    const std::uint32_t grain = std::uint32_t(grain0 ? o0->getUserIndex() : o1->getUserIndex());
+    const std::uint32_t wall = std::uint32_t(grain0 ? o1->getUserIndex() : o0->getUserIndex());
+    for (std::uint32_t f : collector.features) wallCandidates.push_back({{grain, wall, f}});
+  }
+}
+
+}  // namespace gd

@@ -1,0 +1,99 @@
+// The Bullet adapter: Bullet's Dbvt broadphase finds candidate pairs and Bullet's dispatcher runs the exact
+// sphere-versus-wall algorithms graindrop registers. Bullet's constraint solver and its per-pair
+// sphere-sphere narrowphase are never used: grain-grain candidates are filtered by centre distance into the
+// flat tables the kernels walk every step (measured: ~43 ms per step for 50,000 grains through Bullet's
+// narrowphase against ~2 ms for the flat loop, shared/reference/bullet-at-grain-scale.md).
+//
+// Skin. A grain's AABB is its sphere fattened by (shell + skin)/2, centred on its skin reference (its
+// centre when the AABB was last set). The broadphase is consulted only when some grain has moved more
+// than skin/2 from its reference, and then only those grains' AABBs are updated; every pair closer than
+// r_i + r_j + shell is then a candidate until the next update.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "collision/wall_geometry.hpp"
+#include "contact/contact_table.hpp"
+#include "core/grains.hpp"
+
+class btCollisionObject;
+class btCollisionWorld;
+class btCollisionShape;
+class btSphereShape;
+class btCollisionDispatcher;
+
+namespace gd {
+
+struct PairFinderSettings {
+  double skin = 0.0;         // m
+  double grainShell = 0.0;   // m, cohesion range between grains (0 without cohesion)
+  double wallShell = 0.0;    // m, cohesion range against walls
+};
+
+struct PairFinderStats {
+  std::uint64_t updates = 0;         // broadphase consultations
+  std::uint64_t aabbUpdates = 0;     // grain AABBs set
+  std::uint64_t broadphasePairs = 0; // Bullet's overlapping pairs at the last update
+};
+
+class BulletWorld {
+ public:
+  explicit BulletWorld(const PairFinderSettings& settings);
+  ~BulletWorld();
+  BulletWorld(const BulletWorld&) = delete;
+  BulletWorld& operator=(const BulletWorld&) = delete;
+
+  // Creates collision objects for grains [first, N) at their current positions.
+  void addGrains(Grains& grains, std::size_t first);
+  // After Grains::compact: newIndex[old] is the new index or UINT32_MAX for a removed grain.
+  void compactGrains(const std::vector<std::uint32_t>& newIndex);
+  // After Grains::permute: new index k held old index order[k].
+  void permuteGrains(const std::vector<std::uint32_t>& order);
+
+  // `geometry` must outlive the wall. Returns the wall index (never reused).
+  std::uint32_t addWall(const WallGeometry* geometry);
+  void removeWall(std::uint32_t wall);
+  // Tells Bullet a wall's offset changed.
+  void moveWall(std::uint32_t wall);
+
+  // Refreshes the AABBs of grains that left their skin (all if `all`), asks the broadphase, and fills the
+  // candidates: grain pairs closer than r_i + r_j + grainShell + skin (reference positions), and
+  // grain-wall features closer than wallShell + skin, from the registered exact algorithms.
+  void findCandidates(Grains& grains, bool all, std::vector<PairCandidate>& pairs,
+                      std::vector<WallCandidate>& walls);
+
+  const PairFinderStats& stats() const { return stats_; }
+  double skin() const { return settings_.skin; }
+
+  // Direct access for queries through Bullet's own pipeline (tests, tools).
+  btCollisionWorld& collisionWorld();
+  btCollisionObject* grainObject(std::uint32_t i) { return grainObjects_[i].get(); }
+  btCollisionObject* wallObject(std::uint32_t w) { return walls_[w].object.get(); }
+
+ private:
+  struct Impl;
+  struct Wall {
+    const WallGeometry* geometry = nullptr;
+    std::unique_ptr<btCollisionShape> shape;
+    std::unique_ptr<btCollisionObject> object;
+    std::shared_ptr<void> meshData;  // Bullet's copy of a mesh
+    bool active = false;
+  };
+  void setGrainAabb(Grains& grains, std::uint32_t i);
+  btSphereShape* sphereShape(double radius);
+
+  PairFinderSettings settings_;
+  std::unique_ptr<Impl> impl_;
+  std::vector<std::unique_ptr<btCollisionObject>> grainObjects_;
+  std::vector<std::pair<double, std::unique_ptr<btSphereShape>>> sphereShapes_;
+  std::vector<Wall> walls_;
+  PairFinderStats stats_;
+};
+
+// Registers graindrop's exact sphere-versus-plane, -analytic-wall and -triangle-mesh algorithms (contact
+// and closest-point queries, both orders) with a Bullet dispatcher. Called by BulletWorld; public for tests.
+void registerExactWallAlgorithms(btCollisionDispatcher& dispatcher);
+
+}  // namespace gd

@@ -1,0 +1,88 @@
+#include "collision/stl.hpp"
+
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+#include <tuple>
+
+namespace gd {
+
+void TriangleMesh::computeNormals() {
+  normals.resize(triangles.size());
+  for (std::size_t t = 0; t < triangles.size(); ++t) {
+    const Vec3& a = vertices[triangles[t][0]];
+    const Vec3 n = cross(vertices[triangles[t][1]] - a, vertices[triangles[t][2]] - a);
+    const double l = norm(n);
+    normals[t] = l > 0.0 ? n * (1.0 / l) : Vec3{0, 0, 1};
+  }
+}
+
+namespace {
+
+// Shares vertices that are bit-identical, so that edges shared by triangles are recognised.
+struct VertexPool {
+  std::map<std::tuple<double, double, double>, std::uint32_t> index;
+  TriangleMesh& mesh;
+  std::uint32_t add(const Vec3& v) {
+    auto [it, inserted] = index.emplace(std::make_tuple(v.x, v.y, v.z), std::uint32_t(mesh.vertices.size()));
+    if (inserted) mesh.vertices.push_back(v);
+    return it->second;
+  }
+};
+
+}  // namespace
+
+std::shared_ptr<TriangleMesh> loadStl(const std::string& path, double scale, const Vec3& offset) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open STL file");
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto mesh = std::make_shared<TriangleMesh>();
+  VertexPool pool{{}, *mesh};
+  auto vertex = [&](double x, double y, double z) { return pool.add(Vec3{x, y, z} * scale + offset); };
+
+  bool binary = false;
+  if (bytes.size() >= 84) {
+    std::uint32_t count;
+    std::memcpy(&count, bytes.data() + 80, 4);
+    binary = bytes.size() == 84 + std::size_t(count) * 50;
+  }
+  if (binary) {
+    std::uint32_t count;
+    std::memcpy(&count, bytes.data() + 80, 4);
+    for (std::uint32_t t = 0; t < count; ++t) {
+      const char* p = bytes.data() + 84 + std::size_t(t) * 50 + 12;  // skip the stored normal
+      std::array<std::uint32_t, 3> tri;
+      for (int k = 0; k < 3; ++k) {
+        float c[3];
+        std::memcpy(c, p + 12 * k, 12);
+        tri[k] = vertex(c[0], c[1], c[2]);
+      }
+      mesh->triangles.push_back(tri);
+    }
+  } else {
+    std::istringstream text(bytes);
+    std::string word;
+    std::array<std::uint32_t, 3> tri{};
+    int corner = 0;
+    while (text >> word) {
+      if (word == "vertex") {
+        double x, y, z;
+        if (!(text >> x >> y >> z)) throw std::runtime_error(path + ": malformed vertex in ASCII STL");
+        if (corner < 3) tri[corner] = vertex(x, y, z);
+        ++corner;
+      } else if (word == "endloop") {
+        if (corner != 3) throw std::runtime_error(path + ": facet without exactly three vertices");
+        mesh->triangles.push_back(tri);
+        corner = 0;
+      }
+    }
+  }
+  if (mesh->triangles.empty()) throw std::runtime_error(path + ": no triangles in STL file");
+  mesh->computeNormals();
+  return mesh;
+}
+
+}  // namespace gd

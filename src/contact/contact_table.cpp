@@ -1,0 +1,91 @@
+#include "contact/contact_table.hpp"
+
+#include <numeric>
+
+namespace gd {
+
+BlockLayout BlockLayout::forGrains(std::size_t n) {
+  // At most 64 blocks, at least 256 grains each: enough tasks for a many-core machine, few enough that
+  // almost every contact is internal to a block once grains are sorted into slabs.
+  BlockLayout L;
+  L.grains = static_cast<std::uint32_t>(n);
+  L.blockSize = std::max<std::uint32_t>(256, static_cast<std::uint32_t>((n + 63) / 64));
+  L.blocks = std::max<std::uint32_t>(1, static_cast<std::uint32_t>((n + L.blockSize - 1) / L.blockSize));
+  return L;
+}
+
+void remapPairs(PairContacts& table, const std::vector<std::uint32_t>& newIndex, const BlockLayout& layout) {
+  constexpr std::uint32_t kGone = UINT32_MAX;
+  struct Entry {
+    PairCandidate c;
+    ContactState state;
+    Vec3 spring;
+  };
+  std::vector<Entry> entries;
+  entries.reserve(table.size());
+  for (std::size_t s = 0; s < table.size(); ++s) {
+    std::uint32_t i = newIndex[table.pair[s][0]], j = newIndex[table.pair[s][1]];
+    if (i == kGone || j == kGone) continue;
+    Vec3 spring = table.spring[s];
+    if (i > j) {
+      std::swap(i, j);
+      spring = -spring;  // the displacement of i relative to j changes sign with the roles
+    }
+    entries.push_back({{i, j}, table.state[s], spring});
+  }
+  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+    return table_detail::pairKey(a.c.i, a.c.j) < table_detail::pairKey(b.c.i, b.c.j);
+  });
+  std::vector<PairCandidate> sorted(entries.size());
+  std::vector<ContactState> state(entries.size());
+  std::vector<Vec3> spring(entries.size());
+  for (std::size_t k = 0; k < entries.size(); ++k) {
+    sorted[k] = entries[k].c;
+    state[k] = entries[k].state;
+    spring[k] = entries[k].spring;
+  }
+  table_detail::layoutPairs(table, sorted, state, spring, layout);
+}
+
+namespace {
+
+void relayoutWalls(WallContacts& table, const std::vector<std::uint32_t>& keep, const BlockLayout& layout) {
+  std::vector<std::uint32_t> order = keep;
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return table_detail::wallKeyTuple(table.key[a]) < table_detail::wallKeyTuple(table.key[b]);
+  });
+  std::vector<WallCandidate> sorted(order.size());
+  std::vector<ContactState> state(order.size());
+  std::vector<Vec3> spring(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    sorted[k].key = table.key[order[k]];
+    state[k] = table.state[order[k]];
+    spring[k] = table.spring[order[k]];
+  }
+  table_detail::layoutWalls(table, sorted, state, spring, layout);
+}
+
+}  // namespace
+
+void remapWalls(WallContacts& table, const std::vector<std::uint32_t>& newIndex, const BlockLayout& layout) {
+  std::vector<std::uint32_t> keep;
+  keep.reserve(table.size());
+  for (std::uint32_t s = 0; s < table.size(); ++s) {
+    const std::uint32_t g = newIndex[table.key[s].grain];
+    if (g == UINT32_MAX) continue;
+    table.key[s].grain = g;
+    keep.push_back(s);
+  }
+  relayoutWalls(table, keep, layout);
+}
+
+void dropWall(WallContacts& table, std::uint32_t wall, const BlockLayout& layout) {
+  std::vector<std::uint32_t> keep;
+  for (std::uint32_t s = 0; s < table.size(); ++s) {
+    if (table.key[s].wall == wall) continue;
+    keep.push_back(s);
+  }
+  relayoutWalls(table, keep, layout);
+}
+
+}  // namespace gd

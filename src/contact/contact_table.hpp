@@ -1,0 +1,99 @@
+// The persistent contact tables: one entry per candidate pair (grain-grain) or grain-wall feature, holding
+// the history the laws need (tangential spring, "has touched" flag, last overlap and force). Rebuilt from
+// the broadphase's candidates at every pair update by a merge on the pair key, so no state is lost; the
+// candidate cutoff covers d + l_c + skin, so a pair inside the cohesive shell is always a candidate.
+//
+// Processing layout. Grains are split into a fixed number of blocks (contiguous index ranges, chosen from
+// N only, never from the thread count). Contacts are stored in segments:
+//   [internal to block 0] ... [internal to block B-1]          one task per block (with its wall contacts)
+//   [between blocks b, b+1 for even b] [... for odd b] [far]  two parallel sweeps, then a serial rest
+// so every grain receives its forces in one fixed order whatever the number of threads: results are
+// bit-identical for 1 and N threads.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "core/vec3.hpp"
+
+namespace gd {
+
+struct ContactState {
+  double overlapPrev = 0.0;  // delta at the last evaluation, m (negative: a gap)
+  double forcePrev = 0.0;    // spring-dashpot normal force at the last evaluation, N
+  std::uint32_t flags = 0;   // kTouched
+  std::int32_t side = 1;     // walls: side of a two-sided surface the grain met first (+1 / -1)
+
+  static constexpr std::uint32_t kTouched = 1u;  // surfaces have touched: cohesion is on until gap > l_c
+  bool touched() const { return flags & kTouched; }
+};
+
+struct Segment {
+  std::uint32_t begin = 0, end = 0;
+  std::uint32_t size() const { return end - begin; }
+};
+
+// Fixed partition of grain indices into blocks.
+struct BlockLayout {
+  std::uint32_t grains = 0, blockSize = 1, blocks = 1;
+  static BlockLayout forGrains(std::size_t n);
+  std::uint32_t blockOf(std::uint32_t i) const { return i / blockSize; }
+  std::uint32_t begin(std::uint32_t b) const { return std::min(grains, b * blockSize); }
+  std::uint32_t end(std::uint32_t b) const { return std::min(grains, (b + 1) * blockSize); }
+};
+
+struct PairContacts {
+  std::vector<std::array<std::uint32_t, 2>> pair;  // (P x 2) grain indices, i < j
+  std::vector<ContactState> state;                 // (P)
+  std::vector<Vec3> spring;                        // (P x 3) m, tangential displacement of i relative to j
+  std::vector<std::uint32_t> keyOrder;             // (P) contact indices in (i, j) order, for the next merge
+
+  std::vector<Segment> internal;  // (B) contacts with both grains in block b
+  std::vector<Segment> evenCross, oddCross;  // between blocks b and b+1, b even / odd
+  Segment farCross;                          // between blocks further apart
+
+  std::size_t size() const { return pair.size(); }
+};
+
+struct WallKey {
+  std::uint32_t grain = 0;
+  std::uint32_t wall = 0;
+  std::uint32_t feature = 0;  // triangle index for meshes, 0 otherwise
+};
+
+struct WallContacts {
+  std::vector<WallKey> key;          // (W) sorted by (grain, wall, feature)
+  std::vector<ContactState> state;   // (W)
+  std::vector<Vec3> spring;          // (W x 3) m
+  std::vector<Segment> perBlock;     // (B) wall contacts of the grains of block b
+
+  std::size_t size() const { return key.size(); }
+};
+
+// Carries history from `table` to a new candidate set. `initialise(k, state)` fills the state of a pair that
+// is new (k indexes the sorted candidates). Candidates must be i < j.
+struct PairCandidate {
+  std::uint32_t i, j;
+};
+template <class Init>
+void mergePairs(PairContacts& table, std::vector<PairCandidate>& candidates, const BlockLayout& layout,
+                Init&& initialise);
+
+struct WallCandidate {
+  WallKey key;
+};
+template <class Init>
+void mergeWalls(WallContacts& table, std::vector<WallCandidate>& candidates, const BlockLayout& layout,
+                Init&& initialise);
+
+// Rewrites grain indices after the grains were permuted (new index k held old index order[k]) or compacted
+// (newIndex[old] = new index, or UINT32_MAX for a removed grain: its contacts are dropped).
+void remapPairs(PairContacts& table, const std::vector<std::uint32_t>& newIndex, const BlockLayout& layout);
+void remapWalls(WallContacts& table, const std::vector<std::uint32_t>& newIndex, const BlockLayout& layout);
+// Drops the wall contacts of wall w (a removed wall; wall indices never change).
+void dropWall(WallContacts& table, std::uint32_t wall, const BlockLayout& layout);
+
+}  // namespace gd
+
+#include "contact/contact_table_impl.hpp"

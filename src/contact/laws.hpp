@@ -1,0 +1,155 @@
+// Contact laws of the paper's Appendix (Silbert et al. 2001 linear spring-dashpot, Coulomb friction) and its
+// hysteretic cohesion, as small value types composed from slots. Each slot is a pure function of the pair's
+// geometry and state; the kernel (contact/kernels.hpp) composes them, chosen once per scene.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <type_traits>
+
+#include "core/vec3.hpp"
+
+namespace gd {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// What one class of interaction (grain-grain, or grain-wall) is made of, in the scene's physical terms.
+struct InteractionParameters {
+  double normalStiffness = 500.0;        // k_n, N/m
+  double tangentialStiffness = 500.0;    // k_t, N/m
+  double restitution = 0.61;             // e in (0, 1], sets gamma_n
+  double tangentialRestitution = -1.0;   // e_t in (0, 1]; < 0: gamma_t = gamma_n (the paper's choice)
+  double friction = 0.5;                 // mu, Coulomb coefficient
+  double cohesionForce = 0.0;            // F_coh, N
+  double cohesionRange = 0.0;            // l_c, m
+
+  bool hasFriction() const { return friction > 0.0 && (tangentialStiffness > 0.0 || tangentialDamping() > 0.0); }
+  bool hasCohesion() const { return cohesionForce > 0.0 && cohesionRange > 0.0; }
+
+  // zeta(e) = -ln e / sqrt(pi^2 + ln^2 e), so that e = exp(-pi gamma / sqrt(4 k/m - gamma^2)) with
+  // gamma = 2 zeta sqrt(k/m) (paper Appendix).
+  static double dampingRatio(double e) {
+    const double l = std::log(e);
+    return -l / std::sqrt(kPi * kPi + l * l);
+  }
+  // Normal dashpot coefficient per sqrt(mass): c_n = gamma_n m_eff = normalDamping() * sqrt(m_eff), in sqrt(N/m).
+  double normalDamping() const { return 2.0 * dampingRatio(restitution) * std::sqrt(normalStiffness); }
+  // Tangential dashpot coefficient per sqrt(mass): gamma_t = gamma_n unless e_t is given.
+  double tangentialDamping() const {
+    if (tangentialRestitution < 0.0) return normalDamping();
+    return 2.0 * dampingRatio(tangentialRestitution) * std::sqrt(tangentialStiffness);
+  }
+  // gamma_n = c_n / m_eff, 1/s.
+  double normalDampingRate(double effectiveMass) const { return normalDamping() / std::sqrt(effectiveMass); }
+  // Contact duration t_c = pi / sqrt(k_n/m_eff - gamma_n^2/4), s.
+  double contactTime(double effectiveMass) const {
+    const double w0 = std::sqrt(normalStiffness / effectiveMass);
+    const double z = dampingRatio(restitution);
+    return kPi / (w0 * std::sqrt(1.0 - z * z));
+  }
+  // The paper's closed forms (eqs. 4-5, after Brilliantov et al. 2007): capture speed and effective
+  // restitution. They neglect the cohesive pull during the overlap.
+  double paperCaptureSpeed(double effectiveMass) const {
+    return std::sqrt(2.0 * cohesionRange * cohesionForce / (effectiveMass * restitution * restitution));
+  }
+  double paperEffectiveRestitution(double effectiveMass, double impactSpeed) const {
+    const double r = paperCaptureSpeed(effectiveMass) / impactSpeed;
+    return r >= 1.0 ? 0.0 : restitution * std::sqrt(1.0 - r * r);
+  }
+};
+
+// ---- Slots ---------------------------------------------------------------------------------------------
+
+// Normal slot: F_n = k_n delta - c_n u, u = (v_i - v_j).n the separation speed (u = -d delta/dt).
+struct NormalSpringDashpot {
+  double stiffness;     // k_n, N/m
+  double dampingScale;  // c_n / sqrt(m_eff), sqrt(N/m)
+
+  double force(double overlap, double u, double damping) const { return stiffness * overlap - damping * u; }
+
+  // The same force with the dashpot taken implicitly for this pair: the separation speed at t+dt is the
+  // predicted one corrected by this contact's own change of force over the half kick,
+  // u' = u_pred + dt/2 (F' - F_prev)/m_eff, F' = k delta - c u' - pull. Exact for a binary collision;
+  // second order in dt where the dashpot is large (e -> 0) while the plain predictor loses accuracy.
+  double implicitForce(double overlap, double uPredicted, double previousTotal, double pull, double damping,
+                       double effectiveMass, double dt) const {
+    const double h = 0.5 * dt / effectiveMass;
+    const double u = (uPredicted + h * (stiffness * overlap - pull - previousTotal)) / (1.0 + h * damping);
+    return stiffness * overlap - damping * u;
+  }
+
+  // Contact onset within the step, at a fraction `before` of it still apart. The trapezoid of the
+  // velocity-Verlet kick counts F' dt/2 for this step; the force really acts over (1 - before) dt and
+  // starts at the dashpot's c_n |u| (the spring is zero there): the difference is this impulse (N s,
+  // along n on grain i).
+  static double onsetImpulse(double before, double forceNow, double uAtOnset, double damping, double dt) {
+    const double forceAtOnset = -damping * uAtOnset;
+    return 0.5 * dt * ((forceAtOnset + forceNow) * (1.0 - before) - forceNow);
+  }
+
+  // Contact end within the step, at a fraction `inside` of it still overlapping. The kick counted
+  // F_prev dt/2; the force acts over `inside` dt and ends at the dashpot's -c_n u_exit.
+  static double exitImpulse(double inside, double previousForce, double uPredicted, double pullAcceleration,
+                            double damping, double effectiveMass, double dt) {
+    const double h = 0.5 * dt / effectiveMass;
+    const double uExit =
+        (uPredicted - h * (2.0 - inside) * previousForce + dt * pullAcceleration * (inside - 1.0)) /
+        (1.0 + h * damping * inside);
+    const double forceAtExit = -damping * uExit;
+    return 0.5 * dt * ((previousForce + forceAtExit) * inside - previousForce);
+  }
+};
+
+// Tangential slot: spring-dashpot on the elastic tangential displacement xi (history), truncated at
+// |F_t| <= mu F_n with F_n the repulsive spring-dashpot force (cohesion not subtracted), Silbert 2001.
+struct TangentialSpringCoulomb {
+  double stiffness;     // k_t, N/m
+  double dampingScale;  // c_t / sqrt(m_eff), sqrt(N/m)
+  double friction;      // mu
+
+  // Rotates the stored displacement into the tangent plane of n, keeping its length (a rigidly rotating
+  // pair keeps its spring), then adds this step's slip.
+  static Vec3 carry(Vec3 xi, const Vec3& n, const Vec3& slip) {
+    const double before = norm2(xi);
+    if (before > 0.0) {
+      xi -= n * dot(xi, n);
+      const double after = norm2(xi);
+      if (after > 0.0) xi *= std::sqrt(before / after);
+    }
+    return xi + slip;
+  }
+
+  // Returns F_t on grain i and updates xi so that the spring stays consistent when the force slides.
+  Vec3 force(Vec3& xi, const Vec3& tangentialVelocity, double damping, double normalForce) const {
+    Vec3 f = -stiffness * xi - damping * tangentialVelocity;
+    const double limit = friction * std::max(normalForce, 0.0);
+    const double f2 = norm2(f);
+    if (f2 > limit * limit) {
+      f *= limit / std::sqrt(f2);
+      if (stiffness > 0.0) xi = -(1.0 / stiffness) * (f + damping * tangentialVelocity);
+    }
+    return f;
+  }
+};
+struct NoTangential {};
+
+// Cohesion slot: a constant pull F_coh that switches on the first time the surfaces touch and off once the
+// gap exceeds l_c (paper Appendix; W_coh = F_coh l_c). The "touched" flag lives in the contact history.
+struct HystereticCohesion {
+  double force;  // F_coh, N
+  double range;  // l_c, m
+};
+struct NoCohesion {};
+
+// A contact law is the composition of the slots; the kernel specialises on the types, so a scene without
+// friction or cohesion never computes them.
+template <class Tangential, class Cohesion>
+struct ContactLaw {
+  NormalSpringDashpot normal;
+  Tangential tangential;
+  Cohesion cohesion;
+  static constexpr bool kFriction = !std::is_same_v<Tangential, NoTangential>;
+  static constexpr bool kCohesion = !std::is_same_v<Cohesion, NoCohesion>;
+};
+
+}  // namespace gd

@@ -1,0 +1,21 @@
+#include "core/grains.hpp"
+
+namespace gd {
+
+void Grains::permute(const std::vector<std::uint32_t>& order) {
+  forEachArray([&order](auto& a) {
+    auto copy = a;
+    for (std::size_t k = 0; k < order.size(); ++k) a[k] = copy[order[k]];
+  });
+}
+
+void Grains::compact(const std::vector<char>& keep) {
+  forEachArray([&keep](auto& a) {
+    std::size_t out = 0;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (keep[i]) a[out++] = a[i];
+    a.resize(out);
+  });
+}
+
+}  // namespace gd

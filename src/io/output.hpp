@@ -1,0 +1,74 @@
+// Run outputs: files written under a temporary name and renamed when complete, the trajectory CSV and a
+// small JSON writer for summary.json.
+#pragma once
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "core/grains.hpp"
+
+namespace gd {
+
+// A file written as `path`.tmp and renamed to `path` by commit(): an interrupted or failed run never leaves
+// a half-written file under the final name.
+class AtomicFile {
+ public:
+  explicit AtomicFile(std::string path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+  std::FILE* handle() { return file_; }
+  void commit();
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_, temporary_;
+  std::FILE* file_ = nullptr;
+};
+
+// trajectory.csv: step,t,id,x,y,z,vx,vy,vz,wx,wy,wz with 17 significant digits.
+class TrajectoryCsv {
+ public:
+  explicit TrajectoryCsv(const std::string& path);
+  void write(std::uint64_t step, double time, const Grains& grains);
+  void commit() { file_.commit(); }
+
+ private:
+  AtomicFile file_;
+  std::vector<char> buffer_;
+};
+
+// Minimal JSON object writer (numbers in full precision).
+class Json {
+ public:
+  Json& begin();
+  Json& end();
+  Json& key(const std::string& k);
+  Json& value(double v);
+  Json& value(std::uint64_t v);
+  Json& value(long v) { return value(double(v)); }
+  Json& value(int v) { return value(double(v)); }
+  Json& value(bool v);
+  Json& value(const std::string& v);
+  Json& value(const char* v) { return value(std::string(v)); }
+  template <class T>
+  Json& field(const std::string& k, const T& v) {
+    return key(k).value(v);
+  }
+  const std::string& str() const { return s_; }
+
+ private:
+  void separator();
+  std::string s_;
+  std::vector<bool> first_;
+  bool afterKey_ = false;
+};
+
+// Writes `text` to `path` atomically.
+void writeFileAtomically(const std::string& path, const std::string& text);
+
+// "CPU model, N cores" of this machine, for results that must say where they were measured.
+std::string machineDescription();
+
+}  // namespace gd

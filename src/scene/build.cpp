@@ -1,0 +1,26 @@
+#include "scene/scene.hpp"
+
+namespace gd {
+
+WorldSettings worldSettings(const SceneDesc& scene, int threads) {
+  WorldSettings s;
+  s.grainContacts = scene.grainContacts;
+  s.wallContacts = scene.wallContacts;
+  s.density = scene.density;
+  s.gravity = scene.gravity;
+  s.dt = scene.dt;
+  s.integrator = scene.integrator;
+  s.skin = scene.skin;
+  s.threads = threads;
+  return s;
+}
+
+std::unique_ptr<World> buildWorld(const SceneDesc& scene, int threads) {
+  auto world = std::make_unique<World>(worldSettings(scene, threads));
+  for (const GrainDesc& g : scene.grains)
+    world->addGrain(g.position, 0.5 * g.diameter, g.velocity, g.angularVelocity);
+  for (const WallDesc& w : scene.walls) world->addWall(w.geometry, w.motion);
+  return world;
+}
+
+}  // namespace gd

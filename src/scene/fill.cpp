@@ -1,0 +1,122 @@
+#include "scene/fill.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+namespace gd {
+
+namespace {
+
+// Hash grid over grain centres with cells of the largest diameter.
+class Grid {
+ public:
+  explicit Grid(double cell) : cell_(cell) {}
+  void insert(const Vec3& p, std::size_t index) { cells_[key(cellOf(p))].push_back(index); }
+  template <class F>
+  bool anyNear(const Vec3& p, F&& f) const {
+    const auto c = cellOf(p);
+    for (long dx = -1; dx <= 1; ++dx)
+      for (long dy = -1; dy <= 1; ++dy)
+        for (long dz = -1; dz <= 1; ++dz) {
+          auto it = cells_.find(key({c[0] + dx, c[1] + dy, c[2] + dz}));
+          if (it == cells_.end()) continue;
+          for (std::size_t j : it->second)
+            if (f(j)) return true;
+        }
+    return false;
+  }
+
+ private:
+  std::array<long, 3> cellOf(const Vec3& p) const {
+    return {long(std::floor(p.x / cell_)), long(std::floor(p.y / cell_)), long(std::floor(p.z / cell_))};
+  }
+  static std::uint64_t key(const std::array<long, 3>& c) {
+    return (std::uint64_t(c[0] & 0x1FFFFF) << 42) | (std::uint64_t(c[1] & 0x1FFFFF) << 21) | std::uint64_t(c[2] & 0x1FFFFF);
+  }
+  double cell_;
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> cells_;
+};
+
+double largestDiameter(const std::vector<GrainDesc>& grains, double extra) {
+  double d = extra;
+  for (const auto& g : grains) d = std::max(d, g.diameter);
+  return d;
+}
+
+bool overlaps(const GrainDesc& a, const GrainDesc& b) {
+  const double reach = 0.5 * (a.diameter + b.diameter);
+  return norm2(a.position - b.position) < reach * reach * (1.0 - 1e-12);
+}
+
+}  // namespace
+
+bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std::size_t& a, std::size_t& b) {
+  if (grains.empty()) return false;
+  Grid grid(largestDiameter(grains, 0.0));
+  for (std::size_t i = 0; i < grains.size(); ++i) {
+    std::size_t hit = 0;
+    if (i >= firstNew && grid.anyNear(grains[i].position, [&](std::size_t j) {
+          hit = j;
+          return overlaps(grains[i], grains[j]);
+        })) {
+      a = hit;
+      b = i;
+      return true;
+    }
+    grid.insert(grains[i].position, i);
+  }
+  return false;
+}
+
+bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::vector<GrainDesc>& grains,
+                std::string& why) {
+  const double r = 0.5 * fill.diameter;
+  const Vec3 lo = fill.min + Vec3{r, r, r}, hi = fill.max - Vec3{r, r, r};
+  if (!(hi.x >= lo.x && hi.y >= lo.y && hi.z >= lo.z)) {
+    why = "the region is smaller than one grain";
+    return false;
+  }
+  SplitMix64 rng(seed * 0x100000001B3ull + std::uint64_t(fillIndex) + 1);
+  if (fill.kind == FillDesc::Kind::Lattice) {
+    const double s = fill.spacing, tol = 1e-9 * s;
+    const long nx = long(std::floor((hi.x - lo.x + tol) / s)) + 1, ny = long(std::floor((hi.y - lo.y + tol) / s)) + 1,
+               nz = long(std::floor((hi.z - lo.z + tol) / s)) + 1;
+    for (long kz = 0; kz < nz; ++kz)
+      for (long ky = 0; ky < ny; ++ky)
+        for (long kx = 0; kx < nx; ++kx) {
+          GrainDesc g;
+          g.position = lo + Vec3{double(kx) * s, double(ky) * s, double(kz) * s};
+          if (fill.jitter > 0.0)
+            g.position += Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)} * fill.jitter;
+          g.velocity = fill.velocity;
+          g.diameter = fill.diameter;
+          grains.push_back(g);
+        }
+    return true;
+  }
+  // Random sequential insertion against everything already placed.
+  Grid grid(largestDiameter(grains, fill.diameter));
+  for (std::size_t j = 0; j < grains.size(); ++j) grid.insert(grains[j].position, j);
+  const std::size_t maxAttempts = 1000 * std::max<std::size_t>(fill.count, 1);
+  std::size_t placed = 0, attempts = 0;
+  while (placed < fill.count && attempts < maxAttempts) {
+    ++attempts;
+    GrainDesc g;
+    g.position = {rng.uniform(lo.x, hi.x), rng.uniform(lo.y, hi.y), rng.uniform(lo.z, hi.z)};
+    g.velocity = fill.velocity;
+    g.diameter = fill.diameter;
+    if (grid.anyNear(g.position, [&](std::size_t j) { return overlaps(g, grains[j]); })) continue;
+    grid.insert(g.position, grains.size());
+    grains.push_back(g);
+    ++placed;
+  }
+  if (placed < fill.count) {
+    why = "placed only " + std::to_string(placed) + " of " + std::to_string(fill.count) + " grains in " +
+          std::to_string(attempts) + " attempts: enlarge the region or lower the count";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace gd

@@ -1,0 +1,494 @@
+#include "scene/scene.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "collision/stl.hpp"
+#include "scene/fill.hpp"
+#include "scene/units.hpp"
+
+namespace gd {
+
+SceneError::SceneError(const std::string& source, long line, const std::string& key, const std::string& message)
+    : std::runtime_error(source + (line > 0 ? ":" + std::to_string(line) : std::string()) +
+                         (key.empty() ? std::string() : ": key '" + key + "'") + ": " + message),
+      source_(source),
+      key_(key),
+      line_(line) {}
+
+std::uint64_t SceneDesc::steps() const {
+  // Time is an integer number of steps: the smallest count that covers the duration.
+  return std::uint64_t(std::ceil(duration / dt * (1.0 - 1e-12)));
+}
+
+namespace {
+
+std::string show(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+struct Context {
+  std::string source;
+  std::map<std::string, std::string> overridden;  // key -> the --set text that wrote it
+};
+
+[[noreturn]] void fail(const Context& c, long line, const std::string& key, const std::string& message) {
+  auto it = c.overridden.find(key);
+  if (it != c.overridden.end()) throw SceneError("--set " + it->second, 0, key, message);
+  throw SceneError(c.source, line, key, message);
+}
+
+long lineOf(const toml::node* n) { return n ? long(n->source().begin.line) : 0; }
+
+// Typed reading of one table, remembering which keys were read so that any other key is an error.
+class Section {
+ public:
+  Section(const Context& c, const toml::table* t, std::string name, long line)
+      : c_(c), t_(t), name_(std::move(name)), line_(line) {}
+
+  bool has(const std::string& key) const { return t_ && t_->contains(key); }
+  std::string keyName(const std::string& key) const { return name_.empty() ? key : name_ + "." + key; }
+  long lineOfKey(const std::string& key) const {
+    const toml::node* n = t_ ? t_->get(key) : nullptr;
+    return n ? lineOf(n) : line_;
+  }
+  [[noreturn]] void error(const std::string& key, const std::string& message) const {
+    fail(c_, lineOfKey(key), keyName(key), message);
+  }
+
+  double number(const std::string& key, Quantity q, std::optional<double> fallback = std::nullopt) {
+    used_.insert(key);
+    const toml::node* n = t_ ? t_->get(key) : nullptr;
+    if (!n) {
+      if (!fallback) error(key, std::string("missing required value") + unitHint(q));
+      return *fallback;
+    }
+    return toNumber(key, *n, q);
+  }
+
+  Vec3 vector(const std::string& key, Quantity q, std::optional<Vec3> fallback = std::nullopt) {
+    used_.insert(key);
+    const toml::node* n = t_ ? t_->get(key) : nullptr;
+    if (!n) {
+      if (!fallback) error(key, std::string("missing required value (an array of three numbers)") + unitHint(q));
+      return *fallback;
+    }
+    const toml::array* a = n->as_array();
+    if (!a || a->size() != 3) error(key, "expected an array of three numbers");
+    return {toNumber(key, *a->get(0), q), toNumber(key, *a->get(1), q), toNumber(key, *a->get(2), q)};
+  }
+
+  bool boolean(const std::string& key, bool fallback) {
+    used_.insert(key);
+    const toml::node* n = t_ ? t_->get(key) : nullptr;
+    if (!n) return fallback;
+    if (!n->is_boolean()) error(key, "expected true or false");
+    return n->as_boolean()->get();
+  }
+
+  std::string text(const std::string& key, std::optional<std::string> fallback = std::nullopt) {
+    used_.insert(key);
+    const toml::node* n = t_ ? t_->get(key) : nullptr;
+    if (!n) {
+      if (!fallback) error(key, "missing required value (a string)");
+      return *fallback;
+    }
+    if (!n->is_string()) error(key, "expected a string");
+    return n->as_string()->get();
+  }
+
+  std::int64_t integer(const std::string& key, std::int64_t fallback) {
+    used_.insert(key);
+    const toml::node* n = t_ ? t_->get(key) : nullptr;
+    if (!n) return fallback;
+    if (!n->is_integer()) error(key, "expected an integer");
+    return n->as_integer()->get();
+  }
+
+  // Every key of the table must have been read.
+  void finish() const {
+    if (!t_) return;
+    for (auto&& [k, v] : *t_) {
+      const std::string key(k.str());
+      if (!used_.count(key)) fail(c_, lineOf(&v), keyName(key), "unknown key" + suggestion());
+    }
+  }
+
+  // Checks apply to values the scene gave; defaults are trusted (some are infinite).
+  void positive(const std::string& key, double v) const {
+    if (!has(key)) return;
+    if (!(v > 0.0) || !std::isfinite(v)) error(key, "must be positive, got " + show(v));
+  }
+  void nonNegative(const std::string& key, double v) const {
+    if (!has(key)) return;
+    if (!(v >= 0.0) || !std::isfinite(v)) error(key, "must not be negative, got " + show(v));
+  }
+  long line() const { return line_; }
+
+ private:
+  static std::string unitHint(Quantity q) {
+    return q == Quantity::Dimensionless ? std::string() : std::string(", SI unit ") + siUnit(q);
+  }
+  std::string suggestion() const {
+    std::string known;
+    for (const auto& k : used_) known += (known.empty() ? "" : ", ") + k;
+    return known.empty() ? std::string() : " (known here: " + known + ")";
+  }
+  double toNumber(const std::string& key, const toml::node& n, Quantity q) const {
+    if (n.is_integer()) return double(n.as_integer()->get());
+    if (n.is_floating_point()) return n.as_floating_point()->get();
+    if (n.is_string()) {
+      double v;
+      std::string why;
+      if (!parseQuantity(n.as_string()->get(), q, v, why)) fail(c_, lineOf(&n), keyName(key), why);
+      return v;
+    }
+    fail(c_, lineOf(&n), keyName(key), "expected a number" + unitHint(q));
+  }
+
+  const Context& c_;
+  const toml::table* t_;
+  std::string name_;
+  long line_;
+  std::set<std::string> used_;
+};
+
+const toml::table* subTable(const Context& c, const toml::table& root, const std::string& name) {
+  const toml::node* n = root.get(name);
+  if (!n) return nullptr;
+  if (!n->is_table()) fail(c, lineOf(n), name, "expected a table [" + name + "]");
+  return n->as_table();
+}
+
+std::vector<const toml::table*> tableArray(const Context& c, const toml::table& root, const std::string& name) {
+  std::vector<const toml::table*> out;
+  const toml::node* n = root.get(name);
+  if (!n) return out;
+  const toml::array* a = n->as_array();
+  if (!a) fail(c, lineOf(n), name, "expected an array of tables [[" + name + "]]");
+  for (const toml::node& e : *a) {
+    if (!e.is_table()) fail(c, lineOf(&e), name, "expected an array of tables [[" + name + "]]");
+    out.push_back(e.as_table());
+  }
+  return out;
+}
+
+void readInteraction(Section& s, InteractionParameters& p, const InteractionParameters& defaults, bool wall) {
+  p.normalStiffness = s.number("kn", Quantity::Stiffness, defaults.normalStiffness);
+  s.positive("kn", p.normalStiffness);
+  p.tangentialStiffness = s.number("kt", Quantity::Stiffness, wall ? defaults.tangentialStiffness : p.normalStiffness);
+  s.nonNegative("kt", p.tangentialStiffness);
+  p.restitution = s.number("restitution", Quantity::Dimensionless, defaults.restitution);
+  if (!(p.restitution > 0.0 && p.restitution <= 1.0))
+    s.error("restitution", "must be in (0, 1], got " + show(p.restitution));
+  p.tangentialRestitution = s.number("tangential_restitution", Quantity::Dimensionless, defaults.tangentialRestitution);
+  if (s.has("tangential_restitution") && !(p.tangentialRestitution > 0.0 && p.tangentialRestitution <= 1.0))
+    s.error("tangential_restitution", "must be in (0, 1], got " + show(p.tangentialRestitution));
+  p.friction = s.number("friction", Quantity::Dimensionless, defaults.friction);
+  s.nonNegative("friction", p.friction);
+  p.cohesionForce = s.number("cohesion_force", Quantity::Force, wall ? 0.0 : defaults.cohesionForce);
+  s.nonNegative("cohesion_force", p.cohesionForce);
+  p.cohesionRange = s.number("cohesion_range", Quantity::Length, defaults.cohesionRange);
+  s.nonNegative("cohesion_range", p.cohesionRange);
+  if (p.cohesionForce > 0.0 && p.cohesionRange <= 0.0)
+    s.error("cohesion_range", "must be positive when cohesion_force is set");
+}
+
+// "section.key" or "section.N.key" -> the table to write and the name errors use.
+void applyOverride(const Context& c, toml::table& root, const Override& o, std::map<std::string, std::string>& record) {
+  const std::string text = o.path + "=" + o.value;
+  std::vector<std::string> parts;
+  std::stringstream ss(o.path);
+  for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+  if (parts.size() != 2 && parts.size() != 3) throw SceneError("--set " + text, 0, o.path, "expected section.key=value");
+  toml::table* target = nullptr;
+  std::string name;
+  if (parts.size() == 2) {
+    toml::node* n = root.get(parts[0]);
+    if (!n) {
+      root.insert(parts[0], toml::table{});
+      n = root.get(parts[0]);
+    }
+    target = n->as_table();
+    name = parts[0] + "." + parts[1];
+  } else {
+    toml::node* n = root.get(parts[0]);
+    toml::array* a = n ? n->as_array() : nullptr;
+    char* end = nullptr;
+    const long k = std::strtol(parts[1].c_str(), &end, 10);
+    if (!a || *end != '\0' || k < 0 || std::size_t(k) >= a->size() || !a->get(std::size_t(k))->is_table())
+      throw SceneError("--set " + text, 0, o.path, "no [[" + parts[0] + "]] entry number " + parts[1]);
+    target = a->get(std::size_t(k))->as_table();
+    name = parts[0] + "[" + parts[1] + "]." + parts[2];
+  }
+  if (!target) throw SceneError("--set " + text, 0, o.path, "'" + parts[0] + "' is not a table");
+  toml::table parsed;
+  try {
+    parsed = toml::parse("v = " + o.value);
+  } catch (const toml::parse_error&) {
+    try {
+      parsed = toml::parse("v = \"" + o.value + "\"");  // a bare word: a string
+    } catch (const toml::parse_error& e) {
+      throw SceneError("--set " + text, 0, name, std::string("cannot read the value: ") + std::string(e.description()));
+    }
+  }
+  const toml::node* v = parsed.get("v");
+  if (v->is_table() || v->is_array_of_tables())
+    throw SceneError("--set " + text, 0, name, "only scalar values and small arrays can be set");
+  target->insert_or_assign(parts.back(), *v);
+  record[name] = text;
+  (void)c;
+}
+
+WallDesc readWall(Section& s, const Context& c, const std::filesystem::path& sceneDir) {
+  WallDesc w;
+  w.line = s.line();
+  const std::string type = s.text("type");
+  WallGeometry& g = w.geometry;
+  if (type == "plane") {
+    g.kind = WallKind::Plane;
+    g.point = s.vector("point", Quantity::Length, Vec3{});
+    g.axis = s.vector("normal", Quantity::Dimensionless);
+  } else if (type == "cylinder") {
+    g.kind = WallKind::Cylinder;
+    g.point = s.vector("base", Quantity::Length, Vec3{});
+    g.axis = s.vector("axis", Quantity::Dimensionless, Vec3{0, 0, 1});
+    g.radius = s.number("radius", Quantity::Length);
+    s.positive("radius", g.radius);
+    g.length = s.number("length", Quantity::Length, std::numeric_limits<double>::infinity());
+    s.positive("length", g.length);
+  } else if (type == "plate") {
+    g.kind = WallKind::Plate;
+    g.point = s.vector("center", Quantity::Length, Vec3{});
+    g.axis = s.vector("normal", Quantity::Dimensionless, Vec3{0, 0, 1});
+    g.radius = s.number("hole_radius", Quantity::Length, 0.0);
+    s.nonNegative("hole_radius", g.radius);
+    g.outerRadius = s.number("outer_radius", Quantity::Length, std::numeric_limits<double>::infinity());
+    if (!(g.outerRadius > g.radius)) s.error("outer_radius", "must exceed hole_radius");
+    g.thickness = s.number("thickness", Quantity::Length, 0.0);
+    s.nonNegative("thickness", g.thickness);
+  } else if (type == "mesh") {
+    g.kind = WallKind::Mesh;
+    const std::string file = s.text("file");
+    const double scale = s.number("scale", Quantity::Dimensionless, 1.0);
+    s.positive("scale", scale);
+    const Vec3 offset = s.vector("offset", Quantity::Length, Vec3{});
+    std::filesystem::path p(file);
+    if (p.is_relative()) p = sceneDir / p;
+    w.meshFile = p.string();
+    try {
+      g.mesh = loadStl(w.meshFile, scale, offset);
+    } catch (const std::exception& e) {
+      s.error("file", e.what());
+    }
+  } else {
+    s.error("type", "unknown wall type '" + type + "' (plane, cylinder, plate, mesh)");
+  }
+  if (g.kind != WallKind::Mesh) {
+    const double l = norm(g.axis);
+    if (!(l > 0.0)) s.error(g.kind == WallKind::Cylinder ? "axis" : "normal", "must not be the zero vector");
+    g.axis = g.axis * (1.0 / l);
+  }
+  w.motion.velocity = s.vector("velocity", Quantity::Velocity, Vec3{});
+  w.motion.moveStart = s.number("move_start", Quantity::Time, 0.0);
+  w.motion.moveStop = s.number("move_stop", Quantity::Time, std::numeric_limits<double>::infinity());
+  if (w.motion.moveStop < w.motion.moveStart) s.error("move_stop", "must not precede move_start");
+  w.motion.removeAt = s.number("remove_at", Quantity::Time, std::numeric_limits<double>::infinity());
+  s.nonNegative("remove_at", w.motion.removeAt);
+  s.finish();
+  (void)c;
+  return w;
+}
+
+}  // namespace
+
+Override parseOverride(const std::string& text) {
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0 || text.find('.') > eq)
+    throw SceneError("--set " + text, 0, "", "expected section.key=value");
+  return {text.substr(0, eq), text.substr(eq + 1)};
+}
+
+SceneDesc parseScene(const std::string& text, const std::string& sourceName, const std::vector<Override>& overrides) {
+  Context c;
+  c.source = sourceName;
+  toml::table root;
+  try {
+    root = toml::parse(text, sourceName);
+  } catch (const toml::parse_error& e) {
+    throw SceneError(sourceName, long(e.source().begin.line), "", "TOML syntax: " + std::string(e.description()));
+  }
+  for (const Override& o : overrides) applyOverride(c, root, o, c.overridden);
+
+  static const std::set<std::string> sections = {"simulation", "material", "wall_material", "grains",
+                                                 "fill",       "walls",    "output"};
+  for (auto&& [k, v] : root)
+    if (!sections.count(std::string(k.str())))
+      fail(c, lineOf(&v), std::string(k.str()),
+           "unknown section (simulation, material, wall_material, grains, fill, walls, output)");
+
+  SceneDesc scene;
+  scene.path = sourceName;
+  scene.name = std::filesystem::path(sourceName).stem().string();
+  const std::filesystem::path sceneDir = std::filesystem::path(sourceName).parent_path();
+
+  // [material]
+  const toml::table* matTable = subTable(c, root, "material");
+  Section mat(c, matTable, "material", matTable ? lineOf(matTable) : 1);
+  scene.density = mat.number("density", Quantity::Density, 2500.0);
+  mat.positive("density", scene.density);
+  scene.diameter = mat.number("diameter", Quantity::Length);
+  mat.positive("diameter", scene.diameter);
+  InteractionParameters paper;  // the paper's constants: k_n = k_t = 500 N/m, mu = 0.5, l_c = 100 nm
+  paper.cohesionRange = 100e-9;
+  readInteraction(mat, scene.grainContacts, paper, false);
+  mat.finish();
+
+  // [wall_material]: defaults are the grains', without cohesion.
+  const toml::table* wallTable = subTable(c, root, "wall_material");
+  Section wmat(c, wallTable, "wall_material", wallTable ? lineOf(wallTable) : 1);
+  readInteraction(wmat, scene.wallContacts, scene.grainContacts, true);
+  wmat.finish();
+
+  // [simulation]
+  const toml::table* simTable = subTable(c, root, "simulation");
+  Section sim(c, simTable, "simulation", simTable ? lineOf(simTable) : 1);
+  scene.duration = sim.number("duration", Quantity::Time);
+  sim.positive("duration", scene.duration);
+  scene.gravity = sim.vector("gravity", Quantity::Acceleration, Vec3{0, 0, -9.81});
+  const std::string integrator = sim.text("integrator", std::string("verlet"));
+  if (!parseIntegrator(integrator, scene.integrator)) {
+    std::string names;
+    for (const auto& n : integratorNames()) names += (names.empty() ? "" : ", ") + n;
+    sim.error("integrator", "unknown integrator '" + integrator + "' (" + names + ")");
+  }
+  const std::int64_t seed = sim.integer("seed", 1);
+  if (seed < 0) sim.error("seed", "must not be negative");
+  scene.seed = std::uint64_t(seed);
+  scene.skin = sim.number("skin", Quantity::Length, 0.0);
+  sim.nonNegative("skin", scene.skin);
+  const bool hasDt = sim.has("dt"), hasRatio = sim.has("dt_over_tc");
+  if (hasDt && hasRatio) sim.error("dt_over_tc", "give either dt or dt_over_tc, not both");
+  const double dt = sim.number("dt", Quantity::Time, 0.0);
+  const double ratio = sim.number("dt_over_tc", Quantity::Dimensionless, 0.02);
+  if (hasDt) sim.positive("dt", dt);
+  if (hasRatio) sim.positive("dt_over_tc", ratio);
+
+  // [[grains]]
+  int k = 0;
+  std::vector<long> grainLines;
+  for (const toml::table* t : tableArray(c, root, "grains")) {
+    Section g(c, t, "grains[" + std::to_string(k++) + "]", lineOf(t));
+    GrainDesc d;
+    d.position = g.vector("position", Quantity::Length);
+    d.velocity = g.vector("velocity", Quantity::Velocity, Vec3{});
+    d.angularVelocity = g.vector("angular_velocity", Quantity::AngularVelocity, Vec3{});
+    d.diameter = g.number("diameter", Quantity::Length, scene.diameter);
+    g.positive("diameter", d.diameter);
+    g.finish();
+    scene.grains.push_back(d);
+    grainLines.push_back(g.lineOfKey("position"));
+  }
+  std::size_t a, b;
+  if (findOverlap(scene.grains, 0, a, b))
+    fail(c, grainLines[b], "grains[" + std::to_string(b) + "].position",
+         "grain overlaps grains[" + std::to_string(a) + "] (centres closer than the sum of the radii)");
+
+  // [[fill]]
+  k = 0;
+  for (const toml::table* t : tableArray(c, root, "fill")) {
+    Section f(c, t, "fill[" + std::to_string(k) + "]", lineOf(t));
+    FillDesc d;
+    d.line = lineOf(t);
+    const std::string type = f.text("type");
+    if (type == "lattice")
+      d.kind = FillDesc::Kind::Lattice;
+    else if (type == "random")
+      d.kind = FillDesc::Kind::Random;
+    else
+      f.error("type", "unknown fill type '" + type + "' (lattice, random)");
+    d.min = f.vector("min", Quantity::Length);
+    d.max = f.vector("max", Quantity::Length);
+    if (!(d.max.x > d.min.x && d.max.y > d.min.y && d.max.z > d.min.z))
+      f.error("max", "every component must exceed min's");
+    d.diameter = f.number("diameter", Quantity::Length, scene.diameter);
+    f.positive("diameter", d.diameter);
+    d.velocity = f.vector("velocity", Quantity::Velocity, Vec3{});
+    if (d.kind == FillDesc::Kind::Lattice) {
+      d.spacing = f.number("spacing", Quantity::Length, d.diameter);
+      f.positive("spacing", d.spacing);
+      d.jitter = f.number("jitter", Quantity::Length, 0.0);
+      f.nonNegative("jitter", d.jitter);
+      d.allowOverlap = f.boolean("allow_overlap", false);
+      if (!d.allowOverlap && d.spacing < d.diameter * (1.0 - 1e-12))
+        f.error("spacing", "lattice spacing " + show(d.spacing) + " m is below the diameter " + show(d.diameter) +
+                               " m: grains would overlap (set allow_overlap = true for a pre-compressed packing)");
+      if (!d.allowOverlap && d.jitter > 0.0 && d.spacing - 2.0 * std::sqrt(3.0) * d.jitter < d.diameter)
+        f.error("jitter", "jitter would let neighbouring grains overlap");
+    } else {
+      const std::int64_t n = f.integer("count", -1);
+      if (n < 0) f.error("count", "missing or negative grain count");
+      d.count = std::size_t(n);
+    }
+    f.finish();
+    const std::size_t before = scene.grains.size();
+    std::string why;
+    if (!expandFill(d, scene.seed, k, scene.grains, why)) f.error(d.kind == FillDesc::Kind::Random ? "count" : "max", why);
+    if (!(d.kind == FillDesc::Kind::Lattice && d.allowOverlap) && findOverlap(scene.grains, before, a, b))
+      f.error("min", "filled grains overlap grains placed before this fill");
+    scene.fills.push_back(d);
+    ++k;
+  }
+
+  // [[walls]]
+  k = 0;
+  for (const toml::table* t : tableArray(c, root, "walls")) {
+    Section w(c, t, "walls[" + std::to_string(k++) + "]", lineOf(t));
+    scene.walls.push_back(readWall(w, c, sceneDir));
+  }
+
+  // [output]
+  const toml::table* outTable = subTable(c, root, "output");
+  Section out(c, outTable, "output", outTable ? lineOf(outTable) : 1);
+  scene.output.every = out.number("every", Quantity::Time, 0.0);
+  out.nonNegative("every", scene.output.every);
+  scene.output.trajectory = out.boolean("trajectory", false);
+  scene.output.directory = out.text("directory", std::string());
+  out.finish();
+
+  // The time step, against the shortest contact: two of the smallest grains.
+  double dmin = scene.diameter;
+  for (const auto& g : scene.grains) dmin = std::min(dmin, g.diameter);
+  const double mass = scene.density * kPi / 6.0 * dmin * dmin * dmin;
+  const double tc = scene.grainContacts.contactTime(0.5 * mass);
+  scene.dt = hasDt ? dt : ratio * tc;
+  scene.dtOverTc = scene.dt / tc;
+  if (scene.dt > tc / 10.0 * (1.0 + 1e-12)) {
+    const std::string key = hasDt ? "dt" : "dt_over_tc";
+    sim.error(key, "dt = " + show(scene.dt) + " s is above the limit t_c/10 = " + show(tc / 10.0) +
+                       " s (contact time t_c = " + show(tc) + " s for k_n = " + show(scene.grainContacts.normalStiffness) +
+                       " N/m, m_eff = " + show(0.5 * mass) + " kg, e = " + show(scene.grainContacts.restitution) + ")");
+  }
+  sim.finish();
+  return scene;
+}
+
+SceneDesc loadScene(const std::string& path, const std::vector<Override>& overrides) {
+  std::ifstream in(path);
+  if (!in) throw SceneError(path, 0, "", "cannot open scene file");
+  std::stringstream text;
+  text << in.rdbuf();
+  return parseScene(text.str(), path, overrides);
+}
+
+}  // namespace gd

@@ -1,0 +1,97 @@
+// Scene files (TOML): the description of a run, validated before anything is written. Every error names
+// the file, the line and the key (SceneError); the CLI exits with code 2 on one.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "collision/wall_geometry.hpp"
+#include "contact/laws.hpp"
+#include "core/vec3.hpp"
+#include "solver/integrator.hpp"
+#include "solver/world.hpp"
+
+namespace gd {
+
+class SceneError : public std::runtime_error {
+ public:
+  SceneError(const std::string& source, long line, const std::string& key, const std::string& message);
+  const std::string& source() const { return source_; }
+  long line() const { return line_; }
+  const std::string& key() const { return key_; }
+
+ private:
+  std::string source_, key_;
+  long line_;
+};
+
+struct GrainDesc {
+  Vec3 position, velocity, angularVelocity;
+  double diameter = 0.0;  // m; 0: the material's
+};
+
+struct FillDesc {
+  enum class Kind { Lattice, Random } kind = Kind::Lattice;
+  Vec3 min, max;             // region, m
+  double spacing = 0.0;      // lattice spacing, m (0: one diameter)
+  std::size_t count = 0;     // random fill: grains to place
+  double diameter = 0.0;     // m; 0: the material's
+  Vec3 velocity;             // m/s
+  double jitter = 0.0;       // lattice: random displacement amplitude, m
+  bool allowOverlap = false; // lattice spacing below the diameter (a pre-compressed packing)
+  long line = 0;
+};
+
+struct WallDesc {
+  WallGeometry geometry;
+  WallMotion motion;
+  std::string meshFile;  // mesh walls
+  long line = 0;
+};
+
+struct OutputDesc {
+  double every = 0.0;       // s between outputs; 0: only at the end
+  bool trajectory = false;  // trajectory.csv
+  std::string directory;    // empty: renders/<scene name>
+};
+
+struct SceneDesc {
+  std::string path, name;
+  double duration = 0.0;                 // s
+  double dt = 0.0;                       // s, resolved (from dt or dt_over_tc)
+  double dtOverTc = 0.0;                 // as resolved
+  Vec3 gravity{0, 0, -9.81};             // m/s^2
+  Integrator integrator = Integrator::Verlet;
+  std::uint64_t seed = 1;
+  double skin = 0.0;                     // m; 0: engine default (0.1 d)
+  double density = 2500.0;               // kg/m^3
+  double diameter = 0.0;                 // m
+  InteractionParameters grainContacts, wallContacts;
+  std::vector<GrainDesc> grains;         // explicit and filled, in order
+  std::vector<FillDesc> fills;
+  std::vector<WallDesc> walls;
+  OutputDesc output;
+  std::uint64_t steps() const;           // integer number of steps of the run
+};
+
+struct Override {
+  std::string path;   // section.key or section.N.key
+  std::string value;  // TOML value text
+};
+// Parses "section.key=value" (from --set); throws SceneError naming --set.
+Override parseOverride(const std::string& text);
+
+// Loads, overrides and validates a scene; fills are expanded into grains. Throws SceneError.
+SceneDesc loadScene(const std::string& path, const std::vector<Override>& overrides = {});
+SceneDesc parseScene(const std::string& text, const std::string& sourceName,
+                     const std::vector<Override>& overrides = {});
+
+// The engine's settings and world for a scene.
+WorldSettings worldSettings(const SceneDesc& scene, int threads);
+std::unique_ptr<World> buildWorld(const SceneDesc& scene, int threads);
+
+}  // namespace gd

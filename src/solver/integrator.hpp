@@ -1,0 +1,39 @@
+// Time integration schemes. Each step is split around the force evaluation at t + dt:
+//   predict:  positions to t + dt, and the velocities the contact laws see there (predictedVelocity);
+//   correct:  velocities to t + dt from the new forces (and the kernels' event impulses).
+// Time is an integer step count times dt.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/grains.hpp"
+
+namespace gd {
+
+enum class Integrator {
+  // Velocity Verlet (default): half kick, drift, half kick. The dashpot sees the predicted velocity
+  // v + dt a and is taken implicitly per pair; contact events get their missed impulse. Second order in
+  // dt for restitution, contact time and capture speed.
+  Verlet,
+  // Velocity Verlet as in LAMMPS (fix nve/sphere with pair gran/*): the dashpot sees the half-step
+  // velocity, no event correction. First order wherever the dashpot matters. (Symplectic Euler and
+  // leapfrog produce the same trajectory: they are this scheme with velocities sampled half a step apart.)
+  VerletHalfStep,
+};
+
+const char* integratorName(Integrator s);
+bool parseIntegrator(const std::string& name, Integrator& out);
+std::vector<std::string> integratorNames();
+// Whether the contact kernels apply event corrections for this scheme.
+inline bool correctsEvents(Integrator s) { return s == Integrator::Verlet; }
+
+// Drift: positions to t + dt and the predicted velocities. Returns whether some grain has moved more than
+// half the skin from its skin reference. `rotation`: whether angular velocities evolve (torques exist).
+bool predict(Integrator s, Grains& g, double dt, double halfSkin, bool rotation, int threads);
+
+// Kick: velocities to t + dt from the forces just computed.
+void correct(Integrator s, Grains& g, double dt, bool rotation, int threads);
+
+}  // namespace gd

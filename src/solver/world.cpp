@@ -1,0 +1,401 @@
+#include "solver/world.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+
+namespace gd {
+
+WallGeometry planeWall(const Vec3& point, const Vec3& normal) {
+  WallGeometry w;
+  w.kind = WallKind::Plane;
+  w.point = point;
+  w.axis = normal * (1.0 / norm(normal));
+  return w;
+}
+
+WallGeometry cylinderWall(const Vec3& baseCentre, const Vec3& axis, double radius, double length) {
+  WallGeometry w;
+  w.kind = WallKind::Cylinder;
+  w.point = baseCentre;
+  w.axis = axis * (1.0 / norm(axis));
+  w.radius = radius;
+  w.length = length;
+  return w;
+}
+
+WallGeometry plateWall(const Vec3& centre, const Vec3& normal, double holeRadius, double outerRadius,
+                       double thickness) {
+  WallGeometry w;
+  w.kind = WallKind::Plate;
+  w.point = centre;
+  w.axis = normal * (1.0 / norm(normal));
+  w.radius = holeRadius;
+  w.outerRadius = outerRadius;
+  w.thickness = thickness;
+  return w;
+}
+
+WallGeometry meshWall(std::shared_ptr<const TriangleMesh> mesh) {
+  WallGeometry w;
+  w.kind = WallKind::Mesh;
+  w.mesh = std::move(mesh);
+  return w;
+}
+
+World::World(const WorldSettings& settings) : settings_(settings) {
+  if (!(settings_.dt > 0.0)) throw std::invalid_argument("time step dt must be positive");
+  if (settings_.threads < 1) settings_.threads = 1;
+}
+
+World::~World() = default;
+
+GrainId World::addGrain(const Vec3& position, double radius, const Vec3& velocity, const Vec3& angularVelocity) {
+  if (!(radius > 0.0)) throw std::invalid_argument("grain radius must be positive");
+  const std::size_t i = grains_.size();
+  grains_.resize(i + 1);
+  const double mass = settings_.density * 4.0 / 3.0 * kPi * radius * radius * radius;
+  grains_.position[i] = position;
+  grains_.velocity[i] = velocity;
+  grains_.angularVelocity[i] = angularVelocity;
+  grains_.predictedVelocity[i] = velocity;
+  grains_.predictedAngularVelocity[i] = angularVelocity;
+  grains_.force[i] = settings_.gravity * mass;
+  grains_.torque[i] = Vec3{};
+  grains_.radius[i] = radius;
+  grains_.mass[i] = mass;
+  grains_.inverseMass[i] = 1.0 / mass;
+  grains_.inverseInertia[i] = 1.0 / (0.4 * mass * radius * radius);  // solid sphere
+  grains_.id[i] = nextId_++;
+  grains_.skinReference[i] = position;
+  layout_ = BlockLayout::forGrains(grains_.size());
+  if (initialised_) bullet_->addGrains(grains_, i);
+  needsPairUpdate_ = true;
+  return grains_.id[i];
+}
+
+std::uint32_t World::addWall(const WallGeometry& geometry, const WallMotion& motion) {
+  Wall w;
+  w.geometry = std::make_unique<WallGeometry>(geometry);
+  w.motion = motion;
+  walls_.push_back(std::move(w));
+  const std::uint32_t index = std::uint32_t(walls_.size() - 1);
+  if (initialised_) walls_.back().bulletIndex = bullet_->addWall(walls_.back().geometry.get());
+  kernelWalls_.push_back({walls_.back().geometry.get(), Vec3{}});
+  needsPairUpdate_ = true;
+  return index;
+}
+
+void World::removeWall(std::uint32_t wall) {
+  Wall& w = walls_.at(wall);
+  if (!w.active) return;
+  w.active = false;
+  if (initialised_) {
+    bullet_->removeWall(w.bulletIndex);
+    dropWall(wallContacts_, wall, layout_);
+  }
+}
+
+std::size_t World::removeGrains(const std::vector<char>& remove) {
+  std::vector<char> keep(grains_.size());
+  std::vector<std::uint32_t> newIndex(grains_.size(), UINT32_MAX);
+  std::uint32_t next = 0;
+  for (std::size_t i = 0; i < grains_.size(); ++i) {
+    keep[i] = !remove[i];
+    if (keep[i]) newIndex[i] = next++;
+  }
+  const std::size_t removed = grains_.size() - next;
+  if (removed == 0) return 0;
+  grains_.compact(keep);
+  layout_ = BlockLayout::forGrains(grains_.size());
+  if (initialised_) bullet_->compactGrains(newIndex);
+  remapPairs(pairs_, newIndex, layout_);
+  remapWalls(wallContacts_, newIndex, layout_);
+  return removed;
+}
+
+std::uint32_t World::indexOf(GrainId id) const {
+  for (std::uint32_t i = 0; i < grains_.size(); ++i)
+    if (grains_.id[i] == id) return i;
+  return UINT32_MAX;
+}
+
+std::vector<std::uint32_t> World::indexById() const {
+  std::vector<std::uint32_t> index(nextId_, UINT32_MAX);
+  for (std::uint32_t i = 0; i < grains_.size(); ++i) index[grains_.id[i]] = i;
+  return index;
+}
+
+double World::contactTime() const {
+  double smallest = 0.0;
+  for (std::size_t i = 0; i < grains_.size(); ++i)
+    smallest = (i == 0) ? grains_.mass[i] : std::min(smallest, grains_.mass[i]);
+  if (grains_.size() == 0) return std::numeric_limits<double>::infinity();
+  // Smallest pair: two of the lightest grains; walls have m_eff = m, a longer contact.
+  return settings_.grainContacts.contactTime(0.5 * smallest);
+}
+
+void World::reorderGrains(const std::vector<std::uint32_t>& order) {
+  if (order.size() != grains_.size()) throw std::invalid_argument("reorderGrains: order has the wrong size");
+  std::vector<std::uint32_t> newIndex(order.size());
+  for (std::uint32_t k = 0; k < order.size(); ++k) newIndex[order[k]] = k;
+  grains_.permute(order);
+  if (initialised_) bullet_->permuteGrains(order);
+  remapPairs(pairs_, newIndex, layout_);
+  remapWalls(wallContacts_, newIndex, layout_);
+}
+
+void World::sortGrainsSpatially() {
+  const std::size_t n = grains_.size();
+  if (n < 2) return;
+  Vec3 lo = grains_.position[0], hi = lo;
+  double rmax = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& p = grains_.position[i];
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+    rmax = std::max(rmax, grains_.radius[i]);
+  }
+  // Slabs along z (the direction of gravity and of the hopper and stream), then rows in y, cells in x.
+  const double cell = 2.0 * rmax + neighbourReach();
+  auto count = [&](double extent) { return std::uint64_t(std::min(1e6, std::floor(extent / cell))) + 1; };
+  const std::uint64_t nx = count(hi.x - lo.x), ny = count(hi.y - lo.y);
+  std::vector<std::uint64_t> key(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 p = grains_.position[i] - lo;
+    const auto c = [&](double v, std::uint64_t m) { return std::min<std::uint64_t>(m - 1, std::uint64_t(v / cell)); };
+    key[i] = (std::uint64_t(p.z / cell) * ny + c(p.y, ny)) * nx + c(p.x, nx);
+  }
+  std::vector<std::uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
+  bool identity = true;
+  for (std::uint32_t k = 0; k < n && identity; ++k) identity = order[k] == k;
+  if (identity) return;
+  reorderGrains(order);
+  ++profile_.spatialSorts;
+}
+
+void World::initialise() {
+  if (settings_.skin <= 0.0) {
+    double rmax = 0.0;
+    for (double r : grains_.radius) rmax = std::max(rmax, r);
+    settings_.skin = rmax > 0.0 ? 0.2 * rmax : 1e-6;
+  }
+  const double tc = contactTime();
+  if (settings_.dt > tc / 10.0) {
+    std::ostringstream m;
+    m.precision(4);
+    m << "dt = " << settings_.dt << " s is above the limit t_c/10 = " << tc / 10.0 << " s (contact time t_c = " << tc
+      << " s)";
+    throw std::invalid_argument(m.str());
+  }
+  bullet_ = std::make_unique<BulletWorld>(PairFinderSettings{settings_.skin, grainShell(), wallShell()});
+  for (auto& w : walls_)
+    if (w.active) w.bulletIndex = bullet_->addWall(w.geometry.get());
+  bullet_->addGrains(grains_, 0);
+  rotation_ = modelsFriction();
+  forcePass_ = chooseForcePass();
+  initialised_ = true;
+  updateWalls(0.0);
+  updatePairs(true);
+  grains_.predictedVelocity = grains_.velocity;
+  grains_.predictedAngularVelocity = grains_.angularVelocity;
+  computeForces();
+  for (auto& e : events_) e.clear();
+}
+
+void World::updateWalls(double t) {
+  for (std::uint32_t w = 0; w < walls_.size(); ++w) {
+    Wall& wall = walls_[w];
+    if (!wall.active) continue;
+    const WallMotion& m = wall.motion;
+    if (t >= m.removeAt) {
+      removeWall(w);
+      continue;
+    }
+    const double moving = std::clamp(t - m.moveStart, 0.0, m.moveStop - m.moveStart);
+    const Vec3 offset = m.velocity * (std::isfinite(moving) ? moving : 0.0);
+    kernelWalls_[w].velocity = (t > m.moveStart && t <= m.moveStop) ? m.velocity : Vec3{};
+    if (offset != wall.geometry->offset) {
+      wall.geometry->offset = offset;
+      bullet_->moveWall(wall.bulletIndex);
+      if (norm2(offset - wall.offsetAtUpdate) > 0.25 * settings_.skin * settings_.skin) needsPairUpdate_ = true;
+    }
+  }
+}
+
+void World::updatePairs(bool all) {
+  ++profile_.pairUpdates;
+  if (settings_.sortInterval > 0 && (updatesSinceSort_ == 0 || updatesSinceSort_ >= settings_.sortInterval)) {
+    sortGrainsSpatially();
+    updatesSinceSort_ = 0;
+  }
+  ++updatesSinceSort_;
+  std::vector<PairCandidate> pairCandidates;
+  std::vector<WallCandidate> wallCandidates;
+  bullet_->findCandidates(grains_, all, pairCandidates, wallCandidates);
+  const double kn = settings_.grainContacts.normalStiffness, knWall = settings_.wallContacts.normalStiffness;
+  auto start = [](ContactState& st, double overlap, double stiffness) {
+    // A pair found already overlapping (an initial packing) counts as touching since the last step.
+    st.overlapPrev = overlap;
+    st.forcePrev = overlap > 0.0 ? stiffness * overlap : 0.0;
+    st.flags = overlap > 0.0 ? ContactState::kTouched : 0u;
+  };
+  mergePairs(pairs_, pairCandidates, layout_, [&](const PairCandidate& c, ContactState& st) {
+    const double overlap =
+        grains_.radius[c.i] + grains_.radius[c.j] - norm(grains_.position[c.i] - grains_.position[c.j]);
+    start(st, overlap, kn);
+  });
+  mergeWalls(wallContacts_, wallCandidates, layout_, [&](const WallCandidate& c, ContactState& st) {
+    const WallGeometry& g = *walls_[c.key.wall].geometry;
+    const Vec3& x = grains_.position[c.key.grain];
+    st.side = sideOf(g, x, c.key.feature);
+    start(st, grains_.radius[c.key.grain] - closestPoint(g, x, c.key.feature, st.side).distance, knWall);
+  });
+  for (auto& w : walls_) w.offsetAtUpdate = w.geometry->offset;
+  forceAllAabbs_ = false;
+  needsPairUpdate_ = false;
+}
+
+template <class PairLaw, class WallLaw, bool Events>
+void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
+  const std::uint32_t B = layout_.blocks;
+  const std::size_t nEven = pairs_.evenCross.size(), nOdd = pairs_.oddCross.size();
+  const std::size_t tasks = B + nEven + nOdd + 1;
+  if (events_.size() != tasks) {
+    events_.assign(tasks, {});
+    tallies_.assign(tasks, {});
+  }
+  for (std::size_t k = 0; k < tasks; ++k) {
+    events_[k].clear();
+    tallies_[k] = KernelTally{};
+  }
+  KernelGrains g{grains_.position.data(), grains_.predictedVelocity.data(),
+                 grains_.predictedAngularVelocity.data(), grains_.radius.data(),
+                 grains_.inverseMass.data(), grains_.force.data(),
+                 grains_.torque.data()};
+  const double dt = settings_.dt;
+  const Vec3 gravity = settings_.gravity;
+  const int threads = settings_.threads;
+  // Each block: gravity, then its internal contacts, then its grains' wall contacts.
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (long b = 0; b < long(B); ++b) {
+    for (std::uint32_t i = layout_.begin(std::uint32_t(b)); i < layout_.end(std::uint32_t(b)); ++i) {
+      g.force[i] = gravity * grains_.mass[i];
+      g.torque[i] = Vec3{};
+    }
+    pairForces<PairLaw, Events>(pairLaw, g, pairs_, pairs_.internal[b], dt, events_[b], tallies_[b]);
+    wallForces<WallLaw, Events>(wallLaw, g, kernelWalls_.data(), wallContacts_, wallContacts_.perBlock[b], dt,
+                                events_[b], tallies_[b]);
+  }
+  // Contacts between neighbouring blocks: even boundaries touch disjoint blocks, then odd ones.
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (long k = 0; k < long(nEven); ++k)
+    pairForces<PairLaw, Events>(pairLaw, g, pairs_, pairs_.evenCross[k], dt, events_[B + k], tallies_[B + k]);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (long k = 0; k < long(nOdd); ++k)
+    pairForces<PairLaw, Events>(pairLaw, g, pairs_, pairs_.oddCross[k], dt, events_[B + nEven + k],
+                                tallies_[B + nEven + k]);
+  pairForces<PairLaw, Events>(pairLaw, g, pairs_, pairs_.farCross, dt, events_.back(), tallies_.back());
+
+  KernelTally total;
+  for (const auto& t : tallies_) total.merge(t);
+  tally_.maxOverlapRatio = std::max(tally_.maxOverlapRatio, total.maxOverlapRatio);
+  tally_.wallCrossings += total.wallCrossings;
+  tally_.activeContacts = total.activeContacts;
+}
+
+namespace {
+
+template <class Law>
+Law makeLaw(const InteractionParameters& p) {
+  Law law{};
+  law.normal = {p.normalStiffness, p.normalDamping()};
+  if constexpr (Law::kFriction) law.tangential = {p.tangentialStiffness, p.tangentialDamping(), p.friction};
+  if constexpr (Law::kCohesion) law.cohesion = {p.cohesionForce, p.cohesionRange};
+  return law;
+}
+
+}  // namespace
+
+template <class PairLaw, class WallLaw, bool Events>
+void World::forcePass(World& w) {
+  // The laws are rebuilt from the settings each step: a handful of flops, and settings stay the truth.
+  w.forcesWith<PairLaw, WallLaw, Events>(makeLaw<PairLaw>(w.settings_.grainContacts),
+                                         makeLaw<WallLaw>(w.settings_.wallContacts));
+}
+
+World::ForcePass World::chooseForcePass() const {
+  // Compile-time specialisation chosen once: friction (any, grain or wall), grain cohesion, wall cohesion,
+  // event correction.
+  using F = TangentialSpringCoulomb;
+  using N = NoTangential;
+  using C = HystereticCohesion;
+  using X = NoCohesion;
+  const bool f = modelsFriction(), c = modelsCohesion(), cw = modelsWallCohesion();
+  const bool e = correctsEvents(settings_.integrator);
+  const int key = (f << 3) | (c << 2) | (cw << 1) | int(e);
+  switch (key) {
+#define GD_PASS(K, T, GC, WC, E) \
+  case K:                        \
+    return &World::forcePass<ContactLaw<T, GC>, ContactLaw<T, WC>, E>;
+    GD_PASS(0, N, X, X, false)
+    GD_PASS(1, N, X, X, true)
+    GD_PASS(2, N, X, C, false)
+    GD_PASS(3, N, X, C, true)
+    GD_PASS(4, N, C, X, false)
+    GD_PASS(5, N, C, X, true)
+    GD_PASS(6, N, C, C, false)
+    GD_PASS(7, N, C, C, true)
+    GD_PASS(8, F, X, X, false)
+    GD_PASS(9, F, X, X, true)
+    GD_PASS(10, F, X, C, false)
+    GD_PASS(11, F, X, C, true)
+    GD_PASS(12, F, C, X, false)
+    GD_PASS(13, F, C, X, true)
+    GD_PASS(14, F, C, C, false)
+    GD_PASS(15, F, C, C, true)
+#undef GD_PASS
+  }
+  return nullptr;
+}
+
+void World::computeForces() { forcePass_(*this); }
+
+void World::applyEvents() {
+  for (const auto& list : events_)
+    for (const EventImpulse& e : list) {
+      grains_.velocity[e.i] += e.impulse * grains_.inverseMass[e.i];
+      if (e.j != kNoGrain) grains_.velocity[e.j] -= e.impulse * grains_.inverseMass[e.j];
+    }
+}
+
+void World::step() {
+  if (!initialised_) initialise();
+  const double tNext = double(steps_ + 1) * settings_.dt;
+  bool moved;
+  {
+    StageTimer t(profile_.integration);
+    moved = predict(settings_.integrator, grains_, settings_.dt, 0.5 * settings_.skin, rotation_, settings_.threads);
+  }
+  {
+    StageTimer t(profile_.pairs);
+    updateWalls(tNext);
+    if (moved || needsPairUpdate_ || forceAllAabbs_) updatePairs(forceAllAabbs_);
+  }
+  {
+    StageTimer t(profile_.forces);
+    computeForces();
+  }
+  {
+    StageTimer t(profile_.integration);
+    correct(settings_.integrator, grains_, settings_.dt, rotation_, settings_.threads);
+    applyEvents();
+  }
+  ++steps_;
+}
+
+}  // namespace gd

@@ -1,0 +1,164 @@
+// The engine's public API: a world of grains and static geometry, stepped in time.
+//
+//   gd::WorldSettings s;  s.dt = 2e-7;  s.grainContacts.cohesionForce = 100e-9; ...
+//   gd::World world(s);
+//   world.addGrain({0, 0, 0}, 100e-6);
+//   world.addWall(gd::planeWall({0, 0, -1e-4}, {0, 0, 1}));
+//   for (int k = 0; k < 1000; ++k) world.step();
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "collision/bullet_world.hpp"
+#include "collision/wall_geometry.hpp"
+#include "contact/contact_table.hpp"
+#include "contact/kernels.hpp"
+#include "contact/laws.hpp"
+#include "core/grains.hpp"
+#include "core/profile.hpp"
+#include "solver/integrator.hpp"
+
+namespace gd {
+
+struct WorldSettings {
+  InteractionParameters grainContacts;  // grain-grain
+  InteractionParameters wallContacts;   // grain-wall (cohesion 0 unless given)
+  double density = 2500.0;              // kg/m^3
+  Vec3 gravity{0.0, 0.0, -9.81};        // m/s^2
+  double dt = 0.0;                      // s
+  Integrator integrator = Integrator::Verlet;
+  double skin = 0.0;                    // m; <= 0: 0.1 times the largest grain diameter at the first step
+  int threads = 1;
+  std::uint32_t sortInterval = 16;      // pair updates between spatial re-orderings (0: never)
+};
+
+// Time-dependent behaviour of a wall: translation at constant velocity over [moveStart, moveStop), and
+// removal at removeAt (the hopper's plug).
+struct WallMotion {
+  Vec3 velocity;  // m/s
+  double moveStart = 0.0;
+  double moveStop = std::numeric_limits<double>::infinity();
+  double removeAt = std::numeric_limits<double>::infinity();
+};
+
+WallGeometry planeWall(const Vec3& point, const Vec3& normal);
+WallGeometry cylinderWall(const Vec3& baseCentre, const Vec3& axis, double radius,
+                          double length = std::numeric_limits<double>::infinity());
+WallGeometry plateWall(const Vec3& centre, const Vec3& normal, double holeRadius,
+                       double outerRadius = std::numeric_limits<double>::infinity(), double thickness = 0.0);
+WallGeometry meshWall(std::shared_ptr<const TriangleMesh> mesh);
+
+// Run-wide results the kernels report.
+struct RunTally {
+  double maxOverlapRatio = 0.0;     // max over the run of delta / d (grain-grain: d = r_i + r_j)
+  std::uint64_t wallCrossings = 0;  // contact-steps with a centre past a wall surface (held back by side memory)
+  std::uint64_t activeContacts = 0; // overlapping contacts at the last step
+};
+
+class World {
+ public:
+  explicit World(const WorldSettings& settings);
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  // Adds a solid sphere of the world's density; returns its id (unique over the run). Grains may be added
+  // between steps; the next step consults the broadphase.
+  GrainId addGrain(const Vec3& position, double radius, const Vec3& velocity = {}, const Vec3& angularVelocity = {});
+  // Returns the wall index (stable: removed walls keep theirs).
+  std::uint32_t addWall(const WallGeometry& geometry, const WallMotion& motion = {});
+  void removeWall(std::uint32_t wall);
+  bool wallActive(std::uint32_t wall) const { return walls_[wall].active; }
+
+  // Removes grains whose flag is set; returns how many.
+  std::size_t removeGrains(const std::vector<char>& remove);
+
+  void step();
+  void run(std::uint64_t steps) {
+    for (std::uint64_t k = 0; k < steps; ++k) step();
+  }
+
+  const Grains& grains() const { return grains_; }
+  Grains& mutableGrains() { return grains_; }
+  std::uint64_t stepCount() const { return steps_; }
+  double time() const { return double(steps_) * settings_.dt; }
+  double dt() const { return settings_.dt; }
+  const WorldSettings& settings() const { return settings_; }
+  const PairContacts& pairContacts() const { return pairs_; }
+  const WallContacts& wallContacts() const { return wallContacts_; }
+  const WallGeometry& wallGeometry(std::uint32_t w) const { return *walls_[w].geometry; }
+  std::size_t wallCount() const { return walls_.size(); }
+  StageProfile& profile() { return profile_; }
+  const RunTally& tally() const { return tally_; }
+  const PairFinderStats& pairFinderStats() const { return bullet_->stats(); }
+  double skin() const { return settings_.skin; }
+  // Smallest grain-grain contact time t_c over the grains present (s).
+  double contactTime() const;
+  // What the chosen kernel computes.
+  bool modelsFriction() const { return settings_.grainContacts.hasFriction() || settings_.wallContacts.hasFriction(); }
+  bool modelsCohesion() const { return settings_.grainContacts.hasCohesion(); }
+  bool modelsWallCohesion() const { return settings_.wallContacts.hasCohesion(); }
+  // Centre-distance cutoff of grain pairs beyond r_i + r_j: shell (l_c with cohesion, else 0) + skin.
+  double neighbourReach() const { return grainShell() + settings_.skin; }
+
+  // Index of a grain id, or UINT32_MAX.
+  std::uint32_t indexOf(GrainId id) const;
+  // Index of each grain id (ids from 0 to nextId - 1); UINT32_MAX for removed ones.
+  std::vector<std::uint32_t> indexById() const;
+
+  // Tools for tests and callers that manage grain order: the next step consults the broadphase for every
+  // grain; re-order grains (new index k takes old index order[k]); sort them into spatial slabs.
+  void forcePairUpdate() { forceAllAabbs_ = true; }
+  void reorderGrains(const std::vector<std::uint32_t>& order);
+  void sortGrainsSpatially();
+
+ private:
+  struct Wall {
+    std::unique_ptr<WallGeometry> geometry;
+    WallMotion motion;
+    std::uint32_t bulletIndex = 0;
+    bool active = true;
+    Vec3 offsetAtUpdate;  // offset when the pair candidates were last found
+  };
+  template <class PairLaw, class WallLaw, bool Events>
+  void forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw);
+  using ForcePass = void (*)(World&);
+  template <class PairLaw, class WallLaw, bool Events>
+  static void forcePass(World& w);
+  ForcePass chooseForcePass() const;
+
+  void initialise();
+  void updateWalls(double t);
+  void updatePairs(bool all);
+  void computeForces();
+  void applyEvents();
+  double grainShell() const { return settings_.grainContacts.hasCohesion() ? settings_.grainContacts.cohesionRange : 0.0; }
+  double wallShell() const { return settings_.wallContacts.hasCohesion() ? settings_.wallContacts.cohesionRange : 0.0; }
+
+  WorldSettings settings_;
+  Grains grains_;
+  GrainId nextId_ = 0;
+  std::deque<Wall> walls_;
+  std::unique_ptr<BulletWorld> bullet_;
+  PairContacts pairs_;
+  WallContacts wallContacts_;
+  BlockLayout layout_;
+  std::vector<std::vector<EventImpulse>> events_;  // per task, in canonical order
+  std::vector<KernelTally> tallies_;
+  std::vector<KernelWall> kernelWalls_;
+  ForcePass forcePass_ = nullptr;
+  StageProfile profile_;
+  RunTally tally_;
+  std::uint64_t steps_ = 0;
+  std::uint64_t updatesSinceSort_ = 0;
+  bool initialised_ = false;
+  bool needsPairUpdate_ = true;
+  bool forceAllAabbs_ = true;
+  bool rotation_ = false;
+};
+
+}  // namespace gd

@@ -1,0 +1,14 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+add_executable(graindrop_tests
+  main.cpp
+  support.cpp
+  test_collisions.cpp
+)
+target_link_libraries(graindrop_tests PRIVATE graindrop_scene Catch2::Catch2)
+target_compile_definitions(graindrop_tests PRIVATE
+  GRAINDROP_BINARY="$<TARGET_FILE:graindrop>"
+  GRAINDROP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(graindrop_tests graindrop)
+catch_discover_tests(graindrop_tests)

@@ -1,0 +1,82 @@
+#include "support.hpp"
+
+#include <cmath>
+
+namespace gd::test {
+
+WorldSettings collisionSettings(double restitution, Integrator integrator) {
+  WorldSettings s;
+  s.grainContacts.normalStiffness = 500.0;
+  s.grainContacts.tangentialStiffness = 500.0;
+  s.grainContacts.restitution = restitution;
+  s.grainContacts.friction = 0.0;
+  s.grainContacts.cohesionForce = 0.0;
+  s.grainContacts.cohesionRange = 100e-9;
+  s.wallContacts = s.grainContacts;
+  s.density = kDensity;
+  s.gravity = {0, 0, 0};
+  s.integrator = integrator;
+  s.threads = 1;
+  return s;
+}
+
+double kineticEnergy(const Grains& g) {
+  double e = 0.0;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    e += 0.5 * g.mass[i] * norm2(g.velocity[i]) + 0.5 / g.inverseInertia[i] * norm2(g.angularVelocity[i]);
+  return e;
+}
+
+HeadOn headOn(const HeadOnSetup& in) {
+  WorldSettings s = in.settings;
+  const double r = 0.5 * kDiameter, m = grainMass();
+  const double meff = in.againstWall ? m : 0.5 * m;
+  const InteractionParameters& law = in.againstWall ? s.wallContacts : s.grainContacts;
+  const double tc = law.contactTime(meff);
+  if (s.dt <= 0) s.dt = tc / 50.0;
+  const Vec3 n = in.direction * (1.0 / norm(in.direction));
+  World w(s);
+  // Start the gap so that the surfaces meet `phase` of a step after step 10.
+  const double gap = in.speed * s.dt * (10.0 + in.phase);
+  std::uint32_t a = 0, b = 1;
+  if (in.againstWall) {
+    w.addWall(planeWall(in.origin, n));
+    w.addGrain(in.origin + n * (r + gap), r, n * (-in.speed));
+  } else {
+    w.addGrain(in.origin, r, n * (0.5 * in.speed));
+    w.addGrain(in.origin + n * (2 * r + gap), r, n * (-0.5 * in.speed));
+  }
+  auto separation = [&](const Grains& g) {
+    // Normal gap between the surfaces (negative: overlap) and the separation speed.
+    if (in.againstWall) return std::make_pair(dot(g.position[0] - in.origin, n) - r, dot(g.velocity[0], n));
+    return std::make_pair(dot(g.position[b] - g.position[a], n) - 2 * r, dot(g.velocity[b] - g.velocity[a], n));
+  };
+  HeadOn out;
+  auto [gapPrev, speedPrev] = separation(w.grains());
+  const double before = -speedPrev;
+  double tIn = -1, tOut = -1;
+  const double shell = law.hasCohesion() ? law.cohesionRange : 0.0;
+  const std::uint64_t maxSteps =
+      in.duration > 0 ? std::uint64_t(in.duration / s.dt) : std::uint64_t(400.0 * tc / s.dt) + 1000;
+  std::uint64_t quietSteps = 0;
+  for (std::uint64_t k = 0; k < maxSteps; ++k) {
+    w.step();
+    auto [gapNow, speedNow] = separation(w.grains());
+    out.peakOverlap = std::max(out.peakOverlap, -gapNow);
+    const double t = w.time();
+    if (gapPrev > 0 && gapNow <= 0 && tIn < 0) tIn = t - s.dt * gapNow / (gapNow - gapPrev);
+    if (gapPrev < 0 && gapNow >= 0 && tIn >= 0 && tOut < 0) tOut = t - s.dt * gapNow / (gapNow - gapPrev);
+    gapPrev = gapNow;
+    speedPrev = speedNow;
+    // Done once outside the shell and moving apart (no force acts any more).
+    quietSteps = (gapNow > shell && speedNow > 0) ? quietSteps + 1 : 0;
+    if (in.duration <= 0 && quietSteps > 5) break;
+  }
+  out.separated = gapPrev > shell && speedPrev > 0;
+  out.finalSpeed = speedPrev;
+  out.restitution = speedPrev / before;
+  out.contactTime = (tIn >= 0 && tOut >= 0) ? tOut - tIn : 0.0;
+  return out;
+}
+
+}  // namespace gd::test

@@ -1,0 +1,44 @@
+// Helpers shared by the tests: small worlds written inline, and measurements taken from grain states only
+// (never from the engine's internal contact state), so that each test checks physics against theory.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "solver/world.hpp"
+
+namespace gd::test {
+
+constexpr double kDiameter = 200e-6;  // m, the paper's larger grains
+constexpr double kDensity = 2500.0;   // kg/m^3
+
+inline double grainMass(double diameter = kDiameter) { return kDensity * kPi / 6.0 * diameter * diameter * diameter; }
+
+// Grain-grain settings of the paper (k_n = k_t = 500 N/m), no gravity, no friction, no cohesion.
+WorldSettings collisionSettings(double restitution, Integrator integrator = Integrator::Verlet);
+
+struct HeadOn {
+  double restitution = 0.0;   // normal relative speed after / before
+  double contactTime = 0.0;   // s, between the interpolated crossings of delta = 0
+  double peakOverlap = 0.0;   // m
+  bool separated = false;     // the grains left each other's cohesive shell for good
+  double finalSpeed = 0.0;    // m/s, relative normal speed at the end (positive: separating)
+};
+
+struct HeadOnSetup {
+  WorldSettings settings;
+  double speed = 0.1;            // m/s, relative approach speed
+  bool againstWall = false;      // grain against a plane instead of two grains
+  Vec3 origin{0, 0, 0};          // where the collision happens
+  Vec3 direction{1, 0, 0};       // line of centres
+  double phase = 0.37;           // where within a step the contact begins (fraction)
+  double duration = 0.0;         // s; 0: until well separated (or 400 contact times)
+};
+
+// A head-on collision (two grains approaching along `direction`, or one grain onto a plane wall).
+HeadOn headOn(const HeadOnSetup& setup);
+
+// Kinetic energy (translation and rotation), J.
+double kineticEnergy(const Grains& g);
+
+}  // namespace gd::test

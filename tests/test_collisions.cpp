@@ -1,0 +1,79 @@
+// Binary collisions against the analytic linear spring-dashpot (paper Appendix, Silbert et al. 2001):
+// e = exp(-pi gamma_n / sqrt(4 k_n/m_eff - gamma_n^2)) and t_c = pi / sqrt(k_n/m_eff - gamma_n^2/4).
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "support.hpp"
+
+using namespace gd;
+using namespace gd::test;
+
+TEST_CASE("head-on restitution and contact time match the analytic spring-dashpot", "[collision][analytic]") {
+  const bool wall = GENERATE(false, true);
+  const double e = GENERATE(0.04, 0.4, 0.61, 0.88, 1.0);
+  for (double phase : {0.13, 0.5, 0.87}) {
+    HeadOnSetup setup;
+    setup.settings = collisionSettings(e);
+    setup.againstWall = wall;
+    setup.phase = phase;
+    const double meff = wall ? grainMass() : 0.5 * grainMass();
+    const double tc = setup.settings.grainContacts.contactTime(meff);
+    setup.settings.dt = tc / 50.0;
+    const HeadOn h = headOn(setup);
+    INFO((wall ? "grain-wall" : "grain-grain") << ", e = " << e << ", phase " << phase << ": measured e = "
+                                              << h.restitution << ", t_c = " << h.contactTime << " s (analytic "
+                                              << tc << " s)");
+    CHECK(std::fabs(h.restitution / e - 1.0) < 0.005);
+    CHECK(std::fabs(h.contactTime / tc - 1.0) < 0.005);
+  }
+}
+
+namespace {
+
+double restitutionError(Integrator scheme, double e, double dtOverTc) {
+  HeadOnSetup setup;
+  setup.settings = collisionSettings(e, scheme);
+  const double tc = setup.settings.grainContacts.contactTime(0.5 * grainMass());
+  setup.settings.dt = tc * dtOverTc;
+  setup.phase = 0.37;  // the same place within a step at every dt: the error is then a smooth function of dt
+  return std::fabs(headOn(setup).restitution / e - 1.0);
+}
+
+}  // namespace
+
+TEST_CASE("restitution error falls at the order each integrator promises", "[collision][convergence]") {
+  struct Case {
+    Integrator scheme;
+    double order;  // promised
+  };
+  for (Case c : {Case{Integrator::Verlet, 2.0}, Case{Integrator::VerletHalfStep, 1.0}}) {
+    for (double e : {0.4, 0.88}) {
+      const double e1 = restitutionError(c.scheme, e, 1.0 / 40), e2 = restitutionError(c.scheme, e, 1.0 / 80),
+                   e3 = restitutionError(c.scheme, e, 1.0 / 160);
+      const double p1 = std::log2(e1 / e2), p2 = std::log2(e2 / e3);
+      INFO(integratorName(c.scheme) << ", e = " << e << ": errors " << e1 << ", " << e2 << ", " << e3
+                                    << "; observed orders " << p1 << ", " << p2);
+      if (c.order == 2.0) {
+        CHECK(p1 > 1.8);
+        CHECK(p2 > 1.8);
+      } else {
+        CHECK(p1 > 0.8);
+        CHECK(p1 < 1.3);
+        CHECK(p2 > 0.8);
+        CHECK(p2 < 1.3);
+      }
+    }
+  }
+}
+
+TEST_CASE("a collision at z = -0.2 m gives the same restitution as at the origin", "[collision][precision]") {
+  for (double e : {0.4, 0.88}) {
+    HeadOnSetup near, far;
+    near.settings = far.settings = collisionSettings(e);
+    near.direction = far.direction = {0, 0, 1};
+    far.origin = {0.0, 0.0, -0.2};
+    const HeadOn a = headOn(near), b = headOn(far);
+    INFO("e = " << e << ": at the origin " << a.restitution << ", at z = -0.2 m " << b.restitution);
+    CHECK(std::fabs(a.restitution - b.restitution) < 1e-9);
+  }
+}
