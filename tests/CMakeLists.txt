@@ -5,6 +5,11 @@ add_executable(graindrop_tests
   main.cpp
   support.cpp
   test_collisions.cpp
+  test_cohesion.cpp
+  test_friction.cpp
+  test_energy.cpp
+  test_history.cpp
+  test_determinism.cpp
 )
 target_link_libraries(graindrop_tests PRIVATE graindrop_scene Catch2::Catch2)
 target_compile_definitions(graindrop_tests PRIVATE

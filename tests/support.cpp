@@ -59,15 +59,23 @@ HeadOn headOn(const HeadOnSetup& in) {
   const std::uint64_t maxSteps =
       in.duration > 0 ? std::uint64_t(in.duration / s.dt) : std::uint64_t(400.0 * tc / s.dt) + 1000;
   std::uint64_t quietSteps = 0;
+  int contacts = 0;
   for (std::uint64_t k = 0; k < maxSteps; ++k) {
     w.step();
     auto [gapNow, speedNow] = separation(w.grains());
     out.peakOverlap = std::max(out.peakOverlap, -gapNow);
     const double t = w.time();
-    if (gapPrev > 0 && gapNow <= 0 && tIn < 0) tIn = t - s.dt * gapNow / (gapNow - gapPrev);
+    if (gapPrev > 0 && gapNow <= 0) {
+      ++contacts;
+      if (tIn < 0) tIn = t - s.dt * gapNow / (gapNow - gapPrev);
+    }
     if (gapPrev < 0 && gapNow >= 0 && tIn >= 0 && tOut < 0) tOut = t - s.dt * gapNow / (gapNow - gapPrev);
     gapPrev = gapNow;
     speedPrev = speedNow;
+    if (contacts >= 2 && in.duration <= 0) {
+      out.captured = true;
+      break;
+    }
     // Done once outside the shell and moving apart (no force acts any more).
     quietSteps = (gapNow > shell && speedNow > 0) ? quietSteps + 1 : 0;
     if (in.duration <= 0 && quietSteps > 5) break;

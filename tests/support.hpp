@@ -22,6 +22,7 @@ struct HeadOn {
   double contactTime = 0.0;   // s, between the interpolated crossings of delta = 0
   double peakOverlap = 0.0;   // m
   bool separated = false;     // the grains left each other's cohesive shell for good
+  bool captured = false;      // they came back into contact after the first rebound
   double finalSpeed = 0.0;    // m/s, relative normal speed at the end (positive: separating)
 };
 

@@ -303,9 +303,12 @@ void BulletWorld::moveWall(std::uint32_t wall) {
 void BulletWorld::findCandidates(Grains& grains, bool all, std::vector<PairCandidate>& pairs,
                                  std::vector<WallCandidate>& wallCandidates) {
   ++stats_.updates;
-  const double half2 = 0.25 * settings_.skin * settings_.skin;
+  // The update was triggered by a grain beyond skin/2. Refresh every grain beyond skin/4 too: the next
+  // update is then at least half a skin-crossing time away, where refreshing only those beyond skin/2
+  // would trigger again as soon as the next grain gets there.
+  const double quarter2 = 0.0625 * settings_.skin * settings_.skin;
   for (std::uint32_t i = 0; i < grains.size(); ++i)
-    if (all || norm2(grains.position[i] - grains.skinReference[i]) > half2) setGrainAabb(grains, i);
+    if (all || norm2(grains.position[i] - grains.skinReference[i]) > quarter2) setGrainAabb(grains, i);
   impl_->broadphase.calculateOverlappingPairs(&impl_->dispatcher);
 
   btBroadphasePairArray& array = impl_->broadphase.getOverlappingPairCache()->getOverlappingPairArray();
@@ -314,6 +317,7 @@ void BulletWorld::findCandidates(Grains& grains, bool all, std::vector<PairCandi
   wallCandidates.clear();
   const double reachPairs = settings_.grainShell + settings_.skin;
   btDispatcherInfo info;
+  FeatureCollector collector(settings_.wallShell + settings_.skin);
   for (int k = 0; k < array.size(); ++k) {
     btBroadphasePair& p = array[k];
     const bool grain0 = p.m_pProxy0->m_collisionFilterGroup == kGrainGroup;
@@ -322,7 +326,7 @@ void BulletWorld::findCandidates(Grains& grains, bool all, std::vector<PairCandi
     auto* o1 = static_cast<btCollisionObject*>(p.m_pProxy1->m_clientObject);
     if (grain0 && grain1) {
       std::uint32_t i = std::uint32_t(o0->getUserIndex()), j = std::uint32_t(o1->getUserIndex());
-      if (i > j) std::swap(i, j);
+      if (grains.id[i] > grains.id[j]) std::swap(i, j);  // oriented by id (contact/contact_table.hpp)
       const double reach = grains.radius[i] + grains.radius[j] + reachPairs;
       if (norm2(grains.skinReference[i] - grains.skinReference[j]) < reach * reach) pairs.push_back({i, j});
       continue;
@@ -333,7 +337,7 @@ void BulletWorld::findCandidates(Grains& grains, bool all, std::vector<PairCandi
     btCollisionObjectWrapper w1(nullptr, o1->getCollisionShape(), o1, o1->getWorldTransform(), -1, -1);
     if (!p.m_algorithm) p.m_algorithm = impl_->dispatcher.findAlgorithm(&w0, &w1, nullptr, BT_CONTACT_POINT_ALGORITHMS);
     if (!p.m_algorithm) continue;
-    FeatureCollector collector(settings_.wallShell + settings_.skin);
+    collector.features.clear();
     p.m_algorithm->processCollision(&w0, &w1, info, &collector);
     const std::uint32_t grain = std::uint32_t(grain0 ? o0->getUserIndex() : o1->getUserIndex());
     const std::uint32_t wall = std::uint32_t(grain0 ? o1->getUserIndex() : o0->getUserIndex());

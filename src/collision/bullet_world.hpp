@@ -6,8 +6,8 @@
 //
 // Skin. A grain's AABB is its sphere fattened by (shell + skin)/2, centred on its skin reference (its
 // centre when the AABB was last set). The broadphase is consulted only when some grain has moved more
-// than skin/2 from its reference, and then only those grains' AABBs are updated; every pair closer than
-// r_i + r_j + shell is then a candidate until the next update.
+// than skin/2 from its reference, and then only the AABBs of grains that moved more than skin/4 are updated;
+// every pair closer than r_i + r_j + shell is then a candidate until the next update.
 #pragma once
 
 #include <cstdint>
@@ -59,7 +59,7 @@ class BulletWorld {
   void moveWall(std::uint32_t wall);
 
   // Refreshes the AABBs of grains that left their skin (all if `all`), asks the broadphase, and fills the
-  // candidates: grain pairs closer than r_i + r_j + grainShell + skin (reference positions), and
+  // candidates: grain pairs (oriented by id) closer than r_i + r_j + grainShell + skin (reference positions), and
   // grain-wall features closer than wallShell + skin, from the registered exact algorithms.
   void findCandidates(Grains& grains, bool all, std::vector<PairCandidate>& pairs,
                       std::vector<WallCandidate>& walls);

@@ -24,14 +24,9 @@ void remapPairs(PairContacts& table, const std::vector<std::uint32_t>& newIndex,
   std::vector<Entry> entries;
   entries.reserve(table.size());
   for (std::size_t s = 0; s < table.size(); ++s) {
-    std::uint32_t i = newIndex[table.pair[s][0]], j = newIndex[table.pair[s][1]];
+    const std::uint32_t i = newIndex[table.pair[s][0]], j = newIndex[table.pair[s][1]];
     if (i == kGone || j == kGone) continue;
-    Vec3 spring = table.spring[s];
-    if (i > j) {
-      std::swap(i, j);
-      spring = -spring;  // the displacement of i relative to j changes sign with the roles
-    }
-    entries.push_back({{i, j}, table.state[s], spring});
+    entries.push_back({{i, j}, table.state[s], table.spring[s]});  // ids, hence the orientation, are unchanged
   }
   std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
     return table_detail::pairKey(a.c.i, a.c.j) < table_detail::pairKey(b.c.i, b.c.j);

@@ -43,8 +43,10 @@ struct BlockLayout {
   std::uint32_t end(std::uint32_t b) const { return std::min(grains, (b + 1) * blockSize); }
 };
 
+// A pair is oriented by grain id (id of i < id of j), never by index: the arithmetic of a contact is then
+// the same whatever the order of the grains, so re-ordering them changes no bit of its force.
 struct PairContacts {
-  std::vector<std::array<std::uint32_t, 2>> pair;  // (P x 2) grain indices, i < j
+  std::vector<std::array<std::uint32_t, 2>> pair;  // (P x 2) grain indices, id[i] < id[j]
   std::vector<ContactState> state;                 // (P)
   std::vector<Vec3> spring;                        // (P x 3) m, tangential displacement of i relative to j
   std::vector<std::uint32_t> keyOrder;             // (P) contact indices in (i, j) order, for the next merge
@@ -71,8 +73,8 @@ struct WallContacts {
   std::size_t size() const { return key.size(); }
 };
 
-// Carries history from `table` to a new candidate set. `initialise(k, state)` fills the state of a pair that
-// is new (k indexes the sorted candidates). Candidates must be i < j.
+// Carries history from `table` to a new candidate set. `initialise(candidate, state)` fills the state of a
+// pair that is new. Candidates must be oriented by id like the table.
 struct PairCandidate {
   std::uint32_t i, j;
 };

@@ -8,12 +8,15 @@ namespace gd {
 
 namespace table_detail {
 
-inline std::uint64_t pairKey(std::uint32_t i, std::uint32_t j) { return (std::uint64_t(i) << 32) | j; }
+// Pairs are oriented by grain id (see PairContacts) but keyed and laid out by their index pair.
+inline std::uint64_t pairKey(std::uint32_t i, std::uint32_t j) {
+  return i < j ? (std::uint64_t(i) << 32) | j : (std::uint64_t(j) << 32) | i;
+}
 inline auto wallKeyTuple(const WallKey& k) { return std::make_tuple(k.grain, k.wall, k.feature); }
 
 // Segment of a pair in the processing layout (see contact_table.hpp).
 inline std::uint32_t pairSegment(std::uint32_t i, std::uint32_t j, const BlockLayout& L) {
-  const std::uint32_t bi = L.blockOf(i), bj = L.blockOf(j), B = L.blocks;
+  const std::uint32_t bi = L.blockOf(std::min(i, j)), bj = L.blockOf(std::max(i, j)), B = L.blocks;
   if (bi == bj) return bi;
   const std::uint32_t nEven = B / 2, nOdd = (B - 1) / 2;
   if (bj == bi + 1) return bi % 2 == 0 ? B + bi / 2 : B + nEven + bi / 2;
@@ -86,7 +89,9 @@ void mergePairs(PairContacts& table, std::vector<PairCandidate>& candidates, con
   std::sort(candidates.begin(), candidates.end(),
             [](const PairCandidate& a, const PairCandidate& b) { return pairKey(a.i, a.j) < pairKey(b.i, b.j); });
   candidates.erase(std::unique(candidates.begin(), candidates.end(),
-                               [](const PairCandidate& a, const PairCandidate& b) { return a.i == b.i && a.j == b.j; }),
+                               [](const PairCandidate& a, const PairCandidate& b) {
+                                 return pairKey(a.i, a.j) == pairKey(b.i, b.j);
+                               }),
                    candidates.end());
   const std::size_t n = candidates.size();
   std::vector<ContactState> state(n);

@@ -33,7 +33,7 @@ struct WorldSettings {
   Integrator integrator = Integrator::Verlet;
   double skin = 0.0;                    // m; <= 0: 0.1 times the largest grain diameter at the first step
   int threads = 1;
-  std::uint32_t sortInterval = 16;      // pair updates between spatial re-orderings (0: never)
+  std::uint32_t sortInterval = 50;      // pair updates between spatial re-orderings (0: never)
 };
 
 // Time-dependent behaviour of a wall: translation at constant velocity over [moveStart, moveStop), and

@@ -1,0 +1,101 @@
+// Coulomb friction with the tangential spring-dashpot (Silbert et al. 2001), against rigid-body mechanics:
+// a sphere launched sliding without spin decelerates at mu g and rolls without slipping at 5/7 of its
+// initial speed. The Coulomb limit uses the repulsive normal force k_n delta + dashpot (clamped at zero),
+// without subtracting the cohesive pull; the two last cases test exactly that choice.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "support.hpp"
+
+using namespace gd;
+using namespace gd::test;
+
+namespace {
+
+struct Slide {
+  double deceleration;  // m/s^2 during the sliding phase
+  double finalSpeed;    // m/s, well after rolling set in
+  double finalSlip;     // m/s, v - r w at the end
+};
+
+Slide slideOnPlane(double mu, double wallCohesion, double v0) {
+  WorldSettings s = collisionSettings(0.61);
+  s.gravity = {0, 0, -9.81};
+  s.wallContacts.friction = mu;
+  s.wallContacts.cohesionForce = wallCohesion;
+  s.wallContacts.cohesionRange = 100e-9;
+  const double m = grainMass(), r = 0.5 * kDiameter, g = 9.81;
+  s.dt = s.grainContacts.contactTime(0.5 * m) / 50.0;
+  World w(s);
+  w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  const double load = m * g + wallCohesion;
+  w.addGrain({0, 0, r - load / s.wallContacts.normalStiffness}, r, {v0, 0, 0});
+  const double a = mu * load / m;
+  const double tRoll = 2.0 * v0 / (7.0 * a);  // rigid-body prediction of when rolling starts
+  auto speedAt = [&](double t) {
+    while (w.time() < t) w.step();
+    return w.grains().velocity[0].x;
+  };
+  const double t1 = 0.2 * tRoll, t2 = 0.6 * tRoll;
+  const double v1 = speedAt(t1), v2 = speedAt(t2);
+  const double vEnd = speedAt(3.0 * tRoll);
+  const double slip = vEnd - r * w.grains().angularVelocity[0].y;
+  return {(v1 - v2) / (t2 - t1), vEnd, slip};
+}
+
+}  // namespace
+
+TEST_CASE("a sliding sphere decelerates at mu g and rolls at 5/7 of its speed", "[friction][analytic]") {
+  const double mu = 0.5, v0 = 0.05;
+  const Slide s = slideOnPlane(mu, 0.0, v0);
+  INFO("deceleration " << s.deceleration << " m/s^2 (mu g = " << mu * 9.81 << "), final speed " << s.finalSpeed
+                       << " m/s (5/7 v0 = " << 5.0 / 7.0 * v0 << "), slip " << s.finalSlip << " m/s");
+  CHECK(std::fabs(s.deceleration / (mu * 9.81) - 1.0) < 0.005);
+  CHECK(std::fabs(s.finalSpeed / (5.0 / 7.0 * v0) - 1.0) < 0.005);
+  CHECK(std::fabs(s.finalSlip) < 1e-3 * v0);
+}
+
+TEST_CASE("the Coulomb limit counts the load the cohesive pull adds, not the pull itself", "[friction][cohesion]") {
+  // With wall cohesion F_w the contact carries k delta = m g + F_w: friction mu (m g + F_w). Subtracting the
+  // pull from F_n would give mu m g instead.
+  const double mu = 0.5, v0 = 0.05, m = grainMass(), pull = m * 9.81;
+  const Slide s = slideOnPlane(mu, pull, v0);
+  const double expected = mu * (9.81 + pull / m);
+  INFO("deceleration " << s.deceleration << " m/s^2, expected mu (g + F_w/m) = " << expected);
+  CHECK(std::fabs(s.deceleration / expected - 1.0) < 0.005);
+  CHECK(std::fabs(s.finalSpeed / (5.0 / 7.0 * v0) - 1.0) < 0.005);
+}
+
+TEST_CASE("the Coulomb limit includes the normal dashpot", "[friction][analytic]") {
+  // An oblique impact fast enough along the wall to slide throughout: the tangential impulse is
+  // mu * integral of max(0, k delta + gamma m delta') dt over the analytic normal motion.
+  const double e = 0.4, mu = 0.3, vn = 0.05, vt = 1.0;
+  WorldSettings s = collisionSettings(e);
+  s.wallContacts.friction = mu;
+  const double m = grainMass(), r = 0.5 * kDiameter;
+  const double tc = s.wallContacts.contactTime(m);
+  s.dt = tc / 200.0;
+  World w(s);
+  w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  w.addGrain({0, 0, r + 10.37 * vn * s.dt}, r, {vt, 0, -vn});
+  while (w.time() < 30.0 * s.dt + 2.0 * tc) w.step();
+  const double lostTangential = vt - w.grains().velocity[0].x;
+
+  // Reference: delta(t) = (vn/wd) exp(-gamma t/2) sin(wd t) on [0, pi/wd].
+  const double w0 = std::sqrt(500.0 / m), l = std::log(e);
+  const double gamma = 2.0 * w0 * (-l) / std::sqrt(kPi * kPi + l * l), wd = std::sqrt(w0 * w0 - gamma * gamma / 4);
+  double impulse = 0.0, elasticOnly = 0.0;
+  const int n = 200000;
+  for (int k = 0; k < n; ++k) {
+    const double t = (k + 0.5) * (kPi / wd) / n;
+    const double ex = std::exp(-0.5 * gamma * t);
+    const double d = vn / wd * ex * std::sin(wd * t);
+    const double dd = vn / wd * ex * (wd * std::cos(wd * t) - 0.5 * gamma * std::sin(wd * t));
+    impulse += std::max(0.0, 500.0 * d + gamma * m * dd) * (kPi / wd) / n;
+    elasticOnly += 500.0 * d * (kPi / wd) / n;
+  }
+  const double expected = mu * impulse / m;
+  INFO("tangential speed lost " << lostTangential << " m/s; with the dashpot in F_n " << expected
+                                << " m/s; elastic force only " << mu * elasticOnly / m << " m/s");
+  CHECK(std::fabs(lostTangential / expected - 1.0) < 0.01);
+}

@@ -1,0 +1,84 @@
+// The persistent contact table: a captured cohesive pair, sheared so that its tangential spring is loaded,
+// bounces inside the cohesive shell; forcing broadphase updates and re-ordering the grains (with bystanders
+// far away) every few steps must change nothing at all: same trajectory, bit for bit, and still bound.
+#include <catch2/catch.hpp>
+#include <algorithm>
+#include <numeric>
+
+#include "support.hpp"
+
+using namespace gd;
+using namespace gd::test;
+
+namespace {
+
+struct Snapshot {
+  std::vector<Vec3> position, velocity, spin;  // by grain id
+};
+
+Snapshot byId(const World& w) {
+  const Grains& g = w.grains();
+  Snapshot s;
+  s.position.resize(g.size());
+  s.velocity.resize(g.size());
+  s.spin.resize(g.size());
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    s.position[g.id[i]] = g.position[i];
+    s.velocity[g.id[i]] = g.velocity[i];
+    s.spin[g.id[i]] = g.angularVelocity[i];
+  }
+  return s;
+}
+
+std::vector<Snapshot> run(bool disturb, double& maxGapAfterCapture) {
+  WorldSettings s = collisionSettings(0.61);
+  s.grainContacts.friction = 0.5;
+  s.grainContacts.cohesionForce = 100e-9;
+  s.grainContacts.cohesionRange = 100e-9;
+  const double m = grainMass(), r = 0.5 * kDiameter;
+  s.dt = s.grainContacts.contactTime(0.5 * m) / 50.0;
+  World w(s);
+  // Bystanders first, so that the pair's indices move when grains are re-ordered.
+  for (int k = 0; k < 10; ++k) w.addGrain({0.01 + 0.001 * k, 0.01, 0.0}, r);
+  // Head-on at half the capture speed (~3.3 mm/s), with a sliding and spinning component.
+  const double v = 1.6e-3;
+  w.addGrain({0, 0, 0}, r, {0.5 * v, 0.2 * v, 0}, {0, 0, 30.0});
+  w.addGrain({2 * r + 20 * v * s.dt, 0, 0}, r, {-0.5 * v, -0.2 * v, 0});
+  std::vector<Snapshot> out;
+  std::uint64_t state = 7;
+  maxGapAfterCapture = 0.0;
+  for (int step = 0; step < 6000; ++step) {
+    if (disturb && step % 7 == 3) w.forcePairUpdate();
+    if (disturb && step % 11 == 5) {
+      std::vector<std::uint32_t> order(w.grains().size());
+      std::iota(order.begin(), order.end(), 0u);
+      for (std::size_t k = order.size() - 1; k > 0; --k) {  // a reproducible shuffle
+        state = state * 6364136223846793005ull + 1442695040888963407ull;
+        std::swap(order[k], order[(state >> 33) % (k + 1)]);
+      }
+      w.reorderGrains(order);
+    }
+    w.step();
+    const Snapshot snap = byId(w);
+    if (step > 1000) maxGapAfterCapture = std::max(maxGapAfterCapture, norm(snap.position[11] - snap.position[10]) - 2 * r);
+    out.push_back(snap);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("contact history survives broadphase updates and grain re-ordering", "[history]") {
+  double gapQuiet, gapDisturbed;
+  const auto quiet = run(false, gapQuiet);
+  const auto disturbed = run(true, gapDisturbed);
+  INFO("largest gap after capture: " << gapQuiet << " m (l_c = 1e-7 m)");
+  CHECK(gapQuiet < 100e-9);  // captured: the pair never leaves the shell
+  bool identical = true;
+  for (std::size_t k = 0; k < quiet.size() && identical; ++k)
+    for (std::size_t id = 0; id < quiet[k].position.size(); ++id)
+      identical = identical && quiet[k].position[id] == disturbed[k].position[id] &&
+                  quiet[k].velocity[id] == disturbed[k].velocity[id] && quiet[k].spin[id] == disturbed[k].spin[id];
+  CHECK(identical);
+  CHECK(gapDisturbed == gapQuiet);
+}
