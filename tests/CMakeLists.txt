@@ -10,6 +10,8 @@ add_executable(graindrop_tests
   test_energy.cpp
   test_history.cpp
   test_determinism.cpp
+  test_scene_errors.cpp
+  test_geometry.cpp
 )
 target_link_libraries(graindrop_tests PRIVATE graindrop_scene Catch2::Catch2)
 target_compile_definitions(graindrop_tests PRIVATE

@@ -72,15 +72,28 @@ struct TriangleIndices : btTriangleCallback {
   void processTriangle(btVector3*, int, int triangleIndex) override { found.push_back(std::uint32_t(triangleIndex)); }
 };
 
+class FeatureCollector;
+
 // Exact sphere-versus-wall contact for every wall kind: reports each feature whose distance to the sphere
-// surface is below the query's threshold, with the feature (triangle) as shape index.
+// surface is below the query's threshold, with the feature (triangle) as shape index. graindrop's own pair
+// updates collect the features directly; Bullet's pipeline (contactPairTest, dispatchAllCollisionPairs)
+// gets a persistent manifold, created on first use so that the many grain-wall pairs of a run cost none.
 class SphereWallAlgorithm : public btCollisionAlgorithm {
  public:
   SphereWallAlgorithm(const btCollisionAlgorithmConstructionInfo& ci, bool swapped)
       : btCollisionAlgorithm(ci), swapped_(swapped) {}
+  ~SphereWallAlgorithm() override {
+    if (manifold_) m_dispatcher->releaseManifold(manifold_);
+  }
 
   void processCollision(const btCollisionObjectWrapper* body0, const btCollisionObjectWrapper* body1,
                         const btDispatcherInfo&, btManifoldResult* out) override {
+    const bool direct = isCollector(out);
+    if (!direct) {
+      if (!manifold_) manifold_ = m_dispatcher->getNewManifold(body0->getCollisionObject(), body1->getCollisionObject());
+      manifold_->clearManifold();
+      out->setPersistentManifold(manifold_);
+    }
     const btCollisionObjectWrapper* sphere = swapped_ ? body1 : body0;
     const btCollisionObjectWrapper* wall = swapped_ ? body0 : body1;
     const auto* geometry = static_cast<const WallGeometry*>(wall->getCollisionObject()->getUserPointer());
@@ -105,8 +118,16 @@ class SphereWallAlgorithm : public btCollisionAlgorithm {
     };
     if (geometry->kind != WallKind::Mesh) {
       report(0);
-      return;
+    } else {
+      reportTriangles(wall, centre, r, threshold, report);
     }
+    if (!direct) out->refreshContactPoints();
+  }
+
+  template <class Report>
+  static void reportTriangles(const btCollisionObjectWrapper* wall, const Vec3& centre, double r, double threshold,
+                              Report&& report) {
+    const auto* geometry = static_cast<const WallGeometry*>(wall->getCollisionObject()->getUserPointer());
     const auto* shape = static_cast<const btBvhTriangleMeshShape*>(wall->getCollisionShape());
     const Vec3 local = centre - geometry->offset;
     const double reach = r + std::max(threshold, 0.0);
@@ -116,11 +137,14 @@ class SphereWallAlgorithm : public btCollisionAlgorithm {
     near.found.erase(std::unique(near.found.begin(), near.found.end()), near.found.end());
     for (std::uint32_t t : near.found) report(t);
   }
+
   btScalar calculateTimeOfImpact(btCollisionObject*, btCollisionObject*, const btDispatcherInfo&,
                                  btManifoldResult*) override {
     return 1.0;
   }
-  void getAllContactManifolds(btManifoldArray&) override {}
+  void getAllContactManifolds(btManifoldArray& manifolds) override {
+    if (manifold_) manifolds.push_back(manifold_);
+  }
 
   struct CreateFunc : btCollisionAlgorithmCreateFunc {
     btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
@@ -132,7 +156,9 @@ class SphereWallAlgorithm : public btCollisionAlgorithm {
   };
 
  private:
+  static bool isCollector(btManifoldResult* out);
   bool swapped_;
+  btPersistentManifold* manifold_ = nullptr;
 };
 
 SphereWallAlgorithm::CreateFunc gDirect, gSwapped;
@@ -154,6 +180,8 @@ class FeatureCollector : public btManifoldResult {
  private:
   int feature_ = 0;
 };
+
+bool SphereWallAlgorithm::isCollector(btManifoldResult* out) { return dynamic_cast<FeatureCollector*>(out) != nullptr; }
 
 }  // namespace
 

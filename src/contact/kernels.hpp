@@ -182,25 +182,26 @@ struct KernelWall {
   Vec3 velocity;
 };
 
-// Marks the mesh contacts [c, e) of one grain that another contact of the group already accounts for.
+// Marks the mesh contacts [c, e) of one grain that another contact of the group already accounts for: a
+// contact whose point coincides with a lower triangle's (an edge or vertex shared by several triangles),
+// and a rim, edge or vertex contact whose point lies on a triangle touched on its face.
 inline void meshShadows(const WallGeometry& w, const WallContacts& t, std::uint32_t c, std::uint32_t e,
                         const SurfacePoint* point, bool* shadowed) {
-  const double eps2 = 1e-24;  // (1 pm)^2: coincidence of closest points computed from the same edge
+  const double eps2 = 1e-24;  // (1 pm)^2: points computed from the same edge coincide to rounding
   for (std::uint32_t k = c; k < e; ++k) {
     const SurfacePoint& p = point[k - c];
-    if (p.onFace) continue;
     for (std::uint32_t m = c; m < e && !shadowed[k - c]; ++m) {
       if (m == k) continue;
       const SurfacePoint& q = point[m - c];
-      if (q.onFace) {
+      if (m < k && norm2(q.point - p.point) < eps2) {
+        shadowed[k - c] = true;
+      } else if (!p.onFace && q.onFace) {
         const auto& tri = w.mesh->triangles[t.key[m].feature];
         bool face;
         const Vec3 onM = detail::closestOnTriangle(p.point, w.mesh->vertices[tri[0]] + w.offset,
                                                    w.mesh->vertices[tri[1]] + w.offset,
                                                    w.mesh->vertices[tri[2]] + w.offset, face);
         if (norm2(onM - p.point) < eps2) shadowed[k - c] = true;
-      } else if (m < k && norm2(q.point - p.point) < eps2) {
-        shadowed[k - c] = true;
       }
     }
   }

@@ -1,0 +1,183 @@
+// Contact geometry through Bullet's own pipeline (btCollisionWorld::contactPairTest dispatching to the
+// exact algorithms graindrop registers): nanometre overlaps on positions of tenths of a metre, for every
+// wall kind; the broadphase's candidates against a brute-force search; thin walls that a hard impact would
+// tunnel through.
+#include <btBulletCollisionCommon.h>
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <fstream>
+#include <set>
+
+#include "collision/bullet_world.hpp"
+#include "collision/stl.hpp"
+#include "support.hpp"
+
+using namespace gd;
+using namespace gd::test;
+
+namespace {
+
+Grains someGrains(const std::vector<Vec3>& positions, double r) {
+  Grains g;
+  g.resize(positions.size());
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    g.position[i] = g.skinReference[i] = positions[i];
+    g.radius[i] = r;
+    g.id[i] = i;
+  }
+  return g;
+}
+
+struct Deepest : btCollisionWorld::ContactResultCallback {
+  double distance = 1.0;
+  int hits = 0;
+  btScalar addSingleResult(btManifoldPoint& cp, const btCollisionObjectWrapper*, int, int,
+                           const btCollisionObjectWrapper*, int, int) override {
+    distance = std::min(distance, double(cp.getDistance()));
+    ++hits;
+    return 0;
+  }
+};
+
+// Distance Bullet reports between grain 0 and wall `w` (negative: overlap).
+double bulletDistance(BulletWorld& bw, std::uint32_t w) {
+  Deepest cb;
+  bw.collisionWorld().contactPairTest(bw.grainObject(0), bw.wallObject(w), cb);
+  REQUIRE(cb.hits > 0);
+  return cb.distance;
+}
+
+}  // namespace
+
+TEST_CASE("Bullet's pipeline reports exact nanometre overlaps against every wall kind", "[geometry][bullet]") {
+  const double r = 100e-6, overlap = 10e-9;
+  const Vec3 far{0.0, 0.0, -0.2};  // positions of tenths of a metre
+  const WallGeometry plane = planeWall(far, {0, 0, 1});
+  const WallGeometry cylinder = cylinderWall(far + Vec3{0, 0, -0.01}, {0, 0, 1}, 2.5e-3, 0.02);
+  const WallGeometry plate = plateWall(far, {0, 0, 1}, 1.5e-3);
+  auto mesh = std::make_shared<TriangleMesh>();
+  mesh->vertices = {far + Vec3{-1e-3, -1e-3, 0}, far + Vec3{1e-3, -1e-3, 0}, far + Vec3{1e-3, 1e-3, 0},
+                    far + Vec3{-1e-3, 1e-3, 0}};
+  mesh->triangles = {{0, 1, 2}, {0, 2, 3}};
+  mesh->computeNormals();
+  const WallGeometry meshed = meshWall(mesh);
+
+  struct Case {
+    const char* what;
+    const WallGeometry* wall;
+    Vec3 centre;
+  };
+  const double h = r - overlap;
+  const Case cases[] = {
+      {"plane", &plane, far + Vec3{0.3e-3, 0.1e-3, h}},
+      {"inside of a cylinder", &cylinder, far + Vec3{(2.5e-3 - h) * 0.6, (2.5e-3 - h) * 0.8, 0.0}},
+      {"plate face", &plate, far + Vec3{2.0e-3, 0.0, h}},
+      {"plate face from below", &plate, far + Vec3{0.0, -2.0e-3, -h}},
+      {"plate hole rim", &plate, far + Vec3{1.5e-3 - h, 0.0, 0.0}},
+      {"mesh face", &meshed, far + Vec3{0.2e-3, -0.5e-3, h}},
+      {"mesh shared edge", &meshed, far + Vec3{0.3e-3, 0.3e-3, h}},
+      {"mesh outer edge", &meshed, far + Vec3{1e-3 + h * std::sqrt(0.5), 0.0, h * std::sqrt(0.5)}},
+  };
+  for (const Case& c : cases) {
+    BulletWorld bw(PairFinderSettings{2e-5, 0.0, 0.0});
+    Grains g = someGrains({c.centre}, r);
+    bw.addGrains(g, 0);
+    const std::uint32_t w = bw.addWall(c.wall);
+    const double d = bulletDistance(bw, w);
+    INFO(c.what << ": Bullet distance " << d << " m, expected " << -overlap << " m");
+    CHECK(std::fabs(d + overlap) < 1e-15);  // 1e-7 of the overlap, 1e-15 of the position
+  }
+}
+
+TEST_CASE("broadphase candidates contain every pair within reach, found by brute force", "[geometry][broadphase]") {
+  // 3,000 grains of two sizes in a 3 mm box, then moved by less than half the skin: every pair closer than
+  // r_i + r_j + shell must still be a candidate.
+  std::uint64_t s = 99;
+  auto uniform = [&] {
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    return double(s >> 11) / 9007199254740992.0;
+  };
+  const double skin = 20e-6, shell = 100e-9;
+  std::vector<Vec3> p;
+  for (int k = 0; k < 3000; ++k) p.push_back(Vec3{uniform(), uniform(), uniform()} * 3e-3 + Vec3{0, 0, -0.2});
+  Grains g = someGrains(p, 100e-6);
+  for (std::size_t i = 0; i < g.size(); i += 2) g.radius[i] = 60e-6;
+  BulletWorld bw(PairFinderSettings{skin, shell, 0.0});
+  bw.addGrains(g, 0);
+  std::vector<PairCandidate> pairs;
+  std::vector<WallCandidate> walls;
+  bw.findCandidates(g, true, pairs, walls);
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const Vec3 d{uniform() - 0.5, uniform() - 0.5, uniform() - 0.5};
+    g.position[i] += d * (0.99 * skin / norm(d) * 0.5 * uniform());  // less than skin/2
+  }
+  std::set<std::pair<std::uint32_t, std::uint32_t>> found;
+  for (const auto& c : pairs) found.insert(std::minmax(c.i, c.j));
+  std::size_t within = 0, missing = 0;
+  for (std::uint32_t i = 0; i < g.size(); ++i)
+    for (std::uint32_t j = i + 1; j < g.size(); ++j) {
+      const double reach = g.radius[i] + g.radius[j] + shell;
+      if (norm2(g.position[i] - g.position[j]) >= reach * reach) continue;
+      ++within;
+      if (!found.count({i, j})) ++missing;
+    }
+  INFO(within << " pairs within reach, " << pairs.size() << " candidates, " << missing << " missing");
+  CHECK(within > 1000);
+  CHECK(missing == 0);
+  // The filter keeps only pairs within reach + skin of the reference positions: no AABB-only pairs.
+  CHECK(pairs.size() < 2 * within);
+}
+
+TEST_CASE("a hard impact on a thin plate is held back and reported, never tunnelled", "[geometry][stability]") {
+  // At 40 m/s the peak overlap k delta^2 = m v^2 exceeds the radius: the centre passes the zero-thickness
+  // plate's mid-plane. The side the grain came from is remembered, so it is pushed back, and the crossing
+  // is counted.
+  WorldSettings s = collisionSettings(0.61);
+  s.gravity = {0, 0, -9.81};
+  const double r = 100e-6, v = 40.0;
+  s.dt = s.grainContacts.contactTime(0.5 * grainMass()) / 50.0;
+  World w(s);
+  w.addWall(plateWall({0, 0, 0}, {0, 0, 1}, 1.5e-3, 5e-3, 0.0));
+  w.addGrain({2.5e-3, 0, r + 20 * v * s.dt}, r, {0, 0, -v});
+  double lowest = 1.0;
+  for (int k = 0; k < 2000; ++k) {
+    w.step();
+    lowest = std::min(lowest, w.grains().position[0].z);
+  }
+  INFO("lowest centre " << lowest << " m, final z " << w.grains().position[0].z << " m, vz "
+                        << w.grains().velocity[0].z << " m/s");
+  CHECK(lowest < 0.0);                          // the centre did pass the mid-plane
+  CHECK(w.grains().position[0].z > r);          // and came back up: no tunnelling
+  CHECK(w.grains().velocity[0].z > 0.0);
+  CHECK(w.tally().wallCrossings > 0);           // reported
+}
+
+TEST_CASE("a grain resting on an edge shared by two mesh triangles feels one contact", "[geometry][mesh]") {
+  const std::string path = "square.stl";
+  {
+    std::ofstream stl(path);
+    stl << "solid square\n"
+           "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n"
+           "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 1 0\nvertex -1 1 0\nendloop\nendfacet\n"
+           "endsolid square\n";
+  }
+  auto mesh = loadStl(path, 1e-3);
+  REQUIRE(mesh->triangles.size() == 2);
+  REQUIRE(mesh->vertices.size() == 4);
+  WorldSettings s = collisionSettings(0.61);
+  s.gravity = {0, 0, -9.81};
+  s.dt = s.grainContacts.contactTime(0.5 * grainMass()) / 50.0;
+  const double r = 100e-6, m = grainMass();
+  // Exactly over the shared diagonal, just beside it, and over the shared corner vertex.
+  for (Vec3 at : {Vec3{0.2e-3, 0.2e-3, r}, Vec3{0.2e-3, 0.2e-3 + 1e-6, r}, Vec3{-1e-3, -1e-3, r}}) {
+    World w(s);
+    w.addWall(meshWall(mesh));
+    w.addGrain(at, r);
+    for (int k = 0; k < 20000; ++k) w.step();
+    const double overlap = r - w.grains().position[0].z;
+    INFO("at (" << at.x << ", " << at.y << "): resting overlap " << overlap << " m, one contact gives m g / k = "
+                << m * 9.81 / 500.0 << " m");
+    CHECK(std::fabs(overlap / (m * 9.81 / 500.0) - 1.0) < 1e-3);
+  }
+}

@@ -1,0 +1,175 @@
+// Bad input: every class of error names the file, the line and the key, exits with code 2, and writes
+// nothing. Scenes are written inline and run through the real command line.
+#include <sys/wait.h>
+
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "scene/scene.hpp"
+
+namespace {
+
+const char* kGood = R"([simulation]
+duration = 1e-5
+dt = 2e-7
+gravity = [0.0, 0.0, -9.81]
+integrator = "verlet"
+seed = 1
+[material]
+density = 2500.0
+diameter = 200e-6
+kn = 500.0
+kt = 500.0
+restitution = 0.61
+friction = 0.5
+cohesion_force = 100e-9
+cohesion_range = 100e-9
+[[grains]]
+position = [0.0, 0.0, 0.0]
+velocity = [0.0, 0.0, 0.0]
+angular_velocity = [0.0, 0.0, 0.0]
+[[grains]]
+position = [0.0, 0.0, 3e-4]
+[[walls]]
+type = "plane"
+point = [0.0, 0.0, -1e-4]
+normal = [0.0, 0.0, 1.0]
+[output]
+every = 1e-5
+trajectory = true
+)";
+
+struct Outcome {
+  int code;
+  std::string err;
+  bool wroteOutput;
+};
+
+std::string replace(std::string s, const std::string& from, const std::string& to) {
+  const auto at = s.find(from);
+  REQUIRE(at != std::string::npos);
+  return s.replace(at, from.size(), to);
+}
+
+Outcome run(const std::string& name, const std::string& scene, const std::string& extra = "") {
+  const std::string file = name + ".toml", out = name + "_out";
+  std::filesystem::remove_all(out);
+  std::ofstream(file) << scene;
+  const std::string cmd = std::string(GRAINDROP_BINARY) + " run " + file + " --quiet --out " + out + " " + extra +
+                          " 2> " + name + ".err";
+  const int status = std::system(cmd.c_str());
+  std::ifstream in(name + ".err");
+  std::stringstream err;
+  err << in.rdbuf();
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, err.str(), std::filesystem::exists(out)};
+}
+
+void expectError(const Outcome& o, const std::string& file, int line, const std::string& key, const std::string& what) {
+  INFO("stderr: " << o.err);
+  CHECK(o.code == 2);
+  CHECK_FALSE(o.wroteOutput);
+  if (line > 0) CHECK(o.err.find(file + ":" + std::to_string(line) + ":") != std::string::npos);
+  if (!key.empty()) CHECK(o.err.find("'" + key + "'") != std::string::npos);
+  CHECK(o.err.find(what) != std::string::npos);
+}
+
+}  // namespace
+
+TEST_CASE("the reference scene of the issue runs", "[scene][cli]") {
+  const Outcome o = run("good", kGood);
+  INFO(o.err);
+  CHECK(o.code == 0);
+  CHECK(std::filesystem::exists("good_out/summary.json"));
+  CHECK(std::filesystem::exists("good_out/trajectory.csv"));
+}
+
+TEST_CASE("scene errors name the file, the line and the key, exit 2 and write nothing", "[scene][cli][errors]") {
+  SECTION("unknown key") {
+    expectError(run("unknown", replace(kGood, "friction = 0.5", "friction = 0.5\nfrictoin = 0.3")), "unknown.toml", 14,
+                "material.frictoin", "unknown key");
+  }
+  SECTION("unknown section") {
+    expectError(run("section", std::string(kGood) + "[materials]\ndensity = 1.0\n"), "section.toml", 29, "materials",
+                "unknown section");
+  }
+  SECTION("wrong type") {
+    expectError(run("type", replace(kGood, "diameter = 200e-6", "diameter = true")), "type.toml", 9,
+                "material.diameter", "expected a number");
+  }
+  SECTION("a unit that measures something else") {
+    expectError(run("unit", replace(kGood, "diameter = 200e-6", "diameter = \"200 nN\"")), "unit.toml", 9,
+                "material.diameter", "does not measure");
+  }
+  SECTION("missing value") {
+    expectError(run("missing", replace(kGood, "duration = 1e-5\n", "")), "missing.toml", 1, "simulation.duration",
+                "missing required value");
+  }
+  SECTION("restitution outside (0, 1]") {
+    expectError(run("e_high", replace(kGood, "restitution = 0.61", "restitution = 1.5")), "e_high.toml", 12,
+                "material.restitution", "(0, 1]");
+    expectError(run("e_zero", replace(kGood, "restitution = 0.61", "restitution = 0.0")), "e_zero.toml", 12,
+                "material.restitution", "(0, 1]");
+  }
+  SECTION("negative sizes") {
+    expectError(run("negative", replace(kGood, "diameter = 200e-6", "diameter = -200e-6")), "negative.toml", 9,
+                "material.diameter", "must be positive");
+    expectError(run("negative_k", replace(kGood, "kn = 500.0", "kn = -5.0")), "negative_k.toml", 10, "material.kn",
+                "must be positive");
+  }
+  SECTION("overlapping explicit grains") {
+    expectError(run("overlap", replace(kGood, "position = [0.0, 0.0, 3e-4]", "position = [0.0, 0.0, 1.5e-4]")),
+                "overlap.toml", 21, "grains[1].position", "overlaps grains[0]");
+  }
+  SECTION("dt above the limit states the limit") {
+    const Outcome o = run("dt", replace(kGood, "dt = 2e-7", "dt = 2e-6"));
+    expectError(o, "dt.toml", 3, "simulation.dt", "above the limit t_c/10 = 1.02914e-06 s");
+    const Outcome r = run("ratio", replace(kGood, "dt = 2e-7", "dt_over_tc = 0.2"));
+    expectError(r, "ratio.toml", 3, "simulation.dt_over_tc", "above the limit");
+  }
+  SECTION("syntax error") {
+    expectError(run("syntax", replace(kGood, "kt = 500.0", "kt = = 500.0")), "syntax.toml", 11, "", "TOML syntax");
+  }
+  SECTION("a bad --set names the override") {
+    const Outcome o = run("set", kGood, "--set material.restitution=2");
+    INFO(o.err);
+    CHECK(o.code == 2);
+    CHECK_FALSE(o.wroteOutput);
+    CHECK(o.err.find("--set material.restitution=2") != std::string::npos);
+    CHECK(o.err.find("(0, 1]") != std::string::npos);
+    const Outcome u = run("set_unknown", kGood, "--set material.colour=2");
+    CHECK(u.code == 2);
+    CHECK(u.err.find("'material.colour'") != std::string::npos);
+  }
+  SECTION("unknown wall type and bad wall geometry") {
+    expectError(run("wall", replace(kGood, "type = \"plane\"", "type = \"sphere\"")), "wall.toml", 23, "walls[0].type",
+                "unknown wall type");
+    expectError(run("normal", replace(kGood, "normal = [0.0, 0.0, 1.0]", "normal = [0.0, 0.0, 0.0]")), "normal.toml",
+                25, "walls[0].normal", "zero vector");
+  }
+}
+
+TEST_CASE("a failed run keeps what an earlier run wrote", "[scene][cli][errors]") {
+  REQUIRE(run("keep", kGood).code == 0);
+  const auto before = std::filesystem::file_size("keep_out/trajectory.csv");
+  const std::string cmd = std::string(GRAINDROP_BINARY) + " run keep.toml --quiet --out keep_out --set material.kn=-1 2>/dev/null";
+  const int status = std::system(cmd.c_str());
+  CHECK(WEXITSTATUS(status) == 2);
+  CHECK(std::filesystem::file_size("keep_out/trajectory.csv") == before);
+}
+
+TEST_CASE("values with units and overrides are read in SI", "[scene]") {
+  std::string text = replace(kGood, "cohesion_force = 100e-9", "cohesion_force = \"250 nN\"");
+  text = replace(text, "diameter = 200e-6", "diameter = \"0.2 mm\"");
+  const gd::SceneDesc s = gd::parseScene(text, "units.toml", {gd::parseOverride("material.restitution=0.4"),
+                                                              gd::parseOverride("walls.0.remove_at=5e-6")});
+  CHECK(s.grainContacts.cohesionForce == Approx(250e-9).epsilon(1e-15));
+  CHECK(s.diameter == Approx(200e-6).epsilon(1e-15));
+  CHECK(s.grainContacts.restitution == 0.4);
+  CHECK(s.walls[0].motion.removeAt == 5e-6);
+  CHECK(s.steps() == 50);
+  CHECK(s.wallContacts.cohesionForce == 0.0);  // grain-wall cohesion is its own parameter, default 0
+}
