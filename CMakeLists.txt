@@ -21,6 +21,8 @@ find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wno-unknown-pragmas)
+# sqrt without errno, so that the contact kernels vectorise (graindrop never reads errno).
+add_compile_options(-fno-math-errno)
 if(GRAINDROP_WERROR)
   add_compile_options(-Werror)
 endif()

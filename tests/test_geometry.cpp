@@ -107,7 +107,7 @@ TEST_CASE("broadphase candidates contain every pair within reach, found by brute
   bw.addGrains(g, 0);
   std::vector<PairCandidate> pairs;
   std::vector<WallCandidate> walls;
-  bw.findCandidates(g, true, pairs, walls);
+  bw.findCandidates(g, true, {}, PairContacts{}, WallContacts{}, pairs, walls);
   for (std::size_t i = 0; i < g.size(); ++i) {
     const Vec3 d{uniform() - 0.5, uniform() - 0.5, uniform() - 0.5};
     g.position[i] += d * (0.99 * skin / norm(d) * 0.5 * uniform());  // less than skin/2

@@ -90,12 +90,13 @@ std::string summaryJson(const SceneDesc& scene, World& world, double wallTime, d
   j.field("pairs_s", p.pairs).field("forces_s", p.forces).field("integration_s", p.integration);
   j.field("output_s", p.output).field("pair_updates", p.pairUpdates).field("spatial_sorts", p.spatialSorts);
   j.field("aabb_updates", world.pairFinderStats().aabbUpdates);
-  j.field("broadphase_pairs", world.pairFinderStats().broadphasePairs);
+  j.field("broadphase_hits", world.pairFinderStats().broadphaseHits);
   j.end();
   j.key("final").begin();
   j.field("kinetic_energy_J", kineticEnergy(g)).field("mean_height_m", meanHeight);
   j.field("active_contacts", world.tally().activeContacts);
   j.field("wall_crossings", world.tally().wallCrossings);
+  j.field("event_contact_steps", world.tally().eventContacts);
   j.end();
   j.field("machine", machineDescription());
   j.end();

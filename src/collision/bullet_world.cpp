@@ -66,6 +66,40 @@ class AnalyticWallShape : public btConcaveShape {
   btVector3 scaling_{1, 1, 1};
 };
 
+// Bullet's infinite plane, with an AABB clipped to the half-space behind it when its normal is along an
+// axis: only grains near the plane (or behind it) are then its broadphase neighbours, not every grain.
+class GrainScalePlaneShape : public btStaticPlaneShape {
+ public:
+  GrainScalePlaneShape(const Vec3& normal, double constant) : btStaticPlaneShape(toBt(normal), constant) {}
+  void getAabb(const btTransform& t, btVector3& aabbMin, btVector3& aabbMax) const override {
+    aabbMin = btVector3(-kLarge, -kLarge, -kLarge);
+    aabbMax = btVector3(kLarge, kLarge, kLarge);
+    const btVector3& n = getPlaneNormal();
+    for (int k = 0; k < 3; ++k) {
+      if (std::fabs(n[k]) != 1.0) continue;
+      const double surface = n[k] * getPlaneConstant() + t.getOrigin()[k];  // coordinate of the plane on axis k
+      if (n[k] > 0)
+        aabbMax[k] = surface;
+      else
+        aabbMin[k] = surface;
+    }
+  }
+};
+
+// Proxies a Dbvt query returns. Queries walk both of the broadphase's trees with one reused stack
+// (btDbvt::collideTVNoStackAlloc): btDbvtBroadphase::aabbTest allocates a stack per call.
+struct ProxyHits : btDbvt::ICollide {
+  std::vector<const btBroadphaseProxy*> hits;
+  btNodeStack stack;
+  void Process(const btDbvtNode* leaf) override { hits.push_back(static_cast<const btBroadphaseProxy*>(leaf->data)); }
+  void query(btDbvtBroadphase& bp, const btVector3& lo, const btVector3& hi) {
+    hits.clear();
+    const btDbvtVolume volume = btDbvtVolume::FromMM(lo, hi);
+    for (btDbvt& tree : bp.m_sets)
+      if (tree.m_root) tree.collideTVNoStackAlloc(tree.m_root, volume, stack, *this);
+  }
+};
+
 // Triangles of a mesh near a sphere, from Bullet's BVH.
 struct TriangleIndices : btTriangleCallback {
   std::vector<std::uint32_t> found;
@@ -198,20 +232,27 @@ void registerExactWallAlgorithms(btCollisionDispatcher& dispatcher) {
 struct BulletWorld::Impl {
   btDefaultCollisionConfiguration configuration;
   btCollisionDispatcher dispatcher{&configuration};
-  btDbvtBroadphase broadphase;
+  btNullPairCache noPairs;
+  btDbvtBroadphase broadphase{&noPairs};
   btCollisionWorld world{&dispatcher, &broadphase, &configuration};
+  Impl() { broadphase.m_deferedcollide = true; }  // the tree is only updated and queried
 };
 
 BulletWorld::BulletWorld(const PairFinderSettings& settings) : settings_(settings) {
   // Bullet's defaults are for metre-sized bodies: a 0.02 m contact threshold and a 0.05 m Dbvt leaf margin
   // would make every 100 um grain overlap every other. Grain scale: the skin is our margin.
   gContactBreakingThreshold = settings.grainShell + settings.skin;
-  gDbvtMargin = 0.05 * settings.skin;
+  gDbvtMargin = 0.5 * settings.skin;
   impl_ = std::make_unique<Impl>();
   registerExactWallAlgorithms(impl_->dispatcher);
 }
 
 BulletWorld::~BulletWorld() {
+  for (auto& w : walls_)
+    if (w.algorithm) {
+      w.algorithm->~btCollisionAlgorithm();
+      impl_->dispatcher.freeCollisionAlgorithm(w.algorithm);
+    }
   for (auto& o : grainObjects_)
     if (o) impl_->world.removeCollisionObject(o.get());
   for (auto& w : walls_)
@@ -243,6 +284,7 @@ void BulletWorld::setGrainAabb(Grains& grains, std::uint32_t i) {
 
 void BulletWorld::addGrains(Grains& grains, std::size_t first) {
   grainObjects_.resize(grains.size());
+  fresh_.resize(grains.size(), 1);
   for (std::size_t i = first; i < grains.size(); ++i) {
     auto o = std::make_unique<btCollisionObject>();
     o->setCollisionShape(sphereShape(grains.radius[i]));
@@ -259,31 +301,37 @@ void BulletWorld::addGrains(Grains& grains, std::size_t first) {
 
 void BulletWorld::compactGrains(const std::vector<std::uint32_t>& newIndex) {
   std::vector<std::unique_ptr<btCollisionObject>> kept;
+  std::vector<char> fresh;
   for (std::size_t old = 0; old < grainObjects_.size(); ++old) {
     if (newIndex[old] == UINT32_MAX) {
-      impl_->world.removeCollisionObject(grainObjects_[old].get());
+      impl_->world.removeCollisionObject(grainObjects_[old].get());  // O(1): no pair cache to clean
       continue;
     }
     grainObjects_[old]->setUserIndex(int(newIndex[old]));
     kept.push_back(std::move(grainObjects_[old]));
+    fresh.push_back(fresh_[old]);
   }
   grainObjects_ = std::move(kept);
+  fresh_ = std::move(fresh);
 }
 
 void BulletWorld::permuteGrains(const std::vector<std::uint32_t>& order) {
   std::vector<std::unique_ptr<btCollisionObject>> moved(order.size());
+  std::vector<char> fresh(order.size());
   for (std::size_t k = 0; k < order.size(); ++k) {
     moved[k] = std::move(grainObjects_[order[k]]);
     moved[k]->setUserIndex(int(k));
+    fresh[k] = fresh_[order[k]];
   }
   grainObjects_ = std::move(moved);
+  fresh_ = std::move(fresh);
 }
 
 std::uint32_t BulletWorld::addWall(const WallGeometry* geometry) {
   Wall w;
   w.geometry = geometry;
   if (geometry->kind == WallKind::Plane) {
-    w.shape = std::make_unique<btStaticPlaneShape>(toBt(geometry->axis), dot(geometry->axis, geometry->point));
+    w.shape = std::make_unique<GrainScalePlaneShape>(geometry->axis, dot(geometry->axis, geometry->point));
   } else if (geometry->kind == WallKind::Mesh) {
     auto mesh = std::make_shared<btTriangleMesh>(true, false);
     const TriangleMesh& m = *geometry->mesh;
@@ -314,6 +362,11 @@ void BulletWorld::removeWall(std::uint32_t wall) {
   if (!w.active) return;
   impl_->world.removeCollisionObject(w.object.get());
   w.active = false;
+  if (w.algorithm) {
+    w.algorithm->~btCollisionAlgorithm();
+    impl_->dispatcher.freeCollisionAlgorithm(w.algorithm);
+    w.algorithm = nullptr;
+  }
 }
 
 void BulletWorld::moveWall(std::uint32_t wall) {
@@ -328,48 +381,87 @@ void BulletWorld::moveWall(std::uint32_t wall) {
   impl_->broadphase.setAabb(w.object->getBroadphaseHandle(), lo, hi, &impl_->dispatcher);
 }
 
-void BulletWorld::findCandidates(Grains& grains, bool all, std::vector<PairCandidate>& pairs,
-                                 std::vector<WallCandidate>& wallCandidates) {
-  ++stats_.updates;
-  // The update was triggered by a grain beyond skin/2. Refresh every grain beyond skin/4 too: the next
-  // update is then at least half a skin-crossing time away, where refreshing only those beyond skin/2
-  // would trigger again as soon as the next grain gets there.
-  const double quarter2 = 0.0625 * settings_.skin * settings_.skin;
-  for (std::uint32_t i = 0; i < grains.size(); ++i)
-    if (all || norm2(grains.position[i] - grains.skinReference[i]) > quarter2) setGrainAabb(grains, i);
-  impl_->broadphase.calculateOverlappingPairs(&impl_->dispatcher);
+void BulletWorld::wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vector<WallCandidate>& out) {
+  // Bullet's dispatcher runs the registered exact algorithm at the grain's reference position.
+  Wall& w = walls_[wall];
+  btCollisionObject* g = grainObjects_[grain].get();
+  btCollisionObjectWrapper gw(nullptr, g->getCollisionShape(), g, g->getWorldTransform(), -1, -1);
+  btCollisionObjectWrapper ww(nullptr, w.shape.get(), w.object.get(), w.object->getWorldTransform(), -1, -1);
+  if (!w.algorithm) w.algorithm = impl_->dispatcher.findAlgorithm(&gw, &ww, nullptr, BT_CONTACT_POINT_ALGORITHMS);
+  if (!w.algorithm) return;
+  thread_local FeatureCollector collector(0.0);
+  collector.m_closestPointDistanceThreshold = settings_.wallShell + settings_.skin;
+  collector.features.clear();
+  btDispatcherInfo info;
+  w.algorithm->processCollision(&gw, &ww, info, &collector);
+  for (std::uint32_t f : collector.features) out.push_back({{grain, wall, f}});
+}
 
-  btBroadphasePairArray& array = impl_->broadphase.getOverlappingPairCache()->getOverlappingPairArray();
-  stats_.broadphasePairs = std::uint64_t(array.size());
+void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<char>& wallMoved,
+                                 const PairContacts& previousPairs, const WallContacts& previousWalls,
+                                 std::vector<PairCandidate>& pairs, std::vector<WallCandidate>& wallCandidates) {
+  ++stats_.updates;
+  const std::size_t n = grains.size();
+  fresh_.resize(n, 1);
+  // An update happens when some grain has moved beyond skin/2. Every grain beyond skin/4 (or new) gets a new
+  // reference and AABB: the next update is then at least half a skin-crossing time away, where refreshing
+  // only those beyond skin/2 would trigger again as soon as the next grain got there (the per-update cost
+  // of merging the contact tables is O(contacts)).
+  const double half2 = 0.0625 * settings_.skin * settings_.skin;
+  std::vector<char> refreshed(n, 0);
+  std::vector<std::uint32_t> moved;
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (all || fresh_[i] || norm2(grains.position[i] - grains.skinReference[i]) > half2) {
+      refreshed[i] = 1;
+      moved.push_back(i);
+      setGrainAabb(grains, i);
+      fresh_[i] = 0;
+    }
+  auto wallGone = [&](std::uint32_t w) { return !walls_[w].active || (w < wallMoved.size() && wallMoved[w]); };
+
+  // Candidates that nothing moved for are still candidates.
   pairs.clear();
   wallCandidates.clear();
+  for (const auto& p : previousPairs.pair)
+    if (!refreshed[p[0]] && !refreshed[p[1]]) pairs.push_back({p[0], p[1]});
+  for (const WallKey& k : previousWalls.key)
+    if (!refreshed[k.grain] && !wallGone(k.wall)) wallCandidates.push_back({k});
+
+  // Ask the Dbvt about each moved grain.
   const double reachPairs = settings_.grainShell + settings_.skin;
-  btDispatcherInfo info;
-  FeatureCollector collector(settings_.wallShell + settings_.skin);
-  for (int k = 0; k < array.size(); ++k) {
-    btBroadphasePair& p = array[k];
-    const bool grain0 = p.m_pProxy0->m_collisionFilterGroup == kGrainGroup;
-    const bool grain1 = p.m_pProxy1->m_collisionFilterGroup == kGrainGroup;
-    auto* o0 = static_cast<btCollisionObject*>(p.m_pProxy0->m_clientObject);
-    auto* o1 = static_cast<btCollisionObject*>(p.m_pProxy1->m_clientObject);
-    if (grain0 && grain1) {
-      std::uint32_t i = std::uint32_t(o0->getUserIndex()), j = std::uint32_t(o1->getUserIndex());
-      if (grains.id[i] > grains.id[j]) std::swap(i, j);  // oriented by id (contact/contact_table.hpp)
-      const double reach = grains.radius[i] + grains.radius[j] + reachPairs;
-      if (norm2(grains.skinReference[i] - grains.skinReference[j]) < reach * reach) pairs.push_back({i, j});
-      continue;
+  ProxyHits query;
+  for (std::uint32_t r : moved) {
+    const double h = grains.radius[r] + 0.5 * reachPairs;
+    const Vec3 e{h, h, h};
+    query.query(impl_->broadphase, toBt(grains.skinReference[r] - e), toBt(grains.skinReference[r] + e));
+    stats_.broadphaseHits += query.hits.size();
+    for (const btBroadphaseProxy* p : query.hits) {
+      const auto* o = static_cast<const btCollisionObject*>(p->m_clientObject);
+      if (p->m_collisionFilterGroup == kGrainGroup) {
+        std::uint32_t k = std::uint32_t(o->getUserIndex());
+        if (k == r || (refreshed[k] && k < r)) continue;  // a pair of moved grains is found from its higher index
+        const double reach = grains.radius[r] + grains.radius[k] + reachPairs;
+        if (norm2(grains.skinReference[r] - grains.skinReference[k]) >= reach * reach) continue;
+        std::uint32_t i = r;
+        if (grains.id[i] > grains.id[k]) std::swap(i, k);  // oriented by id (contact/contact_table.hpp)
+        pairs.push_back({i, k});
+      } else {
+        const std::uint32_t w = std::uint32_t(o->getUserIndex());
+        if (walls_[w].active) wallFeatures(r, w, wallCandidates);
+      }
     }
-    if (!grain0 && !grain1) continue;
-    // Grain against wall: Bullet's dispatcher runs the registered exact algorithm at the reference position.
-    btCollisionObjectWrapper w0(nullptr, o0->getCollisionShape(), o0, o0->getWorldTransform(), -1, -1);
-    btCollisionObjectWrapper w1(nullptr, o1->getCollisionShape(), o1, o1->getWorldTransform(), -1, -1);
-    if (!p.m_algorithm) p.m_algorithm = impl_->dispatcher.findAlgorithm(&w0, &w1, nullptr, BT_CONTACT_POINT_ALGORITHMS);
-    if (!p.m_algorithm) continue;
-    collector.features.clear();
-    p.m_algorithm->processCollision(&w0, &w1, info, &collector);
-    const std::uint32_t grain = std::uint32_t(grain0 ? o0->getUserIndex() : o1->getUserIndex());
-    const std::uint32_t wall = std::uint32_t(grain0 ? o1->getUserIndex() : o0->getUserIndex());
-    for (std::uint32_t f : collector.features) wallCandidates.push_back({{grain, wall, f}});
+  }
+  // Walls that moved: all grains near them, except the moved grains just handled.
+  for (std::uint32_t w = 0; w < walls_.size(); ++w) {
+    if (!walls_[w].active || w >= wallMoved.size() || !wallMoved[w]) continue;
+    btVector3 lo, hi;
+    walls_[w].shape->getAabb(walls_[w].object->getWorldTransform(), lo, hi);
+    query.query(impl_->broadphase, lo, hi);
+    for (const btBroadphaseProxy* p : query.hits) {
+      if (p->m_collisionFilterGroup != kGrainGroup) continue;
+      const std::uint32_t g = std::uint32_t(static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex());
+      if (!refreshed[g]) wallFeatures(g, w, wallCandidates);
+    }
   }
 }
 

@@ -5,9 +5,13 @@
 // narrowphase against ~2 ms for the flat loop, shared/reference/bullet-at-grain-scale.md).
 //
 // Skin. A grain's AABB is its sphere fattened by (shell + skin)/2, centred on its skin reference (its
-// centre when the AABB was last set). The broadphase is consulted only when some grain has moved more
-// than skin/2 from its reference, and then only the AABBs of grains that moved more than skin/4 are updated;
-// every pair closer than r_i + r_j + shell is then a candidate until the next update.
+// centre when the AABB was last set). The broadphase is consulted only when some grain has moved more than
+// skin/2 from its reference, and only for grains that moved (more than skin/4, see findCandidates) or were
+// just added: their AABBs are updated in Bullet's Dbvt and the tree is queried with them; pairs of grains
+// that did not move keep their candidacy. Every pair closer than
+// r_i + r_j + shell is then a candidate until the next update. Bullet's own pair cache is replaced by a
+// btNullPairCache: the Dbvt answers queries and never maintains pairs we do not read (measured: the
+// hashed pair cache cost ~10 us per updated grain on the dense-bed benchmark).
 #pragma once
 
 #include <cstdint>
@@ -23,6 +27,7 @@ class btCollisionWorld;
 class btCollisionShape;
 class btSphereShape;
 class btCollisionDispatcher;
+class btCollisionAlgorithm;
 
 namespace gd {
 
@@ -34,8 +39,8 @@ struct PairFinderSettings {
 
 struct PairFinderStats {
   std::uint64_t updates = 0;         // broadphase consultations
-  std::uint64_t aabbUpdates = 0;     // grain AABBs set
-  std::uint64_t broadphasePairs = 0; // Bullet's overlapping pairs at the last update
+  std::uint64_t aabbUpdates = 0;     // grain AABBs set and queried
+  std::uint64_t broadphaseHits = 0;  // proxies the Dbvt returned to queries, over the run
 };
 
 class BulletWorld {
@@ -58,10 +63,13 @@ class BulletWorld {
   // Tells Bullet a wall's offset changed.
   void moveWall(std::uint32_t wall);
 
-  // Refreshes the AABBs of grains that left their skin (all if `all`), asks the broadphase, and fills the
-  // candidates: grain pairs (oriented by id) closer than r_i + r_j + grainShell + skin (reference positions), and
-  // grain-wall features closer than wallShell + skin, from the registered exact algorithms.
-  void findCandidates(Grains& grains, bool all, std::vector<PairCandidate>& pairs,
+  // Refreshes the AABBs of grains that left their skin or are new (all if `all`), queries the broadphase with
+  // them and with the walls in `wallMoved`, and fills the candidates: grain pairs (oriented by id) closer
+  // than r_i + r_j + grainShell + skin (reference positions), and grain-wall features closer than
+  // wallShell + skin, from the registered exact algorithms. Candidates of `previousPairs` and
+  // `previousWalls` whose grains and walls did not move are kept as they are.
+  void findCandidates(Grains& grains, bool all, const std::vector<char>& wallMoved, const PairContacts& previousPairs,
+                      const WallContacts& previousWalls, std::vector<PairCandidate>& pairs,
                       std::vector<WallCandidate>& walls);
 
   const PairFinderStats& stats() const { return stats_; }
@@ -79,14 +87,17 @@ class BulletWorld {
     std::unique_ptr<btCollisionShape> shape;
     std::unique_ptr<btCollisionObject> object;
     std::shared_ptr<void> meshData;  // Bullet's copy of a mesh
+    btCollisionAlgorithm* algorithm = nullptr;  // the dispatcher's sphere-versus-this-wall algorithm
     bool active = false;
   };
   void setGrainAabb(Grains& grains, std::uint32_t i);
+  void wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vector<WallCandidate>& out);
   btSphereShape* sphereShape(double radius);
 
   PairFinderSettings settings_;
   std::unique_ptr<Impl> impl_;
   std::vector<std::unique_ptr<btCollisionObject>> grainObjects_;
+  std::vector<char> fresh_;  // (N) added since the last update: pairs not yet found
   std::vector<std::pair<double, std::unique_ptr<btSphereShape>>> sphereShapes_;
   std::vector<Wall> walls_;
   PairFinderStats stats_;

@@ -26,7 +26,7 @@ void remapPairs(PairContacts& table, const std::vector<std::uint32_t>& newIndex,
   for (std::size_t s = 0; s < table.size(); ++s) {
     const std::uint32_t i = newIndex[table.pair[s][0]], j = newIndex[table.pair[s][1]];
     if (i == kGone || j == kGone) continue;
-    entries.push_back({{i, j}, table.state[s], table.spring[s]});  // ids, hence the orientation, are unchanged
+    entries.push_back({{i, j}, table.history.state(s), table.history.spring(s)});  // ids, hence the orientation, are unchanged
   }
   std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
     return table_detail::pairKey(a.c.i, a.c.j) < table_detail::pairKey(b.c.i, b.c.j);
@@ -54,8 +54,8 @@ void relayoutWalls(WallContacts& table, const std::vector<std::uint32_t>& keep, 
   std::vector<Vec3> spring(order.size());
   for (std::size_t k = 0; k < order.size(); ++k) {
     sorted[k].key = table.key[order[k]];
-    state[k] = table.state[order[k]];
-    spring[k] = table.spring[order[k]];
+    state[k] = table.history.state(order[k]);
+    spring[k] = table.history.spring(order[k]);
   }
   table_detail::layoutWalls(table, sorted, state, spring, layout);
 }

@@ -29,6 +29,41 @@ struct ContactState {
   bool touched() const { return flags & kTouched; }
 };
 
+// Per-contact history as a structure of arrays, so that the kernels vectorise over contacts. ContactState
+// is the same record as a value, for the scalar paths.
+struct ContactHistory {
+  std::vector<double> overlapPrev;   // (P) m
+  std::vector<double> forcePrev;     // (P) N
+  std::vector<std::uint32_t> flags;  // (P)
+  std::vector<std::int32_t> side;    // (P)
+  // Tangential displacement of i relative to j (or the wall), m, one array per component.
+  std::vector<double> springX, springY, springZ;  // (P) each
+
+  std::size_t size() const { return overlapPrev.size(); }
+  void resize(std::size_t n) {
+    overlapPrev.resize(n);
+    forcePrev.resize(n);
+    flags.resize(n);
+    side.resize(n);
+    springX.resize(n);
+    springY.resize(n);
+    springZ.resize(n);
+  }
+  Vec3 spring(std::size_t k) const { return {springX[k], springY[k], springZ[k]}; }
+  void setSpring(std::size_t k, const Vec3& s) {
+    springX[k] = s.x;
+    springY[k] = s.y;
+    springZ[k] = s.z;
+  }
+  ContactState state(std::size_t k) const { return {overlapPrev[k], forcePrev[k], flags[k], side[k]}; }
+  void setState(std::size_t k, const ContactState& s) {
+    overlapPrev[k] = s.overlapPrev;
+    forcePrev[k] = s.forcePrev;
+    flags[k] = s.flags;
+    side[k] = s.side;
+  }
+};
+
 struct Segment {
   std::uint32_t begin = 0, end = 0;
   std::uint32_t size() const { return end - begin; }
@@ -47,8 +82,7 @@ struct BlockLayout {
 // the same whatever the order of the grains, so re-ordering them changes no bit of its force.
 struct PairContacts {
   std::vector<std::array<std::uint32_t, 2>> pair;  // (P x 2) grain indices, id[i] < id[j]
-  std::vector<ContactState> state;                 // (P)
-  std::vector<Vec3> spring;                        // (P x 3) m, tangential displacement of i relative to j
+  ContactHistory history;                          // (P)
   std::vector<std::uint32_t> keyOrder;             // (P) contact indices in (i, j) order, for the next merge
 
   std::vector<Segment> internal;  // (B) contacts with both grains in block b
@@ -66,8 +100,7 @@ struct WallKey {
 
 struct WallContacts {
   std::vector<WallKey> key;          // (W) sorted by (grain, wall, feature)
-  std::vector<ContactState> state;   // (W)
-  std::vector<Vec3> spring;          // (W x 3) m
+  ContactHistory history;            // (W)
   std::vector<Segment> perBlock;     // (B) wall contacts of the grains of block b
 
   std::size_t size() const { return key.size(); }

@@ -48,14 +48,13 @@ inline void layoutPairs(PairContacts& t, const std::vector<PairCandidate>& sorte
   const std::vector<std::uint32_t> slot = slotsBySegment(segment, nSeg, bounds);
   const std::size_t n = sorted.size();
   t.pair.resize(n);
-  t.state.resize(n);
-  t.spring.resize(n);
+  t.history.resize(n);
   t.keyOrder.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
     const std::uint32_t s = slot[k];
     t.pair[s] = {sorted[k].i, sorted[k].j};
-    t.state[s] = state[k];
-    t.spring[s] = spring[k];
+    t.history.setState(s, state[k]);
+    t.history.setSpring(s, spring[k]);
     t.keyOrder[k] = s;
   }
   t.internal.assign(bounds.begin(), bounds.begin() + B);
@@ -68,9 +67,12 @@ inline void layoutWalls(WallContacts& t, const std::vector<WallCandidate>& sorte
                         std::vector<ContactState>& state, std::vector<Vec3>& spring, const BlockLayout& L) {
   const std::size_t n = sorted.size();
   t.key.resize(n);
-  t.state = std::move(state);
-  t.spring = std::move(spring);
-  for (std::size_t k = 0; k < n; ++k) t.key[k] = sorted[k].key;
+  t.history.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    t.key[k] = sorted[k].key;
+    t.history.setState(k, state[k]);
+    t.history.setSpring(k, spring[k]);
+  }
   t.perBlock.assign(L.blocks, Segment{});
   std::uint32_t k = 0;
   for (std::uint32_t b = 0; b < L.blocks; ++b) {
@@ -108,8 +110,8 @@ void mergePairs(PairContacts& table, std::vector<PairCandidate>& candidates, con
     if (old < nOld) {
       const std::uint32_t s = table.keyOrder[old];
       if (pairKey(table.pair[s][0], table.pair[s][1]) == key) {
-        state[k] = table.state[s];
-        spring[k] = table.spring[s];
+        state[k] = table.history.state(s);
+        spring[k] = table.history.spring(s);
         ++old;
         continue;
       }
@@ -139,8 +141,8 @@ void mergeWalls(WallContacts& table, std::vector<WallCandidate>& candidates, con
     const auto key = wallKeyTuple(candidates[k].key);
     while (old < nOld && wallKeyTuple(table.key[old]) < key) ++old;
     if (old < nOld && wallKeyTuple(table.key[old]) == key) {
-      state[k] = table.state[old];
-      spring[k] = table.spring[old];
+      state[k] = table.history.state(old);
+      spring[k] = table.history.spring(old);
       ++old;
       continue;
     }

@@ -34,10 +34,12 @@ struct KernelTally {
   double maxOverlapRatio = 0.0;       // max delta / (r_i + r_j), or delta / (2 r) against walls
   std::uint64_t wallCrossings = 0;    // contact-steps with a grain centre past a wall's surface
   std::uint64_t activeContacts = 0;   // overlapping pairs at the last evaluation
+  std::uint64_t eventContacts = 0;    // contacts that started, ended or switched cohesion (scalar path)
   void merge(const KernelTally& o) {
     maxOverlapRatio = std::max(maxOverlapRatio, o.maxOverlapRatio);
     wallCrossings += o.wallCrossings;
     activeContacts += o.activeContacts;
+    eventContacts += o.eventContacts;
   }
 };
 
@@ -59,6 +61,12 @@ struct Interaction {
   double impulse;   // event impulse on i along n, N s
 };
 
+template <class Law>
+inline double tangentialScale(const Law& law) {
+  if constexpr (Law::kFriction) return law.tangential.dampingScale;
+  return 0.0;
+}
+
 namespace kernel_detail {
 
 // Hysteresis of the cohesion flag; returns whether the contact has anything to compute.
@@ -79,12 +87,11 @@ inline bool active(const Law& law, const ContactState& st, double overlap, bool&
 // the contact, `u` the normal separation speed of the centres.
 template <class Law, bool Events>
 inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool touchedNow, double overlap,
-                            const Vec3& n, double u, const Vec3& relative, double effectiveMass, double dt) {
+                            const Vec3& n, double u, const Vec3& relative, const PairCoefficients& k, double dt) {
   Interaction out{{0, 0, 0}, {0, 0, 0}, 0.0};
   const bool inContact = overlap > 0.0;
   const bool touchedPrev = st.touched();
-  const double sqrtMass = std::sqrt(effectiveMass);
-  const double cn = law.normal.dampingScale * sqrtMass;
+  const double cn = k.normalDamping;
   double pull = 0.0, pullPrev = 0.0;
   if constexpr (Law::kCohesion) {
     pull = touchedNow ? law.cohesion.force : 0.0;
@@ -96,7 +103,7 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
   if (onset) before = -st.overlapPrev / (overlap - st.overlapPrev);
   if (inContact) {
     if constexpr (Events) {
-      normal = law.normal.implicitForce(overlap, u, st.forcePrev - pullPrev, pull, cn, effectiveMass, dt);
+      normal = law.normal.implicitForce(overlap, u, st.forcePrev - pullPrev, pull, k);
       if (onset) out.impulse += NormalSpringDashpot::onsetImpulse(before, normal, u, cn, dt);
     } else {
       normal = law.normal.force(overlap, u, cn);
@@ -105,15 +112,14 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
       const Vec3 vt = relative - n * dot(relative, n);
       const Vec3 slip = vt * (onset ? dt * (1.0 - before) : dt);
       Vec3 xi = TangentialSpringCoulomb::carry(*spring, n, slip);
-      out.tangential = law.tangential.force(xi, vt, law.tangential.dampingScale * sqrtMass, normal);
+      out.tangential = law.tangential.force(xi, vt, k.tangentialDamping, normal);
       *spring = xi;
     }
   } else {
     if constexpr (Events) {
       if (st.overlapPrev > 0.0) {
         const double inside = st.overlapPrev / (st.overlapPrev - overlap);
-        out.impulse += NormalSpringDashpot::exitImpulse(inside, st.forcePrev, u, -pull / effectiveMass, cn,
-                                                        effectiveMass, dt);
+        out.impulse += NormalSpringDashpot::exitImpulse(inside, st.forcePrev, u, -pull / k.effectiveMass, k, dt);
       }
     }
     if constexpr (Law::kFriction) *spring = Vec3{};
@@ -135,43 +141,209 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
 
 }  // namespace kernel_detail
 
+namespace kernel_detail {
+
+// One grain-grain contact, every case (events, cohesion switching), scalar. Returns the force on i and the
+// torque lever n x F_t.
+template <class Law, bool Events, bool Uniform>
+inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, std::uint32_t c, double dt,
+                       const PairCoefficients& uniform, std::vector<EventImpulse>& events, Vec3& force, Vec3& lever) {
+  const std::uint32_t i = t.pair[c][0], j = t.pair[c][1];
+  ContactState st = t.history.state(c);
+  const Vec3 dx = g.position[i] - g.position[j];
+  const double dist = std::sqrt(norm2(dx));
+  const double overlap = g.radius[i] + g.radius[j] - dist;
+  force = lever = Vec3{};
+  bool touchedNow;
+  if (!active<Law, Events>(law, st, overlap, touchedNow)) {
+    t.history.overlapPrev[c] = overlap;
+    t.history.forcePrev[c] = 0.0;
+    if constexpr (Law::kFriction) t.history.setSpring(c, Vec3{});
+    return;
+  }
+  const Vec3 n = dx * (1.0 / dist);
+  const PairCoefficients k =
+      Uniform ? uniform
+              : PairCoefficients::of(1.0 / (g.inverseMass[i] + g.inverseMass[j]), law.normal.dampingScale,
+                                     tangentialScale(law), dt);
+  const Vec3 v = g.velocity[i] - g.velocity[j];
+  Vec3 relative = v;
+  if constexpr (Law::kFriction)
+    relative -= cross(g.angularVelocity[i] * g.radius[i] + g.angularVelocity[j] * g.radius[j], n);
+  Vec3 spring = t.history.spring(c);
+  const Interaction out = interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
+  t.history.setState(c, st);
+  t.history.setSpring(c, spring);
+  force = out.force;
+  if constexpr (Law::kFriction) lever = cross(n, out.tangential);
+  if (Events && out.impulse != 0.0) events.push_back({i, j, n * out.impulse});
+}
+
+}  // namespace kernel_detail
+
 // Grain-grain contacts of one segment; scatters forces and torques (each grain belongs to one task).
-template <class Law, bool Events>
-void pairForces(const Law& law, const KernelGrains& g, PairContacts& t,
-                Segment seg, double dt, std::vector<EventImpulse>& events, KernelTally& tally) {
-  for (std::uint32_t c = seg.begin; c < seg.end; ++c) {
-    const std::uint32_t i = t.pair[c][0], j = t.pair[c][1];
-    ContactState& st = t.state[c];
-    const Vec3 dx = g.position[i] - g.position[j];
-    const double dist = std::sqrt(norm2(dx));
-    const double radii = g.radius[i] + g.radius[j];
-    const double overlap = radii - dist;
-    bool touchedNow;
-    if (!kernel_detail::active<Law, Events>(law, st, overlap, touchedNow)) {
-      st.overlapPrev = overlap;
-      st.forcePrev = 0.0;
-      if constexpr (Law::kFriction) t.spring[c] = Vec3{};
-      continue;
+// `Uniform`: all grains alike, `uniform` holds their pair coefficients.
+//
+// In chunks of kChunk contacts: a branch-free pass the compiler vectorises computes the common case (a
+// contact that stays in or out of contact, cohesion neither switching on nor off) and marks the others,
+// which the scalar path then computes from their untouched state; a last pass scatters the forces in contact
+// order, so the sums are the same whatever the path or the thread count.
+template <class Law, bool Events, bool Uniform>
+void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment seg, double dt,
+                const PairCoefficients& uniform, std::vector<EventImpulse>& events, KernelTally& tally) {
+  constexpr std::uint32_t kChunk = 128;
+  alignas(64) double fx[kChunk], fy[kChunk], fz[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], ov[kChunk];
+  alignas(64) std::uint32_t special[kChunk];
+  const double kn = law.normal.stiffness;
+  double pullForce = 0.0, range = 0.0;
+  if constexpr (Law::kCohesion) {
+    pullForce = law.cohesion.force;
+    range = law.cohesion.range;
+  }
+  double kt = 0.0, mu = 0.0, ctScale = 0.0;
+  if constexpr (Law::kFriction) {
+    kt = law.tangential.stiffness;
+    mu = law.tangential.friction;
+    ctScale = law.tangential.dampingScale;
+  }
+  const double invKt = kt > 0.0 ? 1.0 / kt : 0.0;
+  const double uniformRadii = Uniform && seg.end > seg.begin ? g.radius[t.pair[seg.begin][0]] * 2.0 : 0.0;
+  // Grain vectors as flat (N x 3) doubles: the form the vectoriser turns into gathers.
+  const double* __restrict x = &g.position[0].x;
+  const double* __restrict vp = &g.velocity[0].x;
+  const double* __restrict wp = &g.angularVelocity[0].x;
+  const double* __restrict rad = g.radius;
+  const double* __restrict im = g.inverseMass;
+  const std::uint32_t* __restrict pair = t.pair.data()->data();  // (P x 2)
+  double* __restrict overlapPrev = t.history.overlapPrev.data();
+  double* __restrict forcePrev = t.history.forcePrev.data();
+  std::uint32_t* __restrict flags = t.history.flags.data();
+  double* __restrict springX = t.history.springX.data();
+  double* __restrict springY = t.history.springY.data();
+  double* __restrict springZ = t.history.springZ.data();
+
+  for (std::uint32_t c0 = seg.begin; c0 < seg.end; c0 += kChunk) {
+    const std::size_t n = std::min(kChunk, seg.end - c0);
+    // This chunk's rows (64-bit offsets: the vectoriser sees contiguous accesses).
+    const std::uint32_t* __restrict pr = pair + 2 * std::size_t(c0);
+    double* __restrict op = overlapPrev + c0;
+    double* __restrict fp = forcePrev + c0;
+    std::uint32_t* __restrict fl = flags + c0;
+    double* __restrict ex0 = springX + c0;
+    double* __restrict ey0 = springY + c0;
+    double* __restrict ez0 = springZ + c0;
+#pragma omp simd
+    for (std::size_t q = 0; q < n; ++q) {
+      const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
+      const std::size_t a = 3 * std::size_t(i), b = 3 * std::size_t(j);
+      const double dxx = x[a] - x[b], dxy = x[a + 1] - x[b + 1], dxz = x[a + 2] - x[b + 2];
+      const double dist = std::sqrt(dxx * dxx + dxy * dxy + dxz * dxz);
+      const double inv = 1.0 / dist;
+      const double radii = Uniform ? uniformRadii : rad[i] + rad[j];
+      const double overlap = radii - dist;
+      const double nx = dxx * inv, ny = dxy * inv, nz = dxz * inv;
+      const bool inContact = overlap > 0.0;
+      const double prevOverlap = op[q];
+      const bool touchedPrev = Law::kCohesion && (fl[q] & ContactState::kTouched);
+      const bool touchedNow = Law::kCohesion && (inContact || (touchedPrev && -overlap <= range));
+      const bool isSpecial = (Events && (prevOverlap > 0.0) != inContact) || touchedNow != touchedPrev;
+      special[q] = isSpecial;
+      // Mass coefficients.
+      double meff, cn, ct, h, scale;
+      if constexpr (Uniform) {
+        meff = uniform.effectiveMass, cn = uniform.normalDamping, ct = uniform.tangentialDamping;
+        h = uniform.halfStepPerMass, scale = uniform.implicitScale;
+      } else {
+        meff = 1.0 / (im[i] + im[j]);
+        const double sm = std::sqrt(meff);
+        cn = law.normal.dampingScale * sm, ct = ctScale * sm;
+        h = 0.5 * dt / meff, scale = 1.0 / (1.0 + h * cn);
+      }
+      (void)meff;
+      const double vx = vp[a] - vp[b], vy = vp[a + 1] - vp[b + 1], vz = vp[a + 2] - vp[b + 2];
+      const double u = vx * nx + vy * ny + vz * nz;
+      const double pull = touchedNow ? pullForce : 0.0, pullPrev = touchedPrev ? pullForce : 0.0;
+      const double spr = kn * overlap;
+      double normal;
+      if constexpr (Events)
+        normal = spr - cn * ((u + h * (spr - pull - (fp[q] - pullPrev))) * scale);
+      else
+        normal = spr - cn * u;
+      normal = inContact ? normal : 0.0;
+      double tx = 0.0, ty = 0.0, tz = 0.0, sx = 0.0, sy = 0.0, sz = 0.0;
+      if constexpr (Law::kFriction) {
+        // Relative velocity of the surfaces at the contact, its tangential part.
+        const double ri = Uniform ? 0.5 * uniformRadii : rad[i], rj = Uniform ? 0.5 * uniformRadii : rad[j];
+        const double ox = wp[a] * ri + wp[b] * rj, oy = wp[a + 1] * ri + wp[b + 1] * rj, oz = wp[a + 2] * ri + wp[b + 2] * rj;
+        const double rx = vx - (oy * nz - oz * ny), ry = vy - (oz * nx - ox * nz), rz = vz - (ox * ny - oy * nx);
+        const double rn = rx * nx + ry * ny + rz * nz;
+        const double vtx = rx - rn * nx, vty = ry - rn * ny, vtz = rz - rn * nz;
+        // Carry the spring into the new tangent plane (TangentialSpringCoulomb::carry), add the slip.
+        const double oldX = ex0[q], oldY = ey0[q], oldZ = ez0[q];
+        const double before = oldX * oldX + oldY * oldY + oldZ * oldZ;
+        const double p = oldX * nx + oldY * ny + oldZ * nz;
+        const double after = before - p * p;
+        const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : 1.0)) : 1.0;
+        double ex = (oldX - p * nx) * keep + vtx * dt, ey = (oldY - p * ny) * keep + vty * dt,
+               ez = (oldZ - p * nz) * keep + vtz * dt;
+        // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
+        double ftx = -kt * ex - ct * vtx, fty = -kt * ey - ct * vty, ftz = -kt * ez - ct * vtz;
+        const double limit = mu * (normal > 0.0 ? normal : 0.0);
+        const double f2 = ftx * ftx + fty * fty + ftz * ftz;
+        const bool slides = f2 > limit * limit;
+        const double cut = slides ? limit / std::sqrt(f2 > 0.0 ? f2 : 1.0) : 1.0;
+        ftx *= cut, fty *= cut, ftz *= cut;
+        const bool reset = slides && kt > 0.0;  // keep the spring consistent with the sliding force
+        ex = reset ? -(ftx + ct * vtx) * invKt : ex;
+        ey = reset ? -(fty + ct * vty) * invKt : ey;
+        ez = reset ? -(ftz + ct * vtz) * invKt : ez;
+        tx = inContact ? ftx : 0.0, ty = inContact ? fty : 0.0, tz = inContact ? ftz : 0.0;
+        sx = inContact ? ex : 0.0, sy = inContact ? ey : 0.0, sz = inContact ? ez : 0.0;
+        // Special contacts keep their state for the scalar path.
+        ex0[q] = isSpecial ? oldX : sx;
+        ey0[q] = isSpecial ? oldY : sy;
+        ez0[q] = isSpecial ? oldZ : sz;
+      }
+      const double total = normal - pull;
+      fx[q] = nx * total + tx, fy[q] = ny * total + ty, fz[q] = nz * total + tz;
+      wx[q] = ny * tz - nz * ty, wy[q] = nz * tx - nx * tz, wz[q] = nx * ty - ny * tx;
+      ov[q] = overlap / radii;
+      op[q] = isSpecial ? prevOverlap : overlap;
+      fp[q] = isSpecial ? fp[q] : normal;
+      if constexpr (Law::kCohesion) fl[q] = isSpecial ? fl[q] : (touchedNow ? ContactState::kTouched : 0u);
     }
-    const Vec3 n = dx * (1.0 / dist);
-    const double effectiveMass = 1.0 / (g.inverseMass[i] + g.inverseMass[j]);
-    const Vec3 v = g.velocity[i] - g.velocity[j];
-    Vec3 relative = v;
-    if constexpr (Law::kFriction)
-      relative -= cross(g.angularVelocity[i] * g.radius[i] + g.angularVelocity[j] * g.radius[j], n);
-    const Interaction out = kernel_detail::interact<Law, Events>(law, st, &t.spring[c], touchedNow, overlap, n,
-                                                                 dot(v, n), relative, effectiveMass, dt);
-    g.force[i] += out.force;
-    g.force[j] -= out.force;
-    if constexpr (Law::kFriction) {
-      const Vec3 w = cross(n, out.tangential);
-      g.torque[i] -= w * g.radius[i];
-      g.torque[j] -= w * g.radius[j];
+    for (std::size_t q = 0; q < n; ++q) {
+      if (!special[q]) continue;
+      ++tally.eventContacts;
+      Vec3 f, w;
+      kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, c0 + std::uint32_t(q), dt, uniform, events, f, w);
+      fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
     }
-    if (Events && out.impulse != 0.0) events.push_back({i, j, n * out.impulse});
-    if (overlap > 0.0) {
-      ++tally.activeContacts;
-      tally.maxOverlapRatio = std::max(tally.maxOverlapRatio, overlap / radii);
+    double maxRatio = tally.maxOverlapRatio;
+    std::uint64_t active = 0;
+#pragma omp simd reduction(max : maxRatio) reduction(+ : active)
+    for (std::size_t q = 0; q < n; ++q) {
+      maxRatio = std::max(maxRatio, ov[q]);
+      active += ov[q] > 0.0 ? 1 : 0;
+    }
+    tally.maxOverlapRatio = maxRatio;
+    tally.activeContacts += active;
+    for (std::size_t q = 0; q < n; ++q) {
+      const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
+      const Vec3 f{fx[q], fy[q], fz[q]};
+      g.force[i] += f;
+      g.force[j] -= f;
+      if constexpr (Law::kFriction) {
+        const Vec3 w{wx[q], wy[q], wz[q]};
+        if constexpr (Uniform) {
+          const Vec3 lever = w * (0.5 * uniformRadii);
+          g.torque[i] -= lever;
+          g.torque[j] -= lever;
+        } else {
+          g.torque[i] -= w * rad[i];
+          g.torque[j] -= w * rad[j];
+        }
+      }
     }
   }
 }
@@ -211,9 +383,9 @@ inline void meshShadows(const WallGeometry& w, const WallContacts& t, std::uint3
 // contact counts only if no face contact of the group covers its point, and coincident ones (an edge or
 // vertex shared by several triangles) count once, for the lowest triangle index. Mesh history is kept per
 // triangle and mesh contacts are integrated without event correction.
-template <class Law, bool Events>
-void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls,
-                WallContacts& t, Segment seg, double dt, std::vector<EventImpulse>& events, KernelTally& tally) {
+template <class Law, bool Events, bool Uniform>
+void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, WallContacts& t, Segment seg,
+                double dt, const PairCoefficients& uniform, std::vector<EventImpulse>& events, KernelTally& tally) {
   constexpr std::uint32_t kGroupMax = 32;
   SurfacePoint point[kGroupMax];
   bool shadowed[kGroupMax];
@@ -225,34 +397,39 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls,
     if (mesh)
       while (e < seg.end && e - c < kGroupMax && t.key[e].grain == i && t.key[e].wall == t.key[c].wall) ++e;
     const double r = g.radius[i];
-    for (std::uint32_t k = c; k < e; ++k) {
-      point[k - c] = closestPoint(*wall.geometry, g.position[i], t.key[k].feature, t.state[k].side);
-      shadowed[k - c] = false;
+    for (std::uint32_t q = c; q < e; ++q) {
+      point[q - c] = closestPoint(*wall.geometry, g.position[i], t.key[q].feature, t.history.side[q]);
+      shadowed[q - c] = false;
     }
     if (mesh) meshShadows(*wall.geometry, t, c, e, point, shadowed);
-    for (std::uint32_t k = c; k < e; ++k) {
-      ContactState& st = t.state[k];
-      const SurfacePoint& s = point[k - c];
+    for (std::uint32_t q = c; q < e; ++q) {
+      ContactState st = t.history.state(q);
+      const SurfacePoint& s = point[q - c];
       const double overlap = r - s.distance;
       bool touchedNow;
-      if (shadowed[k - c] || !kernel_detail::active<Law, Events>(law, st, overlap, touchedNow)) {
-        st.overlapPrev = shadowed[k - c] ? std::min(overlap, 0.0) : overlap;
+      if (shadowed[q - c] || !kernel_detail::active<Law, Events>(law, st, overlap, touchedNow)) {
+        st.overlapPrev = shadowed[q - c] ? std::min(overlap, 0.0) : overlap;
         st.forcePrev = 0.0;
-        if (shadowed[k - c]) st.flags &= ~ContactState::kTouched;
-        if constexpr (Law::kFriction) t.spring[k] = Vec3{};
+        if (shadowed[q - c]) st.flags &= ~ContactState::kTouched;
+        t.history.setState(q, st);
+        if constexpr (Law::kFriction) t.history.setSpring(q, Vec3{});
         continue;
       }
       if (s.distance < 0.0) ++tally.wallCrossings;
       const Vec3& n = s.normal;
-      const double effectiveMass = 1.0 / g.inverseMass[i];
+      const PairCoefficients k =
+          Uniform ? uniform
+                  : PairCoefficients::of(1.0 / g.inverseMass[i], law.normal.dampingScale, tangentialScale(law), dt);
       const Vec3 v = g.velocity[i] - wall.velocity;
       Vec3 relative = v;
       if constexpr (Law::kFriction) relative -= cross(g.angularVelocity[i] * r, n);
+      Vec3 spring = t.history.spring(q);
       const Interaction out =
-          mesh ? kernel_detail::interact<Law, false>(law, st, &t.spring[k], touchedNow, overlap, n, dot(v, n),
-                                                    relative, effectiveMass, dt)
-               : kernel_detail::interact<Law, Events>(law, st, &t.spring[k], touchedNow, overlap, n, dot(v, n),
-                                                     relative, effectiveMass, dt);
+          mesh ? kernel_detail::interact<Law, false>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt)
+               : kernel_detail::interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k,
+                                                     dt);
+      t.history.setState(q, st);
+      t.history.setSpring(q, spring);
       g.force[i] += out.force;
       if constexpr (Law::kFriction) g.torque[i] -= cross(n, out.tangential) * r;
       if (Events && out.impulse != 0.0) events.push_back({i, kNoGrain, n * out.impulse});

@@ -60,6 +60,29 @@ struct InteractionParameters {
 
 // ---- Slots ---------------------------------------------------------------------------------------------
 
+// The mass-dependent coefficients of one contact. Computed per contact when grains differ, once per force
+// pass when all grains are alike (the paper's monodisperse streams), so that the common case costs no
+// division or square root for them.
+struct PairCoefficients {
+  double effectiveMass = 0.0;      // m_eff, kg
+  double normalDamping = 0.0;      // c_n = gamma_n m_eff, kg/s
+  double tangentialDamping = 0.0;  // c_t, kg/s
+  double halfStepPerMass = 0.0;    // dt / (2 m_eff), s/kg
+  double implicitScale = 1.0;      // 1 / (1 + c_n dt / (2 m_eff))
+
+  static PairCoefficients of(double effectiveMass, double normalDampingScale, double tangentialDampingScale,
+                             double dt) {
+    PairCoefficients k;
+    const double s = std::sqrt(effectiveMass);
+    k.effectiveMass = effectiveMass;
+    k.normalDamping = normalDampingScale * s;
+    k.tangentialDamping = tangentialDampingScale * s;
+    k.halfStepPerMass = 0.5 * dt / effectiveMass;
+    k.implicitScale = 1.0 / (1.0 + k.halfStepPerMass * k.normalDamping);
+    return k;
+  }
+};
+
 // Normal slot: F_n = k_n delta - c_n u, u = (v_i - v_j).n the separation speed (u = -d delta/dt).
 struct NormalSpringDashpot {
   double stiffness;     // k_n, N/m
@@ -71,11 +94,11 @@ struct NormalSpringDashpot {
   // predicted one corrected by this contact's own change of force over the half kick,
   // u' = u_pred + dt/2 (F' - F_prev)/m_eff, F' = k delta - c u' - pull. Exact for a binary collision;
   // second order in dt where the dashpot is large (e -> 0) while the plain predictor loses accuracy.
-  double implicitForce(double overlap, double uPredicted, double previousTotal, double pull, double damping,
-                       double effectiveMass, double dt) const {
-    const double h = 0.5 * dt / effectiveMass;
-    const double u = (uPredicted + h * (stiffness * overlap - pull - previousTotal)) / (1.0 + h * damping);
-    return stiffness * overlap - damping * u;
+  double implicitForce(double overlap, double uPredicted, double previousTotal, double pull,
+                       const PairCoefficients& k) const {
+    const double spring = stiffness * overlap;
+    const double u = (uPredicted + k.halfStepPerMass * (spring - pull - previousTotal)) * k.implicitScale;
+    return spring - k.normalDamping * u;
   }
 
   // Contact onset within the step, at a fraction `before` of it still apart. The trapezoid of the
@@ -90,12 +113,12 @@ struct NormalSpringDashpot {
   // Contact end within the step, at a fraction `inside` of it still overlapping. The kick counted
   // F_prev dt/2; the force acts over `inside` dt and ends at the dashpot's -c_n u_exit.
   static double exitImpulse(double inside, double previousForce, double uPredicted, double pullAcceleration,
-                            double damping, double effectiveMass, double dt) {
-    const double h = 0.5 * dt / effectiveMass;
+                            const PairCoefficients& k, double dt) {
+    const double h = k.halfStepPerMass;
     const double uExit =
         (uPredicted - h * (2.0 - inside) * previousForce + dt * pullAcceleration * (inside - 1.0)) /
-        (1.0 + h * damping * inside);
-    const double forceAtExit = -damping * uExit;
+        (1.0 + h * k.normalDamping * inside);
+    const double forceAtExit = -k.normalDamping * uExit;
     return 0.5 * dt * ((previousForce + forceAtExit) * inside - previousForce);
   }
 };
@@ -107,15 +130,15 @@ struct TangentialSpringCoulomb {
   double dampingScale;  // c_t / sqrt(m_eff), sqrt(N/m)
   double friction;      // mu
 
-  // Rotates the stored displacement into the tangent plane of n, keeping its length (a rigidly rotating
-  // pair keeps its spring), then adds this step's slip.
+  // Rotates the stored displacement into the tangent plane of n, then adds this step's slip. Projecting out
+  // p = xi.n shortens xi by sqrt(1 - q), q = p^2/|xi|^2, which is restored (a rigidly rotating pair keeps
+  // its spring) whenever the normal turned by more than 1e-5 rad in the step; below that the shortening,
+  // under 5e-11 per step, is left, which saves a division in the common case.
   static Vec3 carry(Vec3 xi, const Vec3& n, const Vec3& slip) {
     const double before = norm2(xi);
-    if (before > 0.0) {
-      xi -= n * dot(xi, n);
-      const double after = norm2(xi);
-      if (after > 0.0) xi *= std::sqrt(before / after);
-    }
+    const double p = dot(xi, n);
+    xi -= n * p;
+    if (p * p > 1e-10 * before) xi *= std::sqrt(before / (before - p * p));
     return xi + slip;
   }
 

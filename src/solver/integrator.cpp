@@ -1,5 +1,7 @@
 #include "solver/integrator.hpp"
 
+#include <algorithm>
+
 namespace gd {
 
 const char* integratorName(Integrator s) {
@@ -23,28 +25,59 @@ bool parseIntegrator(const std::string& name, Integrator& out) {
   return false;
 }
 
+namespace {
+
+// v += a h (half kick), vp = v + a h (or v), x += v dt, with a = f / m per grain.
+template <bool Drift, bool Ahead>
+void kickDrift(double* __restrict v, double* __restrict vp, double* __restrict x, const double* __restrict f,
+               const double* __restrict inverse, long n, double h, double dt, int threads) {
+#pragma omp parallel for simd schedule(static) num_threads(threads)
+  for (long i = 0; i < n; ++i) {
+    const double s = h * inverse[i];
+    for (int c = 0; c < 3; ++c) {
+      const long k = 3 * i + c;
+      const double a = f[k] * s;
+      const double half = v[k] + a;
+      v[k] = half;
+      vp[k] = Ahead ? half + a : half;
+      if constexpr (Drift) x[k] += half * dt;
+    }
+  }
+}
+
+template <bool Drift>
+void kickDrift(bool ahead, double* v, double* vp, double* x, const double* f, const double* inverse, long n, double h,
+               double dt, int threads) {
+  if (ahead)
+    kickDrift<Drift, true>(v, vp, x, f, inverse, n, h, dt, threads);
+  else
+    kickDrift<Drift, false>(v, vp, x, f, inverse, n, h, dt, threads);
+}
+
+}  // namespace
+
 bool predict(Integrator s, Grains& g, double dt, double halfSkin, bool rotation, int threads) {
   const long n = long(g.size());
-  const double h = 0.5 * dt, limit2 = halfSkin * halfSkin;
-  int moved = 0;
-#pragma omp parallel for schedule(static) num_threads(threads) reduction(| : moved)
+  if (n == 0) return false;
+  const double h = 0.5 * dt;
+  const bool ahead = s == Integrator::Verlet;
+  kickDrift<true>(ahead, &g.velocity[0].x, &g.predictedVelocity[0].x, &g.position[0].x, &g.force[0].x,
+                  g.inverseMass.data(), n, h, dt, threads);
+  if (rotation)
+    kickDrift<false>(ahead, &g.angularVelocity[0].x, &g.predictedAngularVelocity[0].x, nullptr, &g.torque[0].x,
+                     g.inverseInertia.data(), n, h, dt, threads);
+  else
+    g.predictedAngularVelocity = g.angularVelocity;
+  // Has any grain left half its skin?
+  const double* __restrict x = &g.position[0].x;
+  const double* __restrict ref = &g.skinReference[0].x;
+  double worst = 0.0;
+#pragma omp parallel for simd schedule(static) num_threads(threads) reduction(max : worst)
   for (long i = 0; i < n; ++i) {
-    const double im = g.inverseMass[i];
-    Vec3& v = g.velocity[i];
-    v += g.force[i] * (h * im);  // half kick with the forces at t
-    g.predictedVelocity[i] = s == Integrator::Verlet ? v + g.force[i] * (h * im) : v;
-    g.position[i] += v * dt;
-    if (rotation) {
-      const double iI = g.inverseInertia[i];
-      Vec3& w = g.angularVelocity[i];
-      w += g.torque[i] * (h * iI);
-      g.predictedAngularVelocity[i] = s == Integrator::Verlet ? w + g.torque[i] * (h * iI) : w;
-    } else {
-      g.predictedAngularVelocity[i] = g.angularVelocity[i];
-    }
-    if (norm2(g.position[i] - g.skinReference[i]) > limit2) moved |= 1;
+    const double dx = x[3 * i] - ref[3 * i], dy = x[3 * i + 1] - ref[3 * i + 1], dz = x[3 * i + 2] - ref[3 * i + 2];
+    worst = std::max(worst, dx * dx + dy * dy + dz * dz);
   }
-  return moved != 0;
+  return worst > halfSkin * halfSkin;
 }
 
 void correct(Integrator, Grains& g, double dt, bool rotation, int threads) {

@@ -71,6 +71,7 @@ GrainId World::addGrain(const Vec3& position, double radius, const Vec3& velocit
   grains_.id[i] = nextId_++;
   grains_.skinReference[i] = position;
   layout_ = BlockLayout::forGrains(grains_.size());
+  uniformGrains_ = (i == 0) || (uniformGrains_ && radius == grains_.radius[0]);
   if (initialised_) bullet_->addGrains(grains_, i);
   needsPairUpdate_ = true;
   return grains_.id[i];
@@ -236,7 +237,11 @@ void World::updatePairs(bool all) {
   ++updatesSinceSort_;
   std::vector<PairCandidate> pairCandidates;
   std::vector<WallCandidate> wallCandidates;
-  bullet_->findCandidates(grains_, all, pairCandidates, wallCandidates);
+  std::vector<char> wallMoved(walls_.size(), 0);
+  for (std::size_t w = 0; w < walls_.size(); ++w)
+    wallMoved[w] = walls_[w].active && (walls_[w].fresh || norm2(walls_[w].geometry->offset - walls_[w].offsetAtUpdate) >
+                                                                0.25 * settings_.skin * settings_.skin);
+  bullet_->findCandidates(grains_, all, wallMoved, pairs_, wallContacts_, pairCandidates, wallCandidates);
   const double kn = settings_.grainContacts.normalStiffness, knWall = settings_.wallContacts.normalStiffness;
   auto start = [](ContactState& st, double overlap, double stiffness) {
     // A pair found already overlapping (an initial packing) counts as touching since the last step.
@@ -255,7 +260,11 @@ void World::updatePairs(bool all) {
     st.side = sideOf(g, x, c.key.feature);
     start(st, grains_.radius[c.key.grain] - closestPoint(g, x, c.key.feature, st.side).distance, knWall);
   });
-  for (auto& w : walls_) w.offsetAtUpdate = w.geometry->offset;
+  for (std::size_t w = 0; w < walls_.size(); ++w)
+    if (wallMoved[w] || walls_[w].fresh) {
+      walls_[w].offsetAtUpdate = walls_[w].geometry->offset;
+      walls_[w].fresh = false;
+    }
   forceAllAabbs_ = false;
   needsPairUpdate_ = false;
 }
@@ -280,6 +289,23 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
   const double dt = settings_.dt;
   const Vec3 gravity = settings_.gravity;
   const int threads = settings_.threads;
+  // All grains alike (the paper's streams): the pair coefficients are constants of the pass.
+  const bool uniform = uniformGrains_;
+  const double m = grains_.size() ? grains_.mass[0] : 1.0;
+  const PairCoefficients pairK = PairCoefficients::of(0.5 * m, pairLaw.normal.dampingScale, tangentialScale(pairLaw), dt);
+  const PairCoefficients wallK = PairCoefficients::of(m, wallLaw.normal.dampingScale, tangentialScale(wallLaw), dt);
+  auto pairs = [&](Segment seg, std::vector<EventImpulse>& events, KernelTally& tally) {
+    if (uniform)
+      pairForces<PairLaw, Events, true>(pairLaw, g, pairs_, seg, dt, pairK, events, tally);
+    else
+      pairForces<PairLaw, Events, false>(pairLaw, g, pairs_, seg, dt, pairK, events, tally);
+  };
+  auto walls = [&](Segment seg, std::vector<EventImpulse>& events, KernelTally& tally) {
+    if (uniform)
+      wallForces<WallLaw, Events, true>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK, events, tally);
+    else
+      wallForces<WallLaw, Events, false>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK, events, tally);
+  };
   // Each block: gravity, then its internal contacts, then its grains' wall contacts.
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (long b = 0; b < long(B); ++b) {
@@ -287,25 +313,22 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
       g.force[i] = gravity * grains_.mass[i];
       g.torque[i] = Vec3{};
     }
-    pairForces<PairLaw, Events>(pairLaw, g, pairs_, pairs_.internal[b], dt, events_[b], tallies_[b]);
-    wallForces<WallLaw, Events>(wallLaw, g, kernelWalls_.data(), wallContacts_, wallContacts_.perBlock[b], dt,
-                                events_[b], tallies_[b]);
+    pairs(pairs_.internal[b], events_[b], tallies_[b]);
+    walls(wallContacts_.perBlock[b], events_[b], tallies_[b]);
   }
   // Contacts between neighbouring blocks: even boundaries touch disjoint blocks, then odd ones.
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (long k = 0; k < long(nEven); ++k)
-    pairForces<PairLaw, Events>(pairLaw, g, pairs_, pairs_.evenCross[k], dt, events_[B + k], tallies_[B + k]);
+  for (long k = 0; k < long(nEven); ++k) pairs(pairs_.evenCross[k], events_[B + k], tallies_[B + k]);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (long k = 0; k < long(nOdd); ++k)
-    pairForces<PairLaw, Events>(pairLaw, g, pairs_, pairs_.oddCross[k], dt, events_[B + nEven + k],
-                                tallies_[B + nEven + k]);
-  pairForces<PairLaw, Events>(pairLaw, g, pairs_, pairs_.farCross, dt, events_.back(), tallies_.back());
+  for (long k = 0; k < long(nOdd); ++k) pairs(pairs_.oddCross[k], events_[B + nEven + k], tallies_[B + nEven + k]);
+  pairs(pairs_.farCross, events_.back(), tallies_.back());
 
   KernelTally total;
   for (const auto& t : tallies_) total.merge(t);
   tally_.maxOverlapRatio = std::max(tally_.maxOverlapRatio, total.maxOverlapRatio);
   tally_.wallCrossings += total.wallCrossings;
   tally_.activeContacts = total.activeContacts;
+  tally_.eventContacts += total.eventContacts;
 }
 
 namespace {

@@ -57,6 +57,7 @@ struct RunTally {
   double maxOverlapRatio = 0.0;     // max over the run of delta / d (grain-grain: d = r_i + r_j)
   std::uint64_t wallCrossings = 0;  // contact-steps with a centre past a wall surface (held back by side memory)
   std::uint64_t activeContacts = 0; // overlapping contacts at the last step
+  std::uint64_t eventContacts = 0;  // contact-steps with an event (onset, end, cohesion switching)
 };
 
 class World {
@@ -122,7 +123,8 @@ class World {
     WallMotion motion;
     std::uint32_t bulletIndex = 0;
     bool active = true;
-    Vec3 offsetAtUpdate;  // offset when the pair candidates were last found
+    bool fresh = true;    // added since the last pair update: its grains are not yet found
+    Vec3 offsetAtUpdate;  // offset when its pair candidates were last found
   };
   template <class PairLaw, class WallLaw, bool Events>
   void forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw);
@@ -159,6 +161,7 @@ class World {
   bool needsPairUpdate_ = true;
   bool forceAllAabbs_ = true;
   bool rotation_ = false;
+  bool uniformGrains_ = true;  // all grains have the same radius (hence mass)
 };
 
 }  // namespace gd
