@@ -61,7 +61,10 @@ std::string slurp(const std::string& path) {
 TEST_CASE("a 1,000-grain settling run is bit-identical on 1 and 2 threads", "[determinism]") {
   const SceneDesc scene = parseScene(kSettle, "settle.toml");
   REQUIRE(scene.grains.size() == 1000);
-  auto one = buildWorld(scene, 1), two = buildWorld(scene, 2);
+  // A small system would run its force pass on one thread: make both worlds share the work.
+  WorldSettings s1 = worldSettings(scene, 1), s2 = worldSettings(scene, 2);
+  s1.parallelContacts = s2.parallelContacts = 0;
+  auto one = buildWorld(scene, s1), two = buildWorld(scene, s2);
   const std::uint64_t steps = scene.steps();
   for (std::uint64_t k = 0; k < steps; ++k) {
     one->step();

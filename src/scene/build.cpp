@@ -16,7 +16,11 @@ WorldSettings worldSettings(const SceneDesc& scene, int threads) {
 }
 
 std::unique_ptr<World> buildWorld(const SceneDesc& scene, int threads) {
-  auto world = std::make_unique<World>(worldSettings(scene, threads));
+  return buildWorld(scene, worldSettings(scene, threads));
+}
+
+std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings) {
+  auto world = std::make_unique<World>(settings);
   for (const GrainDesc& g : scene.grains)
     world->addGrain(g.position, 0.5 * g.diameter, g.velocity, g.angularVelocity);
   for (const WallDesc& w : scene.walls) world->addWall(w.geometry, w.motion);

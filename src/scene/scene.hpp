@@ -93,5 +93,6 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
 // The engine's settings and world for a scene.
 WorldSettings worldSettings(const SceneDesc& scene, int threads);
 std::unique_ptr<World> buildWorld(const SceneDesc& scene, int threads);
+std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings);
 
 }  // namespace gd

@@ -27,11 +27,15 @@ bool parseIntegrator(const std::string& name, Integrator& out) {
 
 namespace {
 
+// Below this many grains a parallel loop costs more in fork and join than it saves (results do not depend
+// on it: every grain is updated by itself).
+constexpr long kParallelGrains = 8192;
+
 // v += a h (half kick), vp = v + a h (or v), x += v dt, with a = f / m per grain.
 template <bool Drift, bool Ahead>
 void kickDrift(double* __restrict v, double* __restrict vp, double* __restrict x, const double* __restrict f,
                const double* __restrict inverse, long n, double h, double dt, int threads) {
-#pragma omp parallel for simd schedule(static) num_threads(threads)
+#pragma omp parallel for simd schedule(static) num_threads(threads) if (n > kParallelGrains)
   for (long i = 0; i < n; ++i) {
     const double s = h * inverse[i];
     for (int c = 0; c < 3; ++c) {
@@ -72,7 +76,7 @@ bool predict(Integrator s, Grains& g, double dt, double halfSkin, bool rotation,
   const double* __restrict x = &g.position[0].x;
   const double* __restrict ref = &g.skinReference[0].x;
   double worst = 0.0;
-#pragma omp parallel for simd schedule(static) num_threads(threads) reduction(max : worst)
+#pragma omp parallel for simd schedule(static) num_threads(threads) reduction(max : worst) if (n > kParallelGrains)
   for (long i = 0; i < n; ++i) {
     const double dx = x[3 * i] - ref[3 * i], dy = x[3 * i + 1] - ref[3 * i + 1], dz = x[3 * i + 2] - ref[3 * i + 2];
     worst = std::max(worst, dx * dx + dy * dy + dz * dz);
@@ -83,7 +87,7 @@ bool predict(Integrator s, Grains& g, double dt, double halfSkin, bool rotation,
 void correct(Integrator, Grains& g, double dt, bool rotation, int threads) {
   const long n = long(g.size());
   const double k = 0.5 * dt;
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(static) num_threads(threads) if (n > kParallelGrains)
   for (long i = 0; i < n; ++i) {
     g.velocity[i] += g.force[i] * (k * g.inverseMass[i]);
     if (rotation) g.angularVelocity[i] += g.torque[i] * (k * g.inverseInertia[i]);

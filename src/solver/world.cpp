@@ -288,7 +288,8 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
                  grains_.torque.data()};
   const double dt = settings_.dt;
   const Vec3 gravity = settings_.gravity;
-  const int threads = settings_.threads;
+  // Small systems: one thread, as fork and join would cost more than the work (results are the same).
+  const int threads = pairs_.size() + wallContacts_.size() >= settings_.parallelContacts ? settings_.threads : 1;
   // All grains alike (the paper's streams): the pair coefficients are constants of the pass.
   const bool uniform = uniformGrains_;
   const double m = grains_.size() ? grains_.mass[0] : 1.0;

@@ -33,6 +33,9 @@ struct WorldSettings {
   Integrator integrator = Integrator::Verlet;
   double skin = 0.0;                    // m; <= 0: 0.1 times the largest grain diameter at the first step
   int threads = 1;
+  // Below this many contacts a step runs its force pass on one thread (fork and join would cost more);
+  // results do not depend on it.
+  std::size_t parallelContacts = 20000;
   std::uint32_t sortInterval = 50;      // pair updates between spatial re-orderings (0: never)
 };
 
