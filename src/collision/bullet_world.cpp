@@ -242,7 +242,7 @@ BulletWorld::BulletWorld(const PairFinderSettings& settings) : settings_(setting
   // Bullet's defaults are for metre-sized bodies: a 0.02 m contact threshold and a 0.05 m Dbvt leaf margin
   // would make every 100 um grain overlap every other. Grain scale: the skin is our margin.
   gContactBreakingThreshold = settings.grainShell + settings.skin;
-  gDbvtMargin = 0.5 * settings.skin;
+  gDbvtMargin = 0.05 * settings.skin;
   impl_ = std::make_unique<Impl>();
   registerExactWallAlgorithms(impl_->dispatcher);
 }
@@ -294,6 +294,9 @@ void BulletWorld::addGrains(Grains& grains, std::size_t first) {
     t.setOrigin(toBt(grains.position[i]));
     o->setWorldTransform(t);
     impl_->world.addCollisionObject(o.get(), kGrainGroup, btBroadphaseProxy::AllFilter);
+    const std::size_t uid = std::size_t(o->getBroadphaseHandle()->m_uniqueId);
+    if (grainOfProxy_.size() <= uid) grainOfProxy_.resize(2 * uid + 16, UINT32_MAX);
+    grainOfProxy_[uid] = std::uint32_t(i);
     grainObjects_[i] = std::move(o);
     setGrainAabb(grains, std::uint32_t(i));
   }
@@ -308,6 +311,7 @@ void BulletWorld::compactGrains(const std::vector<std::uint32_t>& newIndex) {
       continue;
     }
     grainObjects_[old]->setUserIndex(int(newIndex[old]));
+    grainOfProxy_[std::size_t(grainObjects_[old]->getBroadphaseHandle()->m_uniqueId)] = newIndex[old];
     kept.push_back(std::move(grainObjects_[old]));
     fresh.push_back(fresh_[old]);
   }
@@ -321,6 +325,7 @@ void BulletWorld::permuteGrains(const std::vector<std::uint32_t>& order) {
   for (std::size_t k = 0; k < order.size(); ++k) {
     moved[k] = std::move(grainObjects_[order[k]]);
     moved[k]->setUserIndex(int(k));
+    grainOfProxy_[std::size_t(moved[k]->getBroadphaseHandle()->m_uniqueId)] = std::uint32_t(k);
     fresh[k] = fresh_[order[k]];
   }
   grainObjects_ = std::move(moved);
@@ -435,18 +440,22 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
     const Vec3 e{h, h, h};
     query.query(impl_->broadphase, toBt(grains.skinReference[r] - e), toBt(grains.skinReference[r] + e));
     stats_.broadphaseHits += query.hits.size();
+    const Vec3 centre = grains.skinReference[r];
     for (const btBroadphaseProxy* p : query.hits) {
-      const auto* o = static_cast<const btCollisionObject*>(p->m_clientObject);
       if (p->m_collisionFilterGroup == kGrainGroup) {
-        std::uint32_t k = std::uint32_t(o->getUserIndex());
+        // Filter on the proxy's own AABB (centre: the skin reference; half extent: r + reach/2) before
+        // touching anything else: the hits are scattered in memory.
+        const Vec3 lo = fromBt(p->m_aabbMin), hi = fromBt(p->m_aabbMax);
+        const Vec3 other = (lo + hi) * 0.5;
+        const double reach = grains.radius[r] + 0.5 * (hi.x - lo.x) + 0.5 * reachPairs;
+        if (norm2(centre - other) >= reach * reach) continue;
+        std::uint32_t k = grainOfProxy_[std::size_t(p->m_uniqueId)];
         if (k == r || (refreshed[k] && k < r)) continue;  // a pair of moved grains is found from its higher index
-        const double reach = grains.radius[r] + grains.radius[k] + reachPairs;
-        if (norm2(grains.skinReference[r] - grains.skinReference[k]) >= reach * reach) continue;
         std::uint32_t i = r;
         if (grains.id[i] > grains.id[k]) std::swap(i, k);  // oriented by id (contact/contact_table.hpp)
         pairs.push_back({i, k});
       } else {
-        const std::uint32_t w = std::uint32_t(o->getUserIndex());
+        const std::uint32_t w = std::uint32_t(static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex());
         if (walls_[w].active) wallFeatures(r, w, wallCandidates);
       }
     }
@@ -459,7 +468,7 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
     query.query(impl_->broadphase, lo, hi);
     for (const btBroadphaseProxy* p : query.hits) {
       if (p->m_collisionFilterGroup != kGrainGroup) continue;
-      const std::uint32_t g = std::uint32_t(static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex());
+      const std::uint32_t g = grainOfProxy_[std::size_t(p->m_uniqueId)];
       if (!refreshed[g]) wallFeatures(g, w, wallCandidates);
     }
   }

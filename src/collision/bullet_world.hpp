@@ -98,6 +98,7 @@ class BulletWorld {
   std::unique_ptr<Impl> impl_;
   std::vector<std::unique_ptr<btCollisionObject>> grainObjects_;
   std::vector<char> fresh_;  // (N) added since the last update: pairs not yet found
+  std::vector<std::uint32_t> grainOfProxy_;  // grain index by Bullet proxy id (UINT32_MAX: not a grain)
   std::vector<std::pair<double, std::unique_ptr<btSphereShape>>> sphereShapes_;
   std::vector<Wall> walls_;
   PairFinderStats stats_;
