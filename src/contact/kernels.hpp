@@ -188,6 +188,9 @@ inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, s
 // contact that stays in or out of contact, cohesion neither switching on nor off) and marks the others,
 // which the scalar path then computes from their untouched state; a last pass scatters the forces in contact
 // order, so the sums are the same whatever the path or the thread count.
+//
+// Keep the first pass vectorisable (check with -fopt-info-vec): contiguous accesses through 64-bit offsets,
+// structure-of-arrays history, no && / || and no bool arithmetic, selects instead of branches, no calls.
 template <class Law, bool Events, bool Uniform>
 void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment seg, double dt,
                 const PairCoefficients& uniform, std::vector<EventImpulse>& events, KernelTally& tally) {
@@ -244,10 +247,18 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       const double nx = dxx * inv, ny = dxy * inv, nz = dxz * inv;
       const bool inContact = overlap > 0.0;
       const double prevOverlap = op[q];
-      const bool touchedPrev = Law::kCohesion && (fl[q] & ContactState::kTouched);
-      const bool touchedNow = Law::kCohesion && (inContact || (touchedPrev && -overlap <= range));
-      const bool isSpecial = (Events && (prevOverlap > 0.0) != inContact) || touchedNow != touchedPrev;
-      special[q] = isSpecial;
+      // Flags as 0/1 integers combined bitwise: the vectoriser handles neither && and || (control flow)
+      // nor arithmetic on bool.
+      const std::uint32_t in = inContact ? 1u : 0u;
+      std::uint32_t tp = 0u, tn = 0u;
+      if constexpr (Law::kCohesion) {
+        tp = fl[q] & ContactState::kTouched;
+        tn = in | (tp & (-overlap <= range ? 1u : 0u));
+      }
+      const std::uint32_t eventBits = Events ? ((prevOverlap > 0.0 ? 1u : 0u) ^ in) : 0u;
+      special[q] = eventBits | (tn ^ tp);
+      const bool isSpecial = special[q] != 0u;
+      const bool touchedPrev = tp != 0u, touchedNow = tn != 0u;
       // Mass coefficients.
       double meff, cn, ct, h, scale;
       if constexpr (Uniform) {
@@ -310,7 +321,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       ov[q] = overlap / radii;
       op[q] = isSpecial ? prevOverlap : overlap;
       fp[q] = isSpecial ? fp[q] : normal;
-      if constexpr (Law::kCohesion) fl[q] = isSpecial ? fl[q] : (touchedNow ? ContactState::kTouched : 0u);
+      if constexpr (Law::kCohesion) fl[q] = isSpecial ? fl[q] : tn;
     }
     for (std::size_t q = 0; q < n; ++q) {
       if (!special[q]) continue;
