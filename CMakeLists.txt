@@ -54,6 +54,7 @@ add_library(graindrop_scene STATIC
   src/scene/scene.cpp
   src/scene/fill.cpp
   src/scene/build.cpp
+  src/scene/hopper.cpp
   src/io/output.cpp
   src/cli/run_command.cpp
 )

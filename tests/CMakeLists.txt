@@ -12,6 +12,7 @@ add_executable(graindrop_tests
   test_determinism.cpp
   test_scene_errors.cpp
   test_geometry.cpp
+  test_hopper.cpp
 )
 target_link_libraries(graindrop_tests PRIVATE graindrop_scene Catch2::Catch2)
 target_compile_definitions(graindrop_tests PRIVATE

@@ -11,6 +11,10 @@
 #include <memory>
 #include <thread>
 
+#include <fstream>
+#include <sstream>
+
+#include "core/binary_io.hpp"
 #include "io/output.hpp"
 #include "scene/scene.hpp"
 
@@ -64,8 +68,8 @@ double kineticEnergy(const Grains& g) {
   return e;
 }
 
-std::string summaryJson(const SceneDesc& scene, World& world, double wallTime, double stepTime, bool interrupted,
-                        int threads) {
+std::string summaryJson(const SceneDesc& scene, World& world, const HopperController* hopper, double wallTime,
+                        double stepTime, bool interrupted, int threads) {
   const Grains& g = world.grains();
   const StageProfile& p = world.profile();
   double meanHeight = 0.0;
@@ -98,9 +102,55 @@ std::string summaryJson(const SceneDesc& scene, World& world, double wallTime, d
   j.field("wall_crossings", world.tally().wallCrossings);
   j.field("event_contact_steps", world.tally().eventContacts);
   j.end();
+  if (hopper) {
+    j.key("hopper").begin();
+    j.field("phase", hopper->phaseName()).field("opened_at_s", hopper->openedAt());
+    j.field("grains_in_hopper", hopper->grainsInHopper(world));
+    j.field("grains_in_stream", std::uint64_t(g.size()) - hopper->grainsInHopper(world));
+    j.field("inserted", hopper->inserted()).field("removed_by_sink", hopper->removed());
+    j.field("aperture_crossings", hopper->crossings());
+    j.field("mass_flow_rate_kg_per_s", hopper->meanFlowRate());
+    j.field("grain_flow_rate_per_s", hopper->meanFlowRate() / (g.size() ? g.mass[0] : 1.0));
+    j.field("aperture_velocity_vz0_m_per_s", hopper->meanApertureVelocity());
+    j.field("averaged_after_s", hopper->openedAt() + scene.hopper.transient);
+    j.end();
+  }
   j.field("machine", machineDescription());
   j.end();
   return j.str();
+}
+
+void writeStreamCsv(const std::string& path, const HopperController& h) {
+  std::ostringstream s;
+  s.precision(17);
+  s << "t_s,grains_hopper,grains_stream,crossed,flow_rate_kg_per_s,vz0_m_per_s\n";
+  for (const auto& x : h.samples())
+    s << x.time << ',' << x.hopper << ',' << x.stream << ',' << x.crossed << ',' << x.flowRate << ',' << x.vz0 << '\n';
+  writeFileAtomically(path, s.str());
+}
+
+constexpr const char* kCheckpointMagic = "graindrop checkpoint 1";
+
+void writeCheckpoint(const std::string& path, const World& world, const HopperController* hopper) {
+  BinaryWriter out;
+  out.tag(kCheckpointMagic);
+  world.save(out);
+  out.put<bool>(hopper != nullptr);
+  if (hopper) hopper->save(out);
+  writeFileAtomically(path, std::string(out.bytes().begin(), out.bytes().end()));
+}
+
+void readCheckpoint(const std::string& path, World& world, HopperController* hopper) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open checkpoint");
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  BinaryReader r(bytes.data(), bytes.size(), path);
+  r.expect(kCheckpointMagic);
+  world.load(r);
+  const bool hadHopper = r.get<bool>();
+  if (hadHopper != (hopper != nullptr))
+    r.fail(hadHopper ? "it holds a hopper and the scene has none" : "the scene has a hopper and the checkpoint none");
+  if (hopper) hopper->load(r);
 }
 
 }  // namespace
@@ -110,16 +160,23 @@ int runCommand(const RunOptions& options) {
   const auto start = clock::now();
   SceneDesc scene;
   std::unique_ptr<World> world;
+  std::unique_ptr<HopperController> hopper;
   const int threads = options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   try {
     std::vector<Override> overrides;
     for (const auto& s : options.sets) overrides.push_back(parseOverride(s));
     scene = loadScene(options.scene, overrides);
-    world = buildWorld(scene, threads);
+    const bool resume = !scene.startFrom.empty();
+    world = buildWorld(scene, worldSettings(scene, threads), !resume);
+    if (scene.hopper.enabled) {
+      hopper = std::make_unique<HopperController>(scene.hopper, scene.diameter, scene.seed);
+      hopper->addWalls(*world);
+    }
+    if (resume) readCheckpoint(scene.startFrom, *world, hopper.get());
   } catch (const SceneError& e) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
     return 2;
-  } catch (const std::invalid_argument& e) {
+  } catch (const std::exception& e) {
     std::cerr << "graindrop: error: " << options.scene << ": " << e.what() << "\n";
     return 2;
   }
@@ -139,36 +196,50 @@ int runCommand(const RunOptions& options) {
   std::signal(SIGTERM, onSignal);
   bool interrupted = false;
   try {
-    const std::uint64_t total = scene.steps();
-    const std::uint64_t every =
-        scene.output.every > 0 ? std::max<std::uint64_t>(1, std::uint64_t(std::llround(scene.output.every / scene.dt)))
-                               : total;
+    const std::uint64_t first = world->stepCount(), total = first + scene.steps();
+    auto stepsOf = [&](double seconds) {
+      return seconds > 0 ? std::max<std::uint64_t>(1, std::uint64_t(std::llround(seconds / scene.dt))) : total + 1;
+    };
+    const std::uint64_t every = stepsOf(scene.output.every), checkpointEvery = stepsOf(scene.output.checkpointEvery);
+    const bool checkpoints = scene.output.checkpointEvery > 0;
+    const std::string checkpointPath = outDir + "/checkpoint.bin";
+    auto checkpoint = [&] {
+      StageTimer t(world->profile().output);
+      writeCheckpoint(checkpointPath, *world, hopper.get());
+    };
     std::unique_ptr<TrajectoryCsv> trajectory;
     if (scene.output.trajectory) trajectory = std::make_unique<TrajectoryCsv>(outDir + "/trajectory.csv");
     auto output = [&] {
       StageTimer t(world->profile().output);
       if (trajectory) trajectory->write(world->stepCount(), world->time(), world->grains());
     };
-    Progress progress(options.quiet, total, scene.dt);
+    Progress progress(options.quiet, total - first, scene.dt);
     output();
     const auto stepStart = clock::now();
+    const double outputBefore = world->profile().output;
     double stepTime = 0.0;
     while (world->stepCount() < total) {
+      if (hopper) hopper->beforeStep(*world);
       world->step();
-      const std::uint64_t s = world->stepCount();
-      if (s % every == 0 || s == total) output();
-      progress.update(s);
+      if (hopper) hopper->afterStep(*world);
+      const std::uint64_t s = world->stepCount(), done = s - first;
+      if (done % every == 0 || s == total) output();
+      if (checkpoints && done % checkpointEvery == 0 && s != total) checkpoint();
+      progress.update(done);
       if (gStop.load()) {
         interrupted = true;
-        if (s % every != 0 && s != total) output();
+        if (done % every != 0 && s != total) output();
         break;
       }
     }
-    stepTime = std::chrono::duration<double>(clock::now() - stepStart).count() - world->profile().output;
-    progress.update(world->stepCount(), true);
+    stepTime = std::chrono::duration<double>(clock::now() - stepStart).count() - (world->profile().output - outputBefore);
+    progress.update(world->stepCount() - first, true);
     if (trajectory) trajectory->commit();
+    if (checkpoints || interrupted) checkpoint();
+    if (hopper) writeStreamCsv(outDir + "/stream.csv", *hopper);
     const double wallTime = std::chrono::duration<double>(clock::now() - start).count();
-    writeFileAtomically(outDir + "/summary.json", summaryJson(scene, *world, wallTime, stepTime, interrupted, threads));
+    writeFileAtomically(outDir + "/summary.json",
+                        summaryJson(scene, *world, hopper.get(), wallTime, stepTime, interrupted, threads));
   } catch (const std::exception& e) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
     return 1;

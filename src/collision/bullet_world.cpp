@@ -270,19 +270,23 @@ btSphereShape* BulletWorld::sphereShape(double radius) {
 
 void BulletWorld::setGrainAabb(Grains& grains, std::uint32_t i) {
   grains.skinReference[i] = grains.position[i];
-  btCollisionObject* o = grainObjects_[i].get();
-  btTransform t;
-  t.setIdentity();
-  t.setOrigin(toBt(grains.position[i]));
-  o->setWorldTransform(t);
-  const double h = grains.radius[i] + 0.5 * (settings_.grainShell + settings_.skin);
-  const Vec3 e{h, h, h};
-  impl_->broadphase.setAabb(o->getBroadphaseHandle(), toBt(grains.position[i] - e), toBt(grains.position[i] + e),
-                            &impl_->dispatcher);
+  placeAabb(grains, i);
   ++stats_.aabbUpdates;
 }
 
-void BulletWorld::addGrains(Grains& grains, std::size_t first) {
+void BulletWorld::placeAabb(const Grains& grains, std::uint32_t i) {
+  btCollisionObject* o = grainObjects_[i].get();
+  const Vec3& c = grains.skinReference[i];
+  btTransform t;
+  t.setIdentity();
+  t.setOrigin(toBt(c));
+  o->setWorldTransform(t);
+  const double h = grains.radius[i] + 0.5 * (settings_.grainShell + settings_.skin);
+  const Vec3 e{h, h, h};
+  impl_->broadphase.setAabb(o->getBroadphaseHandle(), toBt(c - e), toBt(c + e), &impl_->dispatcher);
+}
+
+void BulletWorld::addGrains(const Grains& grains, std::size_t first) {
   grainObjects_.resize(grains.size());
   fresh_.resize(grains.size(), 1);
   for (std::size_t i = first; i < grains.size(); ++i) {
@@ -291,14 +295,14 @@ void BulletWorld::addGrains(Grains& grains, std::size_t first) {
     o->setUserIndex(int(i));
     btTransform t;
     t.setIdentity();
-    t.setOrigin(toBt(grains.position[i]));
+    t.setOrigin(toBt(grains.skinReference[i]));
     o->setWorldTransform(t);
     impl_->world.addCollisionObject(o.get(), kGrainGroup, btBroadphaseProxy::AllFilter);
     const std::size_t uid = std::size_t(o->getBroadphaseHandle()->m_uniqueId);
     if (grainOfProxy_.size() <= uid) grainOfProxy_.resize(2 * uid + 16, UINT32_MAX);
     grainOfProxy_[uid] = std::uint32_t(i);
     grainObjects_[i] = std::move(o);
-    setGrainAabb(grains, std::uint32_t(i));
+    placeAabb(grains, std::uint32_t(i));
   }
 }
 

@@ -50,8 +50,8 @@ class BulletWorld {
   BulletWorld(const BulletWorld&) = delete;
   BulletWorld& operator=(const BulletWorld&) = delete;
 
-  // Creates collision objects for grains [first, N) at their current positions.
-  void addGrains(Grains& grains, std::size_t first);
+  // Creates collision objects for grains [first, N), with AABBs around their skin references.
+  void addGrains(const Grains& grains, std::size_t first);
   // After Grains::compact: newIndex[old] is the new index or UINT32_MAX for a removed grain.
   void compactGrains(const std::vector<std::uint32_t>& newIndex);
   // After Grains::permute: new index k held old index order[k].
@@ -73,6 +73,9 @@ class BulletWorld {
                       std::vector<WallCandidate>& walls);
 
   const PairFinderStats& stats() const { return stats_; }
+  // Grains added since the last update (checkpoints save and restore them).
+  const std::vector<char>& freshFlags() const { return fresh_; }
+  void setFreshFlags(const std::vector<char>& f) { fresh_ = f; }
   double skin() const { return settings_.skin; }
 
   // Direct access for queries through Bullet's own pipeline (tests, tools).
@@ -90,7 +93,8 @@ class BulletWorld {
     btCollisionAlgorithm* algorithm = nullptr;  // the dispatcher's sphere-versus-this-wall algorithm
     bool active = false;
   };
-  void setGrainAabb(Grains& grains, std::uint32_t i);
+  void setGrainAabb(Grains& grains, std::uint32_t i);  // reference := position, then placeAabb
+  void placeAabb(const Grains& grains, std::uint32_t i);
   void wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vector<WallCandidate>& out);
   btSphereShape* sphereShape(double radius);
 

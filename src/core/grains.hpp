@@ -42,6 +42,11 @@ struct Grains {
     f(skinReference);
   }
 
+  template <class F>
+  void forEachArray(F&& f) const {
+    const_cast<Grains*>(this)->forEachArray([&f](const auto& a) { f(a); });
+  }
+
   void resize(std::size_t n) {
     forEachArray([n](auto& a) { a.resize(n); });
   }

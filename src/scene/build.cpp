@@ -19,10 +19,10 @@ std::unique_ptr<World> buildWorld(const SceneDesc& scene, int threads) {
   return buildWorld(scene, worldSettings(scene, threads));
 }
 
-std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings) {
+std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings, bool withGrains) {
   auto world = std::make_unique<World>(settings);
-  for (const GrainDesc& g : scene.grains)
-    world->addGrain(g.position, 0.5 * g.diameter, g.velocity, g.angularVelocity);
+  if (withGrains)
+    for (const GrainDesc& g : scene.grains) world->addGrain(g.position, 0.5 * g.diameter, g.velocity, g.angularVelocity);
   for (const WallDesc& w : scene.walls) world->addWall(w.geometry, w.motion);
   return world;
 }

@@ -331,11 +331,11 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
   for (const Override& o : overrides) applyOverride(c, root, o, c.overridden);
 
   static const std::set<std::string> sections = {"simulation", "material", "wall_material", "grains",
-                                                 "fill",       "walls",    "output"};
+                                                 "fill",       "walls",    "hopper",        "output"};
   for (auto&& [k, v] : root)
     if (!sections.count(std::string(k.str())))
       fail(c, lineOf(&v), std::string(k.str()),
-           "unknown section (simulation, material, wall_material, grains, fill, walls, output)");
+           "unknown section (simulation, material, wall_material, grains, fill, walls, hopper, output)");
 
   SceneDesc scene;
   scene.path = sourceName;
@@ -377,6 +377,13 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
   scene.seed = std::uint64_t(seed);
   scene.skin = sim.number("skin", Quantity::Length, 0.0);
   sim.nonNegative("skin", scene.skin);
+  scene.startFrom = sim.text("start_from", std::string());
+  if (!scene.startFrom.empty()) {
+    std::filesystem::path p(scene.startFrom);
+    if (p.is_relative() && !std::filesystem::exists(p)) p = sceneDir / p;
+    if (!std::filesystem::exists(p)) sim.error("start_from", "no checkpoint file '" + scene.startFrom + "'");
+    scene.startFrom = p.string();
+  }
   const bool hasDt = sim.has("dt"), hasRatio = sim.has("dt_over_tc");
   if (hasDt && hasRatio) sim.error("dt_over_tc", "give either dt or dt_over_tc, not both");
   const double dt = sim.number("dt", Quantity::Time, 0.0);
@@ -457,6 +464,50 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
     scene.walls.push_back(readWall(w, c, sceneDir));
   }
 
+  // [hopper]
+  if (const toml::table* hop = subTable(c, root, "hopper")) {
+    Section h(c, hop, "hopper", lineOf(hop));
+    HopperDesc& d = scene.hopper;
+    d.enabled = true;
+    d.diameter = h.number("diameter", Quantity::Length);
+    h.positive("diameter", d.diameter);
+    d.aperture = h.number("aperture", Quantity::Length);
+    h.positive("aperture", d.aperture);
+    if (!(d.aperture < d.diameter)) h.error("aperture", "must be smaller than the hopper's diameter");
+    const std::int64_t n = h.integer("grains", -1);
+    if (n <= 0) h.error("grains", "missing or non-positive N_hop");
+    d.grains = std::uint64_t(n);
+    // Default height: the settled bed (packing fraction ~0.6) plus room to rain grains in.
+    const double bed = double(d.grains) * kPi / 6.0 * std::pow(scene.diameter, 3) /
+                       (0.6 * kPi * 0.25 * d.diameter * d.diameter);
+    d.height = h.number("height", Quantity::Length, 1.3 * bed + 10.0 * scene.diameter);
+    h.positive("height", d.height);
+    if (d.height < bed + 5.0 * scene.diameter)
+      h.error("height", "too low for N_hop grains and the rain region above them (at least " +
+                            show(bed + 5.0 * scene.diameter) + " m)");
+    d.rainRate = h.number("rain_rate", Quantity::Dimensionless, 0.0);
+    h.nonNegative("rain_rate", d.rainRate);
+    d.rainSpeed = h.number("rain_speed", Quantity::Velocity, 0.3);
+    h.nonNegative("rain_speed", d.rainSpeed);
+    const toml::node* open = hop->get("open_at");
+    if (open && open->is_string() && open->as_string()->get() == "settled") {
+      h.text("open_at");
+      d.openAt = -1.0;
+    } else {
+      d.openAt = h.number("open_at", Quantity::Time, -1.0);
+      if (h.has("open_at")) h.nonNegative("open_at", d.openAt);
+    }
+    d.settledSpeed = h.number("settled_speed", Quantity::Velocity, 1e-3);
+    h.positive("settled_speed", d.settledSpeed);
+    d.sinkDepth = h.number("sink_depth", Quantity::Length, std::numeric_limits<double>::infinity());
+    h.positive("sink_depth", d.sinkDepth);
+    d.measureEvery = h.number("measure_every", Quantity::Time, 1e-3);
+    h.positive("measure_every", d.measureEvery);
+    d.transient = h.number("transient", Quantity::Time, 0.0);
+    h.nonNegative("transient", d.transient);
+    h.finish();
+  }
+
   // [output]
   const toml::table* outTable = subTable(c, root, "output");
   Section out(c, outTable, "output", outTable ? lineOf(outTable) : 1);
@@ -464,6 +515,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
   out.nonNegative("every", scene.output.every);
   scene.output.trajectory = out.boolean("trajectory", false);
   scene.output.directory = out.text("directory", std::string());
+  scene.output.checkpointEvery = out.number("checkpoint_every", Quantity::Time, 0.0);
+  out.nonNegative("checkpoint_every", scene.output.checkpointEvery);
   out.finish();
 
   // The time step, against the shortest contact: two of the smallest grains.

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "collision/wall_geometry.hpp"
+#include "scene/hopper.hpp"
 #include "contact/laws.hpp"
 #include "core/vec3.hpp"
 #include "solver/integrator.hpp"
@@ -57,6 +58,7 @@ struct OutputDesc {
   double every = 0.0;       // s between outputs; 0: only at the end
   bool trajectory = false;  // trajectory.csv
   std::string directory;    // empty: renders/<scene name>
+  double checkpointEvery = 0.0;  // s between checkpoints (also written at the end and on Ctrl-C); 0: none
 };
 
 struct SceneDesc {
@@ -74,8 +76,10 @@ struct SceneDesc {
   std::vector<GrainDesc> grains;         // explicit and filled, in order
   std::vector<FillDesc> fills;
   std::vector<WallDesc> walls;
+  HopperDesc hopper;
+  std::string startFrom;                 // checkpoint to resume from (its grains replace the scene's)
   OutputDesc output;
-  std::uint64_t steps() const;           // integer number of steps of the run
+  std::uint64_t steps() const;           // integer number of steps the run adds
 };
 
 struct Override {
@@ -93,6 +97,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
 // The engine's settings and world for a scene.
 WorldSettings worldSettings(const SceneDesc& scene, int threads);
 std::unique_ptr<World> buildWorld(const SceneDesc& scene, int threads);
-std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings);
+// The scene's walls, and its grains unless `withGrains` is false (a run resumed from a checkpoint).
+std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings, bool withGrains = true);
 
 }  // namespace gd

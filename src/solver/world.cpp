@@ -1,5 +1,7 @@
 #include "solver/world.hpp"
 
+#include "core/binary_io.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -99,6 +101,16 @@ void World::removeWall(std::uint32_t wall) {
   }
 }
 
+void World::reshapeWall(std::uint32_t wall, const WallGeometry& geometry) {
+  Wall& w = walls_.at(wall);
+  if (geometry.kind != w.geometry->kind) throw std::invalid_argument("reshapeWall: a wall cannot change its kind");
+  const Vec3 offset = w.geometry->offset;
+  *w.geometry = geometry;
+  w.geometry->offset = offset;
+  w.fresh = true;  // its candidates are found again
+  needsPairUpdate_ = true;
+}
+
 std::size_t World::removeGrains(const std::vector<char>& remove) {
   std::vector<char> keep(grains_.size());
   std::vector<std::uint32_t> newIndex(grains_.size(), UINT32_MAX);
@@ -179,7 +191,7 @@ void World::sortGrainsSpatially() {
   ++profile_.spatialSorts;
 }
 
-void World::initialise() {
+void World::createBullet() {
   if (settings_.skin <= 0.0) {
     double rmax = 0.0;
     for (double r : grains_.radius) rmax = std::max(rmax, r);
@@ -200,6 +212,10 @@ void World::initialise() {
   rotation_ = modelsFriction();
   forcePass_ = chooseForcePass();
   initialised_ = true;
+}
+
+void World::initialise() {
+  createBullet();
   updateWalls(0.0);
   updatePairs(true);
   grains_.predictedVelocity = grains_.velocity;
@@ -420,6 +436,136 @@ void World::step() {
     applyEvents();
   }
   ++steps_;
+}
+
+namespace {
+
+void putHistory(BinaryWriter& out, const ContactHistory& h) {
+  out.putVector(h.overlapPrev);
+  out.putVector(h.forcePrev);
+  out.putVector(h.flags);
+  out.putVector(h.side);
+  out.putVector(h.springX);
+  out.putVector(h.springY);
+  out.putVector(h.springZ);
+}
+
+void getHistory(BinaryReader& in, ContactHistory& h) {
+  in.getVector(h.overlapPrev);
+  in.getVector(h.forcePrev);
+  in.getVector(h.flags);
+  in.getVector(h.side);
+  in.getVector(h.springX);
+  in.getVector(h.springY);
+  in.getVector(h.springZ);
+}
+
+}  // namespace
+
+void World::save(BinaryWriter& out) const {
+  if (!initialised_) throw std::logic_error("World::save: no step has been taken yet");
+  out.tag("world");
+  out.put(steps_);
+  out.put(stepOrigin_);
+  out.put(timeOrigin_);
+  out.put(settings_.dt);
+  out.put(settings_.skin);
+  out.put(grainShell());
+  out.put(wallShell());
+  out.put(nextId_);
+  out.put(updatesSinceSort_);
+  out.put(needsPairUpdate_);
+  out.put(forceAllAabbs_);
+  out.put(uniformGrains_);
+  out.put(tally_);
+  out.put(profile_.pairUpdates);
+  out.put(profile_.spatialSorts);
+  out.tag("grains");
+  grains_.forEachArray([&out](const auto& a) { out.putVector(a); });
+  out.putVector(bullet_->freshFlags());
+  out.tag("walls");
+  out.put<std::uint64_t>(walls_.size());
+  for (const Wall& w : walls_) {
+    const WallGeometry& g = *w.geometry;
+    out.put(g.kind);
+    out.put(w.active);
+    out.put(w.fresh);
+    out.put(w.offsetAtUpdate);
+    out.put(g.point), out.put(g.axis), out.put(g.radius), out.put(g.outerRadius), out.put(g.length);
+    out.put(g.thickness), out.put(g.offset);
+  }
+  out.tag("pairs");
+  out.putVector(pairs_.pair);
+  putHistory(out, pairs_.history);
+  out.putVector(pairs_.keyOrder);
+  out.putVector(pairs_.internal);
+  out.putVector(pairs_.evenCross);
+  out.putVector(pairs_.oddCross);
+  out.put(pairs_.farCross);
+  out.tag("wall contacts");
+  out.putVector(wallContacts_.key);
+  putHistory(out, wallContacts_.history);
+  out.putVector(wallContacts_.perBlock);
+  out.tag("end of world");
+}
+
+void World::load(BinaryReader& in) {
+  if (initialised_ || grains_.size() != 0) throw std::logic_error("World::load: the world must be new and empty");
+  in.expect("world");
+  steps_ = in.get<std::uint64_t>();
+  stepOrigin_ = in.get<std::uint64_t>();
+  timeOrigin_ = in.get<double>();
+  const double dt = in.get<double>(), skin = in.get<double>(), shell = in.get<double>(), wallShellWas = in.get<double>();
+  nextId_ = in.get<GrainId>();
+  updatesSinceSort_ = in.get<std::uint64_t>();
+  needsPairUpdate_ = in.get<bool>();
+  forceAllAabbs_ = in.get<bool>();
+  uniformGrains_ = in.get<bool>();
+  tally_ = in.get<RunTally>();
+  profile_.pairUpdates = in.get<std::uint64_t>();
+  profile_.spatialSorts = in.get<std::uint64_t>();
+  in.expect("grains");
+  grains_.forEachArray([&in](auto& a) { in.getVector(a); });
+  std::vector<char> fresh;
+  in.getVector(fresh);
+  in.expect("walls");
+  if (in.get<std::uint64_t>() != walls_.size()) in.fail("the scene has another number of walls than the checkpoint");
+  for (Wall& w : walls_) {
+    // The walls' state (moved, reshaped, removed) comes from the checkpoint; meshes keep the scene's file.
+    WallGeometry& g = *w.geometry;
+    if (in.get<WallKind>() != g.kind) in.fail("a wall of the scene is of another kind than in the checkpoint");
+    w.active = in.get<bool>();
+    w.fresh = in.get<bool>();
+    w.offsetAtUpdate = in.get<Vec3>();
+    g.point = in.get<Vec3>(), g.axis = in.get<Vec3>(), g.radius = in.get<double>(), g.outerRadius = in.get<double>();
+    g.length = in.get<double>(), g.thickness = in.get<double>(), g.offset = in.get<Vec3>();
+  }
+  in.expect("pairs");
+  in.getVector(pairs_.pair);
+  getHistory(in, pairs_.history);
+  in.getVector(pairs_.keyOrder);
+  in.getVector(pairs_.internal);
+  in.getVector(pairs_.evenCross);
+  in.getVector(pairs_.oddCross);
+  pairs_.farCross = in.get<Segment>();
+  in.expect("wall contacts");
+  in.getVector(wallContacts_.key);
+  getHistory(in, wallContacts_.history);
+  in.getVector(wallContacts_.perBlock);
+  in.expect("end of world");
+
+  layout_ = BlockLayout::forGrains(grains_.size());
+  // A different dt continues the clock from the checkpoint's time.
+  if (dt != settings_.dt) {
+    timeOrigin_ = timeOrigin_ + double(steps_ - stepOrigin_) * dt;
+    stepOrigin_ = steps_;
+  }
+  const bool sameCutoff = (settings_.skin <= 0.0 || settings_.skin == skin) && shell == grainShell() &&
+                          wallShellWas == wallShell();
+  if (settings_.skin <= 0.0) settings_.skin = skin;
+  createBullet();
+  bullet_->setFreshFlags(fresh);
+  if (!sameCutoff) forceAllAabbs_ = true;
 }
 
 }  // namespace gd

@@ -76,6 +76,9 @@ class World {
   // Returns the wall index (stable: removed walls keep theirs).
   std::uint32_t addWall(const WallGeometry& geometry, const WallMotion& motion = {});
   void removeWall(std::uint32_t wall);
+  // Replaces a wall's geometry by another of the same kind (e.g. opens a plate's hole); its contacts keep
+  // their history and its neighbours are found again at the next step.
+  void reshapeWall(std::uint32_t wall, const WallGeometry& geometry);
   bool wallActive(std::uint32_t wall) const { return walls_[wall].active; }
 
   // Removes grains whose flag is set; returns how many.
@@ -89,7 +92,9 @@ class World {
   const Grains& grains() const { return grains_; }
   Grains& mutableGrains() { return grains_; }
   std::uint64_t stepCount() const { return steps_; }
-  double time() const { return double(steps_) * settings_.dt; }
+  // Simulated time: an integer number of steps times dt (from the time of the checkpoint, if resumed with
+  // another dt).
+  double time() const { return timeOrigin_ + double(steps_ - stepOrigin_) * settings_.dt; }
   double dt() const { return settings_.dt; }
   const WorldSettings& settings() const { return settings_; }
   const PairContacts& pairContacts() const { return pairs_; }
@@ -114,6 +119,13 @@ class World {
   // Index of each grain id (ids from 0 to nextId - 1); UINT32_MAX for removed ones.
   std::vector<std::uint32_t> indexById() const;
 
+  // Checkpoints: the whole state (grains, contact tables with their history, walls, time), so that a run
+  // resumed from it continues bit for bit. load() goes into a world built with the same walls and no grains;
+  // its settings may differ (restitution, cohesion, friction...): then the run continues with the new laws,
+  // and if the pair cutoff changed (skin, cohesion range) every grain's neighbours are found again.
+  void save(class BinaryWriter& out) const;
+  void load(class BinaryReader& in);
+
   // Tools for tests and callers that manage grain order: the next step consults the broadphase for every
   // grain; re-order grains (new index k takes old index order[k]); sort them into spatial slabs.
   void forcePairUpdate() { forceAllAabbs_ = true; }
@@ -137,6 +149,7 @@ class World {
   ForcePass chooseForcePass() const;
 
   void initialise();
+  void createBullet();
   void updateWalls(double t);
   void updatePairs(bool all);
   void computeForces();
@@ -159,6 +172,8 @@ class World {
   StageProfile profile_;
   RunTally tally_;
   std::uint64_t steps_ = 0;
+  std::uint64_t stepOrigin_ = 0;  // step count at which time() == timeOrigin_
+  double timeOrigin_ = 0.0;
   std::uint64_t updatesSinceSort_ = 0;
   bool initialised_ = false;
   bool needsPairUpdate_ = true;

@@ -1,0 +1,177 @@
+// The hopper machinery of issue "The hopper stream": rain-in, replenishment, plug, sink, ids, and
+// checkpoint/restart, on a tiny hopper (400 grains of 200 um, D_0 = 1.4 mm).
+#include <sys/wait.h>
+
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "scene/hopper.hpp"
+#include "scene/scene.hpp"
+
+using namespace gd;
+
+namespace {
+
+const char* kTiny = R"([simulation]
+duration = 0.03
+dt_over_tc = 0.02
+seed = 5
+[material]
+density = 2500.0
+diameter = 200e-6
+kn = 500.0
+kt = 500.0
+restitution = 0.61
+friction = 0.5
+cohesion_force = 0.0
+cohesion_range = 100e-9
+[hopper]
+diameter = 2.4e-3
+aperture = 1.4e-3
+grains = 400
+rain_speed = 0.5
+open_at = 0.012
+sink_depth = 1.5e-3
+measure_every = 1e-3
+[output]
+every = 0.03
+trajectory = true
+)";
+
+struct Tiny {
+  SceneDesc scene;
+  std::unique_ptr<World> world;
+  std::unique_ptr<HopperController> hopper;
+  explicit Tiny(const std::string& text = kTiny) : scene(parseScene(text, "tiny.toml")) {
+    world = buildWorld(scene, 1);
+    hopper = std::make_unique<HopperController>(scene.hopper, scene.diameter, scene.seed);
+    hopper->addWalls(*world);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("rain-in never overlaps, ids stay unique, N_hop is held and the sink removes exactly what passed it",
+          "[hopper]") {
+  Tiny t;
+  World& w = *t.world;
+  const double d = t.scene.diameter, depth = t.scene.hopper.sinkDepth;
+  std::set<GrainId> seen;
+  GrainId highest = 0;
+  bool overlapAtInsertion = false, idsReused = false, leftBelowSink = false;
+  std::uint64_t minHeld = UINT64_MAX, maxHeld = 0, passedSink = 0;
+  for (std::uint64_t k = 0; k < t.scene.steps(); ++k) {
+    const std::size_t before = w.grains().size();
+    std::vector<GrainId> belowSink;
+    for (std::size_t i = 0; i < before; ++i)
+      if (w.grains().position[i].z < -depth) belowSink.push_back(w.grains().id[i]);
+    const std::uint64_t removedBefore = t.hopper->removed();
+    const bool acts = t.hopper->acts(w);
+    t.hopper->beforeStep(w);
+    const Grains& g = w.grains();
+    // What the sink did: exactly the grains past its depth are gone.
+    if (t.hopper->removed() != removedBefore) {
+      passedSink += belowSink.size();
+      CHECK(t.hopper->removed() - removedBefore == belowSink.size());
+      for (GrainId id : belowSink) CHECK(w.indexOf(id) == UINT32_MAX);
+    }
+    if (acts)
+      for (std::size_t i = 0; i < g.size(); ++i) leftBelowSink |= g.position[i].z < -depth;
+    // New grains: ids never seen before and above all earlier ones, no overlap with any grain.
+    for (std::size_t i = 0; i < g.size(); ++i) {
+      if (seen.count(g.id[i])) continue;
+      idsReused |= !seen.empty() && g.id[i] <= highest;
+      for (std::size_t j = 0; j < g.size(); ++j)
+        if (j != i) overlapAtInsertion |= norm(g.position[i] - g.position[j]) < d * (1.0 - 1e-12);
+      seen.insert(g.id[i]);
+      highest = std::max(highest, g.id[i]);
+    }
+    w.step();
+    t.hopper->afterStep(w);
+    if (t.hopper->phase() == HopperController::Phase::Open && w.time() > 0.016) {
+      const std::uint64_t held = t.hopper->grainsInHopper(w);
+      minHeld = std::min(minHeld, held);
+      maxHeld = std::max(maxHeld, held);
+    }
+  }
+  std::set<GrainId> now(w.grains().id.begin(), w.grains().id.end());
+  INFO("inserted " << t.hopper->inserted() << ", removed " << t.hopper->removed() << ", crossings "
+                   << t.hopper->crossings() << ", hopper held between " << minHeld << " and " << maxHeld);
+  CHECK_FALSE(overlapAtInsertion);
+  CHECK_FALSE(idsReused);
+  CHECK(now.size() == w.grains().size());  // unique ids
+  CHECK(t.hopper->inserted() == seen.size());
+  CHECK_FALSE(leftBelowSink);
+  CHECK(t.hopper->removed() > 20);  // the stream reached the sink
+  CHECK(passedSink == t.hopper->removed());
+  CHECK(t.hopper->crossings() > 100);
+  CHECK(minHeld >= 400 - 12);  // replenished within a few grains
+  CHECK(maxHeld <= 400);
+  CHECK(w.grains().size() == t.hopper->inserted() - t.hopper->removed());
+}
+
+TEST_CASE("a plugged, settled bed loses no grain", "[hopper]") {
+  std::string text = kTiny;
+  text.replace(text.find("open_at = 0.012"), 15, "open_at = 1.0");
+  Tiny t(text);
+  World& w = *t.world;
+  for (std::uint64_t k = 0; k < std::uint64_t(0.02 / w.dt()); ++k) {
+    t.hopper->beforeStep(w);
+    w.step();
+    t.hopper->afterStep(w);
+  }
+  double lowest = 1.0, speed2 = 0.0;
+  for (std::size_t i = 0; i < w.grains().size(); ++i) {
+    lowest = std::min(lowest, w.grains().position[i].z);
+    speed2 += norm2(w.grains().velocity[i]);
+  }
+  INFO("lowest centre " << lowest << " m, rms speed " << std::sqrt(speed2 / double(w.grains().size())) << " m/s");
+  CHECK(w.grains().size() == 400);
+  CHECK(t.hopper->grainsInHopper(w) == 400);
+  CHECK(t.hopper->crossings() == 0);
+  CHECK(lowest > 0.0);
+}
+
+namespace {
+
+int run(const std::string& args) {
+  const int status = std::system((std::string(GRAINDROP_BINARY) + " run " + args + " --quiet").c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string lastFrame(const std::string& csv) {
+  std::ifstream in(csv);
+  std::string line, step, frame;
+  while (std::getline(in, line)) {
+    const std::string s = line.substr(0, line.find(','));
+    if (s != step) {
+      step = s;
+      frame.clear();
+    }
+    frame += line.substr(line.find(',', line.find(',') + 1)) + "\n";  // without step and time
+  }
+  return frame;
+}
+
+}  // namespace
+
+TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][checkpoint][cli]") {
+  std::ofstream("ckpt.toml") << kTiny;
+  // Straight through 30 ms, against 16 ms + checkpoint, then 14 ms from it (the stream is flowing then).
+  REQUIRE(run("ckpt.toml --out ckpt_full") == 0);
+  REQUIRE(run("ckpt.toml --out ckpt_half --set simulation.duration=0.016 --set output.checkpoint_every=0.016") == 0);
+  REQUIRE(run("ckpt.toml --out ckpt_resumed --set simulation.duration=0.014 "
+              "--set simulation.start_from='\"ckpt_half/checkpoint.bin\"'") == 0);
+  const std::string a = lastFrame("ckpt_full/trajectory.csv"), b = lastFrame("ckpt_resumed/trajectory.csv");
+  CHECK(a.size() > 10000);
+  CHECK(a == b);
+  std::ifstream sa("ckpt_full/summary.json"), sb("ckpt_resumed/summary.json");
+  std::stringstream ja, jb;
+  ja << sa.rdbuf();
+  jb << sb.rdbuf();
+  const auto crossings = [](const std::string& j) { return j.substr(j.find("\"aperture_crossings\""), 40); };
+  CHECK(crossings(ja.str()) == crossings(jb.str()));
+}
