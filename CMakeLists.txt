@@ -48,6 +48,27 @@ target_include_directories(graindrop_engine PUBLIC src)
 # PkgConfig::BULLET carries -DBT_USE_DOUBLE_PRECISION; its headers are system headers (no warnings).
 target_link_libraries(graindrop_engine PUBLIC PkgConfig::BULLET OpenMP::OpenMP_CXX)
 
+# ---- Analysis and the offscreen renderer (they read snapshots; the engine never includes them) ----------
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+add_library(graindrop_analysis STATIC
+  src/analysis/neighbours.cpp
+  src/analysis/observables.cpp
+)
+target_include_directories(graindrop_analysis PUBLIC src)
+# core/ headers only (vectors, grains): the analysis needs no engine code.
+target_link_libraries(graindrop_analysis PUBLIC PkgConfig::BULLET)
+add_library(graindrop_render STATIC
+  src/render/font.cpp
+  src/render/png.cpp
+  src/render/renderer.cpp
+  src/render/views.cpp
+)
+target_include_directories(graindrop_render PUBLIC src)
+target_compile_definitions(graindrop_render PRIVATE GRAINDROP_SOURCE_SHADERS="${PROJECT_SOURCE_DIR}/shaders")
+find_package(Threads REQUIRED)
+target_link_libraries(graindrop_render PUBLIC graindrop_analysis PkgConfig::OSMESA PkgConfig::PNG Threads::Threads)
+
 # ---- Scenes, outputs and the command line ---------------------------------------------------------------
 add_library(graindrop_scene STATIC
   src/scene/units.cpp
@@ -58,13 +79,17 @@ add_library(graindrop_scene STATIC
   src/io/output.cpp
   src/cli/run_command.cpp
 )
-target_link_libraries(graindrop_scene PUBLIC graindrop_engine tomlplusplus::tomlplusplus CLI11::CLI11)
+target_link_libraries(graindrop_scene PUBLIC graindrop_engine graindrop_analysis graindrop_render
+                      tomlplusplus::tomlplusplus CLI11::CLI11)
 
 add_executable(graindrop src/cli/main.cpp)
 target_link_libraries(graindrop PRIVATE graindrop_scene)
+# The shaders travel with the binary (build/shaders), and are installed beside it.
+add_custom_command(TARGET graindrop POST_BUILD
+  COMMAND ${CMAKE_COMMAND} -E copy_directory ${PROJECT_SOURCE_DIR}/shaders $<TARGET_FILE_DIR:graindrop>/shaders)
 
 install(TARGETS graindrop RUNTIME DESTINATION bin)
-install(DIRECTORY shaders/ DESTINATION share/graindrop/shaders OPTIONAL)
+install(DIRECTORY shaders/ DESTINATION share/graindrop/shaders)
 
 if(GRAINDROP_TESTS)
   enable_testing()

@@ -13,6 +13,7 @@ add_executable(graindrop_tests
   test_scene_errors.cpp
   test_geometry.cpp
   test_hopper.cpp
+  test_render.cpp
 )
 target_link_libraries(graindrop_tests PRIVATE graindrop_scene Catch2::Catch2)
 target_compile_definitions(graindrop_tests PRIVATE

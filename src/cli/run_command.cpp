@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <limits>
 #include <thread>
 
 #include <fstream>
@@ -16,6 +17,7 @@
 
 #include "core/binary_io.hpp"
 #include "io/output.hpp"
+#include "render/views.hpp"
 #include "scene/scene.hpp"
 
 namespace gd {
@@ -213,8 +215,26 @@ int runCommand(const RunOptions& options) {
       StageTimer t(world->profile().output);
       if (trajectory) trajectory->write(world->stepCount(), world->time(), world->grains());
     };
+    // Views: frames in <out>/<view>/, drawn when due.
+    std::vector<std::unique_ptr<RenderView>> views;
+    const double g = norm(scene.gravity);
+    for (const RenderDesc& v : scene.renders)
+      views.push_back(std::make_unique<RenderView>(v, outDir + "/" + v.name, scene.grainContacts.cohesionRange, g));
+    auto opened = [&] {
+      return hopper && hopper->openedAt() >= 0.0 ? hopper->openedAt() : std::numeric_limits<double>::quiet_NaN();
+    };
+    auto draw = [&](bool last) {
+      bool any = false;
+      for (auto& v : views) any |= v->due(world->time(), opened(), last);
+      if (!any) return;
+      StageTimer t(world->profile().output);
+      const Snapshot snap = Snapshot::of(world->grains(), world->time());
+      for (auto& v : views)
+        if (v->due(snap.time, opened(), last)) v->render(snap, opened());
+    };
     Progress progress(options.quiet, total - first, scene.dt);
     output();
+    draw(false);
     const auto stepStart = clock::now();
     const double outputBefore = world->profile().output;
     double stepTime = 0.0;
@@ -224,11 +244,13 @@ int runCommand(const RunOptions& options) {
       if (hopper) hopper->afterStep(*world);
       const std::uint64_t s = world->stepCount(), done = s - first;
       if (done % every == 0 || s == total) output();
+      draw(s == total);
       if (checkpoints && done % checkpointEvery == 0 && s != total) checkpoint();
       progress.update(done);
       if (gStop.load()) {
         interrupted = true;
         if (done % every != 0 && s != total) output();
+        if (s != total) draw(true);
         break;
       }
     }
@@ -236,6 +258,10 @@ int runCommand(const RunOptions& options) {
     progress.update(world->stepCount() - first, true);
     if (trajectory) trajectory->commit();
     if (checkpoints || interrupted) checkpoint();
+    for (auto& v : views) {
+      StageTimer t(world->profile().output);
+      v->finish();
+    }
     if (hopper) writeStreamCsv(outDir + "/stream.csv", *hopper);
     const double wallTime = std::chrono::duration<double>(clock::now() - start).count();
     writeFileAtomically(outDir + "/summary.json",

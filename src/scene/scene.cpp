@@ -57,6 +57,8 @@ class Section {
       : c_(c), t_(t), name_(std::move(name)), line_(line) {}
 
   bool has(const std::string& key) const { return t_ && t_->contains(key); }
+  // Marks a key read by hand (arrays of another shape).
+  void use(const std::string& key) { used_.insert(key); }
   std::string keyName(const std::string& key) const { return name_.empty() ? key : name_ + "." + key; }
   long lineOfKey(const std::string& key) const {
     const toml::node* n = t_ ? t_->get(key) : nullptr;
@@ -86,6 +88,16 @@ class Section {
     const toml::array* a = n->as_array();
     if (!a || a->size() != 3) error(key, "expected an array of three numbers");
     return {toNumber(key, *a->get(0), q), toNumber(key, *a->get(1), q), toNumber(key, *a->get(2), q)};
+  }
+
+  // [a, b]
+  std::pair<double, double> pair(const std::string& key, Quantity q, std::pair<double, double> fallback) {
+    used_.insert(key);
+    const toml::node* n = t_ ? t_->get(key) : nullptr;
+    if (!n) return fallback;
+    const toml::array* a = n->as_array();
+    if (!a || a->size() != 2) error(key, "expected an array of two numbers");
+    return {toNumber(key, *a->get(0), q), toNumber(key, *a->get(1), q)};
   }
 
   bool boolean(const std::string& key, bool fallback) {
@@ -330,12 +342,12 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
   }
   for (const Override& o : overrides) applyOverride(c, root, o, c.overridden);
 
-  static const std::set<std::string> sections = {"simulation", "material", "wall_material", "grains",
-                                                 "fill",       "walls",    "hopper",        "output"};
+  static const std::set<std::string> sections = {"simulation", "material", "wall_material", "grains", "fill",
+                                                 "walls",      "hopper",   "render",        "output"};
   for (auto&& [k, v] : root)
     if (!sections.count(std::string(k.str())))
       fail(c, lineOf(&v), std::string(k.str()),
-           "unknown section (simulation, material, wall_material, grains, fill, walls, hopper, output)");
+           "unknown section (simulation, material, wall_material, grains, fill, walls, hopper, render, output)");
 
   SceneDesc scene;
   scene.path = sourceName;
@@ -506,6 +518,92 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
     d.transient = h.number("transient", Quantity::Time, 0.0);
     h.nonNegative("transient", d.transient);
     h.finish();
+  }
+
+  // [[render]]
+  k = 0;
+  std::set<std::string> viewNames;
+  for (const toml::table* t : tableArray(c, root, "render")) {
+    Section r(c, t, "render[" + std::to_string(k) + "]", lineOf(t));
+    RenderDesc v;
+    v.line = lineOf(t);
+    v.name = r.text("name", "view" + std::to_string(k));
+    if (v.name.empty() || v.name.find('/') != std::string::npos || !viewNames.insert(v.name).second)
+      r.error("name", "needs a unique name without '/'");
+    const std::string color = r.text("color", std::string("contact_number"));
+    if (color == "contact_number")
+      v.color = ColorMode::ContactNumber;
+    else if (color == "velocity_deviation")
+      v.color = ColorMode::VelocityDeviation;
+    else if (color == "speed")
+      v.color = ColorMode::Speed;
+    else if (color == "id")
+      v.color = ColorMode::Id;
+    else
+      r.error("color", "unknown colouring '" + color + "' (contact_number, velocity_deviation, speed, id)");
+    const Vec3 size = r.has("size") ? Vec3{} : Vec3{1024, 1024, 0};
+    if (r.has("size")) {
+      const toml::array* sz = t->get("size")->as_array();
+      if (!sz || sz->size() != 2 || !sz->get(0)->is_integer() || !sz->get(1)->is_integer())
+        r.error("size", "expected [width, height] in pixels");
+      v.width = int(sz->get(0)->as_integer()->get());
+      v.height = int(sz->get(1)->as_integer()->get());
+      r.use("size");
+    } else {
+      v.width = int(size.x), v.height = int(size.y);
+    }
+    if (v.width < 16 || v.height < 16 || v.width > 8192 || v.height > 8192) r.error("size", "must be 16 to 8192 pixels");
+    v.every = r.number("every", Quantity::Time, 0.0);
+    r.nonNegative("every", v.every);
+    const std::string projection = r.text("projection", std::string("orthographic"));
+    if (projection != "orthographic" && projection != "perspective")
+      r.error("projection", "orthographic or perspective");
+    v.camera.perspective = projection == "perspective";
+    v.camera.target = r.vector("center", Quantity::Length, Vec3{0, 0, 0});
+    v.camera.direction = r.vector("direction", Quantity::Dimensionless, Vec3{0, 1, 0});
+    v.camera.up = r.vector("up", Quantity::Dimensionless, Vec3{0, 0, 1});
+    if (!(norm(v.camera.direction) > 0) || !(norm(cross(v.camera.direction, v.camera.up)) > 0))
+      r.error("direction", "direction must be non-zero and not parallel to up");
+    const auto window = r.pair("window", Quantity::Length, {0.01, 0.01 * v.height / v.width});
+    if (!(window.first > 0 && window.second > 0)) r.error("window", "width and height must be positive");
+    v.camera.width = window.first;
+    v.camera.height = window.second;
+    v.camera.fovY = r.number("fov", Quantity::Dimensionless, 30.0) * kPi / 180.0;
+    v.camera.distance = r.number("distance", Quantity::Length, 0.05);
+    r.positive("distance", v.camera.distance);
+    const std::string follow = r.text("follow", std::string("fixed"));
+    if (follow != "fixed" && follow != "comoving") r.error("follow", "fixed or comoving");
+    v.comoving = follow == "comoving";
+    v.comovingVz0 = r.number("vz0", Quantity::Velocity, 0.1);
+    v.comovingStart = r.number("start", Quantity::Time, std::numeric_limits<double>::quiet_NaN());
+    if (r.has("depths")) {
+      const toml::array* ds = t->get("depths")->as_array();
+      if (!ds) r.error("depths", "expected an array of depths below the aperture, m");
+      for (const toml::node& e : *ds) {
+        if (!e.is_number()) r.error("depths", "expected numbers (m)");
+        v.depths.push_back(e.value<double>().value());
+      }
+      std::sort(v.depths.begin(), v.depths.end());
+      r.use("depths");
+    }
+    if (r.has("range")) {
+      const auto range = r.pair("range", Quantity::Dimensionless, {0.0, 0.0});
+      v.rangeMin = range.first;
+      v.rangeMax = range.second;
+      if (!(v.rangeMax > v.rangeMin)) r.error("range", "max must exceed min");
+    }
+    const std::string scaleName = r.text("scale", std::string("linear"));
+    if (scaleName != "linear" && scaleName != "log") r.error("scale", "linear or log");
+    v.logScale = scaleName == "log";
+    if (v.logScale && r.has("range") && !(v.rangeMin > 0)) r.error("range", "a log scale needs min > 0");
+    v.colorbar = r.boolean("colorbar", true);
+    v.scalebar = r.boolean("scalebar", true);
+    v.movie = r.boolean("movie", false);
+    v.fps = r.number("fps", Quantity::Dimensionless, 25.0);
+    r.positive("fps", v.fps);
+    r.finish();
+    scene.renders.push_back(v);
+    ++k;
   }
 
   // [output]

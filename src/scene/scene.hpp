@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "collision/wall_geometry.hpp"
+#include "render/views.hpp"
 #include "scene/hopper.hpp"
 #include "contact/laws.hpp"
 #include "core/vec3.hpp"
@@ -77,6 +78,7 @@ struct SceneDesc {
   std::vector<FillDesc> fills;
   std::vector<WallDesc> walls;
   HopperDesc hopper;
+  std::vector<RenderDesc> renders;       // [[render]] views
   std::string startFrom;                 // checkpoint to resume from (its grains replace the scene's)
   OutputDesc output;
   std::uint64_t steps() const;           // integer number of steps the run adds

@@ -1,0 +1,51 @@
+#include "analysis/observables.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace gd {
+
+GrainObservables grainObservables(const std::vector<Vec3>& position, const std::vector<Vec3>& velocity,
+                                  const std::vector<double>& radius, const ObservableSettings& s) {
+  const std::size_t n = position.size();
+  GrainObservables o;
+  o.contactNumber.assign(n, 0);
+  o.neighbours.assign(n, 0);
+  o.speed.resize(n);
+  for (std::size_t i = 0; i < n; ++i) o.speed[i] = norm(velocity[i]);
+  for (const NeighbourPair& p : neighbourPairs(position, radius, s.contactRange)) {
+    ++o.contactNumber[p.i];
+    ++o.contactNumber[p.j];
+  }
+  double range = s.deviationRange;
+  if (range <= 0.0) {
+    double mean = 0.0;
+    for (double r : radius) mean += 2.0 * r;
+    range = n ? 1.5 * mean / double(n) : 0.0;
+  }
+  std::vector<double> radial(n, 0.0), axial(n, 0.0);
+  for (const NeighbourPair& p : neighbourPairs(position, radius, 0.0, range)) {
+    const Vec3 dv = velocity[p.j] - velocity[p.i];
+    const double r2 = dv.x * dv.x + dv.y * dv.y, a2 = dv.z * dv.z;
+    radial[p.i] += r2, radial[p.j] += r2, axial[p.i] += a2, axial[p.j] += a2;
+    ++o.neighbours[p.i];
+    ++o.neighbours[p.j];
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  o.velocityDeviation.resize(n);
+  o.radialDeviation2.resize(n);
+  o.axialDeviation2.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int k = o.neighbours[i];
+    if (k < s.minimumNeighbours) {
+      o.velocityDeviation[i] = o.radialDeviation2[i] = o.axialDeviation2[i] = nan;
+      continue;
+    }
+    o.radialDeviation2[i] = radial[i] / k;
+    o.axialDeviation2[i] = axial[i] / k;
+    o.velocityDeviation[i] = std::sqrt(o.radialDeviation2[i] + o.axialDeviation2[i]);
+  }
+  return o;
+}
+
+}  // namespace gd

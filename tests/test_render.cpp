@@ -1,0 +1,160 @@
+// The offscreen renderer and the per-grain observables it colours by.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "analysis/observables.hpp"
+#include "render/colormap.hpp"
+#include "render/png.hpp"
+#include "render/renderer.hpp"
+#include "render/views.hpp"
+
+using namespace gd;
+
+namespace {
+
+// Shading at the centre of a sphere facing the camera (spheres.frag): 0.35 + 0.65 (n . l), n toward the eye.
+double centreShade() {
+  const double l = 1.0 / std::sqrt(0.35 * 0.35 + 0.55 * 0.55 + 1.0);
+  return 0.35 + 0.65 * l;
+}
+
+bool near(Rgba got, Rgba want, double shade, int tolerance = 3) {
+  for (int c = 0; c < 3; ++c)
+    if (std::abs(int(got[c]) - int(std::lround(want[c] * shade))) > tolerance) return false;
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("grains render in their colours at their projected centres, nearest first, at the requested size",
+          "[render]") {
+  // Four grains of 100 um at z = -0.2 m (positions of tenths of a metre): A and B touch (C = 1), D is
+  // isolated (C = 0, pink), H hides directly behind A along the line of sight (+y).
+  const double r = 100e-6;
+  const Vec3 base{0.01, 0.0, -0.2};
+  Snapshot s;
+  s.position = {base, base + Vec3{2 * r - 10e-9, 0, 0}, base + Vec3{-0.8e-3, 0, 0.5e-3}, base + Vec3{0, 0.5e-3, 0}};
+  s.velocity.assign(4, Vec3{});
+  s.radius.assign(4, r);
+  s.id = {0, 1, 2, 3};
+  ObservableSettings settings;
+  const GrainObservables o = grainObservables(s.position, s.velocity, s.radius, settings);
+  REQUIRE(o.contactNumber == std::vector<int>{1, 1, 0, 0});
+  RenderDesc view;
+  view.color = ColorMode::ContactNumber;
+  double lo, hi;
+  std::vector<Rgba> colors = grainColors(view, s, o, lo, hi);
+  colors[3] = {0, 255, 0, 255};  // the hidden grain in pure green: any leak would show
+  Camera cam;
+  cam.target = base + Vec3{0.1e-3, 0, 0.2e-3};
+  cam.direction = {0, 1, 0};
+  cam.width = 2.4e-3;
+  cam.height = 1.8e-3;
+  SphereRenderer renderer(320, 240);
+  const Image img = renderer.draw(s.position, s.radius, colors, cam);
+  writePng("render_test.png", img);
+  const Image back = readPng("render_test.png");
+  CHECK(back.width == 320);
+  CHECK(back.height == 240);
+  CHECK(back.pixels == img.pixels);
+  for (int k : {0, 1, 2}) {
+    const Vec3 p = renderer.project(s.position[k], cam);
+    const Rgba got = back.at(int(std::lround(p.x)), int(std::lround(p.y)));
+    INFO("grain " << k << " at pixel (" << p.x << ", " << p.y << "): " << int(got[0]) << " " << int(got[1]) << " "
+                  << int(got[2]));
+    CHECK(near(got, colors[k], centreShade(), 6));
+  }
+  CHECK(near(back.at(int(std::lround(renderer.project(s.position[2], cam).x)),
+                     int(std::lround(renderer.project(s.position[2], cam).y))),
+             kIsolatedPink, centreShade(), 6));
+  // Nothing of the hidden grain shows: no green pixel anywhere, and A's disc is A's colour.
+  bool green = false;
+  for (int y = 0; y < back.height; ++y)
+    for (int x = 0; x < back.width; ++x) green |= back.at(x, y)[1] > 200 && back.at(x, y)[0] < 50;
+  CHECK_FALSE(green);
+  // Silhouettes are discs: a pixel just inside the radius is lit, one at the corner of its square is not.
+  const Vec3 pd = renderer.project(s.position[2], cam);
+  const double rpx = r * renderer.pixelsPerMetre(cam);
+  CHECK(back.at(int(pd.x + 0.8 * rpx), int(pd.y))[0] > 50);
+  CHECK(back.at(int(pd.x + 0.85 * rpx), int(pd.y + 0.85 * rpx))[0] == 0);
+}
+
+TEST_CASE("contact numbers and velocity deviations match a brute-force count", "[render][observables]") {
+  // A jittered lattice whose spacing straddles d + l_c, so that some neighbours are inside, some outside.
+  const double d = 200e-6, lc = 100e-9;
+  std::vector<Vec3> p, v;
+  std::vector<double> rad;
+  std::uint64_t state = 17;
+  auto u = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return double(state >> 11) / 9007199254740992.0;
+  };
+  for (int x = 0; x < 8; ++x)
+    for (int y = 0; y < 8; ++y)
+      for (int z = 0; z < 8; ++z) {
+        p.push_back(Vec3{double(x), double(y), double(z)} * (d + 0.5 * lc) + Vec3{u(), u(), u()} * (0.6 * lc) +
+                    Vec3{0, 0, -0.1});
+        v.push_back(Vec3{u() - 0.5, u() - 0.5, u() - 0.5} * 0.01);
+        rad.push_back(0.5 * d);
+      }
+  ObservableSettings settings;
+  settings.contactRange = lc;
+  const GrainObservables o = grainObservables(p, v, rad, settings);
+  int mismatches = 0, contacts = 0, deviationMismatches = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    int c = 0, n = 0;
+    double sum = 0.0;
+    for (std::size_t j = 0; j < p.size(); ++j) {
+      if (i == j) continue;
+      const double dist = norm(p[i] - p[j]);
+      c += dist < rad[i] + rad[j] + lc;
+      if (dist < 1.5 * d) {
+        ++n;
+        sum += norm2(v[j] - v[i]);
+      }
+    }
+    contacts += c;
+    mismatches += c != o.contactNumber[i];
+    const double expected = n >= 3 ? std::sqrt(sum / n) : std::nan("");
+    deviationMismatches += n >= 3 ? std::fabs(o.velocityDeviation[i] - expected) > 1e-12 * expected
+                                  : !std::isnan(o.velocityDeviation[i]);
+  }
+  INFO(contacts << " contacts in total");
+  CHECK(contacts > 500);
+  CHECK(contacts < 6 * 512);  // not every neighbour: the test discriminates
+  CHECK(mismatches == 0);
+  CHECK(deviationMismatches == 0);
+}
+
+TEST_CASE("a rigidly moving cluster has no velocity deviation", "[observables]") {
+  std::vector<Vec3> p, v;
+  std::vector<double> rad;
+  for (int x = 0; x < 4; ++x)
+    for (int y = 0; y < 4; ++y)
+      for (int z = 0; z < 4; ++z) {
+        p.push_back(Vec3{double(x), double(y), double(z)} * 200e-6);
+        v.push_back(Vec3{0.1, -0.2, -1.5});
+        rad.push_back(100e-6);
+      }
+  const GrainObservables o = grainObservables(p, v, rad, ObservableSettings{});
+  for (double dv : o.velocityDeviation)
+    if (!std::isnan(dv)) CHECK(dv == 0.0);
+}
+
+TEST_CASE("the co-moving camera follows a slab falling from the aperture at v_z0", "[render]") {
+  const double g = 9.81, vz0 = 0.1, t0 = 0.05;
+  RenderDesc desc;
+  desc.comoving = true;
+  desc.comovingVz0 = vz0;
+  desc.camera.target = {0, 0, -1e-3};
+  desc.width = desc.height = 64;
+  RenderView view(desc, "comoving_frames", 100e-9, g);
+  for (double t : {0.0, 0.05, 0.06, 0.1, 0.2}) {
+    const double tau = std::max(0.0, t - t0);
+    const Camera c = view.cameraAt(t, t0);
+    CHECK(c.target.z == Approx(-1e-3 - (vz0 * tau + 0.5 * g * tau * tau)).epsilon(1e-12));
+  }
+  // The paper's Fig. 1 frames: the slab at 0.7, 1.9 and 3.6 cm.
+  for (double depth : {0.007, 0.019, 0.036})
+    CHECK(comovingDepth(comovingTime(depth, t0, vz0, g), t0, vz0, g) == Approx(depth).epsilon(1e-12));
+}
