@@ -55,9 +55,7 @@ add_library(graindrop_analysis STATIC
   src/analysis/neighbours.cpp
   src/analysis/observables.cpp
 )
-target_include_directories(graindrop_analysis PUBLIC src)
-# core/ headers only (vectors, grains): the analysis needs no engine code.
-target_link_libraries(graindrop_analysis PUBLIC PkgConfig::BULLET)
+target_include_directories(graindrop_analysis PUBLIC src)  # core/ headers only: no engine code
 add_library(graindrop_render STATIC
   src/render/font.cpp
   src/render/png.cpp
@@ -77,6 +75,8 @@ add_library(graindrop_scene STATIC
   src/scene/build.cpp
   src/scene/hopper.cpp
   src/io/output.cpp
+  src/io/checkpoint.cpp
+  src/cli/render_command.cpp
   src/cli/run_command.cpp
 )
 target_link_libraries(graindrop_scene PUBLIC graindrop_engine graindrop_analysis graindrop_render
@@ -95,3 +95,7 @@ if(GRAINDROP_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# ---- Benchmarks (not tests) -------------------------------------------------------------------------------
+add_executable(graindrop_render_bench EXCLUDE_FROM_ALL bench/render/render_bench.cpp)
+target_link_libraries(graindrop_render_bench PRIVATE graindrop_render)

@@ -158,3 +158,35 @@ TEST_CASE("the co-moving camera follows a slab falling from the aperture at v_z0
   for (double depth : {0.007, 0.019, 0.036})
     CHECK(comovingDepth(comovingTime(depth, t0, vz0, g), t0, vz0, g) == Approx(depth).epsilon(1e-12));
 }
+
+TEST_CASE("occlusion culling leaves the image unchanged and draws only what shows", "[render]") {
+  // A dense random packing seen from the side: most grains are hidden behind the front ones.
+  Snapshot s;
+  std::uint64_t state = 3;
+  auto u = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return double(state >> 11) / 9007199254740992.0;
+  };
+  for (int k = 0; k < 3000; ++k) {
+    const int x = k % 15, y = (k / 15) % 15, z = k / 225;
+    s.position.push_back(Vec3{x * 200.5e-6, y * 200.5e-6, z * 200.5e-6 - 0.2} + Vec3{u(), u(), u()} * 20e-6);
+    s.velocity.push_back(Vec3{u(), u(), u()} * 0.01);
+    s.radius.push_back(100e-6);
+    s.id.push_back(std::uint64_t(k));
+  }
+  RenderDesc desc;
+  desc.width = 300, desc.height = 300;
+  desc.colorbar = desc.scalebar = false;
+  desc.camera.target = {1.5e-3, 1.5e-3, -0.2 + 1.4e-3};
+  desc.camera.width = desc.camera.height = 3.6e-3;
+  RenderDesc plain = desc;
+  plain.cull = false;
+  RenderView culled(desc, "cull_on", 100e-9, 9.81), full(plain, "cull_off", 100e-9, 9.81);
+  const Image a = culled.renderNow(s, 0.0, "cull_on/frame.png"), b = full.renderNow(s, 0.0, "cull_off/frame.png");
+  std::size_t differ = 0;
+  for (std::size_t k = 0; k < a.pixels.size(); k += 4)
+    differ += a.pixels[k] != b.pixels[k] || a.pixels[k + 1] != b.pixels[k + 1] || a.pixels[k + 2] != b.pixels[k + 2];
+  INFO(culled.lastDrawnGrains() << " of 3000 grains drawn after culling; " << differ << " pixels differ");
+  CHECK(culled.lastDrawnGrains() < 2000);
+  CHECK(differ == 0);
+}

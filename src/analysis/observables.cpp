@@ -13,18 +13,20 @@ GrainObservables grainObservables(const std::vector<Vec3>& position, const std::
   o.neighbours.assign(n, 0);
   o.speed.resize(n);
   for (std::size_t i = 0; i < n; ++i) o.speed[i] = norm(velocity[i]);
-  for (const NeighbourPair& p : neighbourPairs(position, radius, s.contactRange)) {
-    ++o.contactNumber[p.i];
-    ++o.contactNumber[p.j];
-  }
   double range = s.deviationRange;
   if (range <= 0.0) {
     double mean = 0.0;
     for (double r : radius) mean += 2.0 * r;
     range = n ? 1.5 * mean / double(n) : 0.0;
   }
+  // One search for both neighbourhoods: contacts (r_i + r_j + l_c) and the deviation range.
   std::vector<double> radial(n, 0.0), axial(n, 0.0);
-  for (const NeighbourPair& p : neighbourPairs(position, radius, 0.0, range)) {
+  for (const NeighbourPair& p : neighbourPairs(position, radius, s.contactRange, range, false)) {
+    if (p.distance < radius[p.i] + radius[p.j] + s.contactRange) {
+      ++o.contactNumber[p.i];
+      ++o.contactNumber[p.j];
+    }
+    if (p.distance >= range) continue;
     const Vec3 dv = velocity[p.j] - velocity[p.i];
     const double r2 = dv.x * dv.x + dv.y * dv.y, a2 = dv.z * dv.z;
     radial[p.i] += r2, radial[p.j] += r2, axial[p.i] += a2, axial[p.j] += a2;

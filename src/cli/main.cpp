@@ -1,6 +1,7 @@
 // graindrop: the command line on the engine.
 #include <CLI/CLI.hpp>
 
+#include "cli/render_command.hpp"
 #include "cli/run_command.hpp"
 
 int main(int argc, char** argv) {
@@ -22,7 +23,26 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   runCmd->add_flag("--quiet,-q", run.quiet, "No progress output");
 
+  gd::RenderOptions render;
+  CLI::App* renderCmd =
+      app.add_subcommand("render", "Draw the frames of a scene's [[render]] views from a checkpoint or a trajectory");
+  renderCmd->add_option("scene", render.scene, "Scene file with the [[render]] views")->required();
+  renderCmd->add_option("--from", render.from, "checkpoint.bin (one frame) or trajectory.csv (a frame per output)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  renderCmd->add_option("--out", render.outDir, "Output directory (default: renders/<scene name>)");
+  renderCmd->add_option("--view", render.views, "Only this view (repeatable)")->expected(1)->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  renderCmd->add_option("--opened", render.opened, "Time the aperture opened, s, for co-moving views (default: the checkpoint's)");
+
+  gd::MovieOptions movie;
+  CLI::App* movieCmd = app.add_subcommand("movie", "Encode a directory of frame_NNNNNN.png to an MP4 (H.264) movie with ffmpeg");
+  movieCmd->add_option("directory", movie.directory, "Directory of frames, e.g. renders/quickstart/contacts")->required();
+  movieCmd->add_option("--output,-o", movie.output, "Movie file (default: <directory>.mp4)");
+  movieCmd->add_option("--fps", movie.fps, "Frames per second (default 25)")->check(CLI::PositiveNumber);
+
   CLI11_PARSE(app, argc, argv);
   if (*runCmd) return gd::runCommand(run);
+  if (*renderCmd) return gd::renderCommand(render);
+  if (*movieCmd) return gd::movieCommand(movie);
   return 0;
 }

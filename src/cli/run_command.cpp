@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "core/binary_io.hpp"
+#include "io/checkpoint.hpp"
 #include "io/output.hpp"
 #include "render/views.hpp"
 #include "scene/scene.hpp"
@@ -129,30 +130,6 @@ void writeStreamCsv(const std::string& path, const HopperController& h) {
   for (const auto& x : h.samples())
     s << x.time << ',' << x.hopper << ',' << x.stream << ',' << x.crossed << ',' << x.flowRate << ',' << x.vz0 << '\n';
   writeFileAtomically(path, s.str());
-}
-
-constexpr const char* kCheckpointMagic = "graindrop checkpoint 1";
-
-void writeCheckpoint(const std::string& path, const World& world, const HopperController* hopper) {
-  BinaryWriter out;
-  out.tag(kCheckpointMagic);
-  world.save(out);
-  out.put<bool>(hopper != nullptr);
-  if (hopper) hopper->save(out);
-  writeFileAtomically(path, std::string(out.bytes().begin(), out.bytes().end()));
-}
-
-void readCheckpoint(const std::string& path, World& world, HopperController* hopper) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open checkpoint");
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  BinaryReader r(bytes.data(), bytes.size(), path);
-  r.expect(kCheckpointMagic);
-  world.load(r);
-  const bool hadHopper = r.get<bool>();
-  if (hadHopper != (hopper != nullptr))
-    r.fail(hadHopper ? "it holds a hopper and the scene has none" : "the scene has a hopper and the checkpoint none");
-  if (hopper) hopper->load(r);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -44,18 +45,21 @@ Mat4 viewMatrix(const Camera& cam) {
   return m;
 }
 
-Mat4 projectionMatrix(const Camera& cam, double aspect) {
+// `n`, `f`: the depth range (m from the eye) that holds what is drawn, so that the 24-bit depth buffer
+// resolves it finely (its resolution is (f - n) / 2^24).
+Mat4 projectionMatrix(const Camera& cam, double aspect, double n = -1.0, double f = -1.0) {
   Mat4 p{};
+  if (n < 0.0) n = cam.perspective ? 0.01 * cam.distance : 0.0;
+  if (f <= n) f = cam.perspective ? 10.0 * cam.distance : 2.0;
   if (!cam.perspective) {
-    // Orthographic window centred on the target; depth range [0, 2] m around the eye at 1 m.
-    const double n = 0.0, f = 2.0;
+    // Orthographic window centred on the target, the eye 1 m behind it.
     p[0] = 2.0 / cam.width;
     p[5] = 2.0 / cam.height;
     p[10] = -2.0 / (f - n);
     p[14] = -(f + n) / (f - n);
     p[15] = 1.0;
   } else {
-    const double n = 0.01 * cam.distance, f = 10.0 * cam.distance, t = 1.0 / std::tan(0.5 * cam.fovY);
+    const double t = 1.0 / std::tan(0.5 * cam.fovY);
     p[0] = t / aspect;
     p[5] = t;
     p[10] = -(f + n) / (f - n);
@@ -187,17 +191,24 @@ Image SphereRenderer::draw(const std::vector<Vec3>& centres, const std::vector<d
   const std::size_t n = centres.size();
   impl_->data.resize(5 * n);
   float* d = impl_->data.data();
+  const Mat4 view = viewMatrix(camera);
+  double nearest = std::numeric_limits<double>::infinity(), farthest = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3 p = centres[i] - camera.target;  // double, then float: small numbers near the view
     d[5 * i] = float(p.x), d[5 * i + 1] = float(p.y), d[5 * i + 2] = float(p.z), d[5 * i + 3] = float(radii[i]);
     std::memcpy(&d[5 * i + 4], colors[i].data(), 4);
+    const double depth = -(view[2] * p.x + view[6] * p.y + view[10] * p.z + view[14]);
+    nearest = std::min(nearest, depth - 2.0 * radii[i]);
+    farthest = std::max(farthest, depth + 2.0 * radii[i]);
   }
+  if (!(nearest < farthest)) nearest = -1.0, farthest = -1.0;  // nothing drawn: the defaults
+  if (camera.perspective) nearest = std::max(nearest, 1e-3 * camera.distance);
   glViewport(0, 0, width_, height_);
   glClearColor(background[0] / 255.f, background[1] / 255.f, background[2] / 255.f, 1.f);
   glClearDepth(1.0);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glUseProgram(impl_->program);
-  const Mat4 view = viewMatrix(camera), projection = projectionMatrix(camera, double(width_) / height_);
+  const Mat4 projection = projectionMatrix(camera, double(width_) / height_, nearest, farthest);
   float v[16], p[16];
   for (int k = 0; k < 16; ++k) v[k] = float(view[k]), p[k] = float(projection[k]);
   glUniformMatrix4fv(impl_->uView, 1, GL_FALSE, v);
@@ -215,15 +226,21 @@ Image SphereRenderer::draw(const std::vector<Vec3>& centres, const std::vector<d
   return img;
 }
 
-Vec3 SphereRenderer::project(const Vec3& point, const Camera& camera) const {
-  const Mat4 m = multiply(projectionMatrix(camera, double(width_) / height_), viewMatrix(camera));
-  const Vec3 q = point - camera.target;
-  double clip[4];
-  for (int r = 0; r < 4; ++r) clip[r] = m[r] * q.x + m[4 + r] * q.y + m[8 + r] * q.z + m[12 + r];
-  const double x = clip[0] / clip[3], y = clip[1] / clip[3];
+Vec3 SphereRenderer::project(const Vec3& point, const Camera& camera) const { return project(std::vector<Vec3>{point}, camera)[0]; }
+
+std::vector<Vec3> SphereRenderer::project(const std::vector<Vec3>& points, const Camera& camera) const {
   const Mat4 v = viewMatrix(camera);
-  const double depth = -(v[2] * q.x + v[6] * q.y + v[10] * q.z + v[14]);
-  return {(x + 1.0) * 0.5 * width_, (1.0 - y) * 0.5 * height_, depth};
+  const Mat4 m = multiply(projectionMatrix(camera, double(width_) / height_), v);
+  std::vector<Vec3> out(points.size());
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const Vec3 q = points[k] - camera.target;
+    double clip[4];
+    for (int r = 0; r < 4; ++r) clip[r] = m[r] * q.x + m[4 + r] * q.y + m[8 + r] * q.z + m[12 + r];
+    const double x = clip[0] / clip[3], y = clip[1] / clip[3];
+    const double depth = -(v[2] * q.x + v[6] * q.y + v[10] * q.z + v[14]);
+    out[k] = {(x + 1.0) * 0.5 * width_, (1.0 - y) * 0.5 * height_, depth};
+  }
+  return out;
 }
 
 double SphereRenderer::pixelsPerMetre(const Camera& camera) const {

@@ -37,6 +37,7 @@ class SphereRenderer {
              const Camera& camera, Rgba background = {0, 0, 0, 255});
   // Pixel position (x right, y down, from the top-left corner) of a world point, and its view depth (m).
   Vec3 project(const Vec3& p, const Camera& camera) const;
+  std::vector<Vec3> project(const std::vector<Vec3>& points, const Camera& camera) const;
   // Pixels per metre at the target (orthographic: everywhere).
   double pixelsPerMetre(const Camera& camera) const;
   int width() const { return width_; }

@@ -84,6 +84,51 @@ void drawScalebar(Image& img, double pixelsPerMetre) {
   drawText(img, x0, y0 - 11 * scale, formatNumber(length * 1e3) + " mm", white, scale);
 }
 
+// Occlusion culling with a depth-only pass over pixel centres (where the rasteriser samples): each pixel
+// keeps the smallest centre depth of the discs that contain it, an upper bound of the nearest surface there.
+// A grain whose every pixel holds a depth smaller than its own nearest point (centre depth - r) cannot show:
+// it is not drawn. Conservative, so the image is the same; a dense bed seen from outside draws only its
+// outer layer. `projected`: pixel x, y and view depth (m).
+std::vector<char> unoccluded(const std::vector<Vec3>& projected, const std::vector<double>& radiusPx,
+                             const std::vector<double>& radius, int width, int height) {
+  const std::size_t n = projected.size();
+  std::vector<char> keep(n, 1);
+  std::vector<float> nearest(std::size_t(width) * height, std::numeric_limits<float>::infinity());
+  // Pixel rows [y0, y1] and, per row, columns [x0, x1] whose centres lie in the disc.
+  auto forPixels = [&](const Vec3& p, double r, auto&& f) {
+    const int y0 = std::max(0, int(std::ceil(p.y - r - 0.5))), y1 = std::min(height - 1, int(std::floor(p.y + r - 0.5)));
+    for (int y = y0; y <= y1; ++y) {
+      const double dy = y + 0.5 - p.y, h2 = r * r - dy * dy;
+      if (h2 < 0) continue;
+      const double h = std::sqrt(h2);
+      const int x0 = std::max(0, int(std::ceil(p.x - h - 0.5))), x1 = std::min(width - 1, int(std::floor(p.x + h - 0.5)));
+      if (!f(y, x0, x1)) return false;
+    }
+    return true;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const float z = float(projected[i].z);
+    forPixels(projected[i], radiusPx[i], [&](int y, int x0, int x1) {
+      float* row = nearest.data() + std::size_t(y) * width;
+      for (int x = x0; x <= x1; ++x) row[x] = std::min(row[x], z);
+      return true;
+    });
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (radiusPx[i] < 1.0) continue;  // too small to be sure of its pixels: draw it
+    // In float, rounded down: never hide what might show.
+    const float front = std::nextafter(float(projected[i].z - radius[i]), -std::numeric_limits<float>::infinity());
+    const bool hidden = forPixels(projected[i], radiusPx[i], [&](int y, int x0, int x1) {
+      const float* row = nearest.data() + std::size_t(y) * width;
+      for (int x = x0; x <= x1; ++x)
+        if (!(row[x] < front)) return false;
+      return true;
+    });
+    keep[i] = !hidden;
+  }
+  return keep;
+}
+
 }  // namespace
 
 Snapshot Snapshot::of(const Grains& g, double time) {
@@ -168,22 +213,40 @@ Image RenderView::compose(const Snapshot& s, double apertureOpened) {
   const double ppm = renderer_->pixelsPerMetre(cam);
   Snapshot view;
   view.time = s.time;
-  std::vector<char> visible;
+  std::vector<Vec3> screen;  // pixel x, y and depth of the grains in view
+  const std::vector<Vec3> projected = renderer_->project(s.position, cam);
+  auto pixelsPerMetreAt = [&](double depth) { return cam.perspective ? ppm * cam.distance / std::max(depth, 1e-12) : ppm; };
   for (std::size_t i = 0; i < s.position.size(); ++i) {
-    const Vec3 p = renderer_->project(s.position[i], cam);
-    const double m = margin * (cam.perspective ? ppm * cam.distance / std::max(p.z, 1e-9) : ppm);
+    const Vec3& p = projected[i];
+    const double m = margin * pixelsPerMetreAt(p.z);
     if (p.x < -m || p.y < -m || p.x > desc_.width + m || p.y > desc_.height + m || (cam.perspective && p.z <= 0)) continue;
     view.position.push_back(s.position[i]);
     view.velocity.push_back(s.velocity[i]);
     view.radius.push_back(s.radius[i]);
     view.id.push_back(s.id[i]);
+    screen.push_back(p);
   }
   ObservableSettings settings;
   settings.contactRange = contactRange_;
   const GrainObservables o = grainObservables(view.position, view.velocity, view.radius, settings);
   double lo, hi;
   const std::vector<Rgba> colors = grainColors(desc_, view, o, lo, hi);
-  Image img = renderer_->draw(view.position, view.radius, colors, cam);
+  // Draw only what can show.
+  std::vector<double> radiusPx(screen.size());
+  for (std::size_t i = 0; i < screen.size(); ++i) radiusPx[i] = view.radius[i] * pixelsPerMetreAt(screen[i].z);
+  const std::vector<char> keep = desc_.cull ? unoccluded(screen, radiusPx, view.radius, desc_.width, desc_.height)
+                                            : std::vector<char>(screen.size(), 1);
+  std::vector<Vec3> drawPosition;
+  std::vector<double> drawRadius;
+  std::vector<Rgba> drawColor;
+  for (std::size_t i = 0; i < keep.size(); ++i)
+    if (keep[i]) {
+      drawPosition.push_back(view.position[i]);
+      drawRadius.push_back(view.radius[i]);
+      drawColor.push_back(colors[i]);
+    }
+  drawn_ = drawPosition.size();
+  Image img = renderer_->draw(drawPosition, drawRadius, drawColor, cam);
   if (desc_.colorbar) drawColorbar(img, desc_, lo, hi);
   if (desc_.scalebar) drawScalebar(img, ppm);
   drawText(img, 16, 16, "t = " + formatNumber(s.time * 1e3) + " ms", {255, 255, 255, 255}, desc_.height >= 512 ? 2 : 1);

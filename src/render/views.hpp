@@ -32,6 +32,7 @@ struct RenderDesc {
   bool logScale = false;
   bool colorbar = true, scalebar = true;
   bool movie = false;               // encode the frames to MP4 at the end of the run
+  bool cull = true;                 // skip grains that cannot show (the image is the same)
   double fps = 25.0;
   long line = 0;
 };
@@ -76,6 +77,7 @@ class RenderView {
   void finish();  // waits for pending PNGs, encodes the movie if asked
   std::size_t frames() const { return frame_; }
   double drawSeconds() const { return drawSeconds_; }
+  std::size_t lastDrawnGrains() const { return drawn_; }  // after occlusion culling
   double pngSeconds() const;
   Camera cameraAt(double t, double apertureOpened) const;
 
@@ -90,6 +92,7 @@ class RenderView {
   double lastTime_ = -std::numeric_limits<double>::infinity();
   std::size_t nextDepth_ = 0;
   double drawSeconds_ = 0.0;
+  std::size_t drawn_ = 0;
 };
 
 // Encodes DIR/frame_%06d.png to `output` (MP4, H.264) with the ffmpeg program, started without a shell.

@@ -1,0 +1,107 @@
+#include "cli/render_command.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <sstream>
+
+#include "io/checkpoint.hpp"
+#include "render/views.hpp"
+#include "scene/scene.hpp"
+
+namespace gd {
+
+namespace {
+
+// The frames of a trajectory.csv (step,t,id,x,y,z,vx,vy,vz,...), all grains of the scene's diameter.
+std::vector<Snapshot> readTrajectory(const std::string& path, double radius) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::string line;
+  std::getline(in, line);
+  if (line.rfind("step,t,id,x,y,z,vx,vy,vz", 0) != 0) throw std::runtime_error(path + ": not a graindrop trajectory");
+  std::vector<Snapshot> frames;
+  long lastStep = -1;
+  while (std::getline(in, line)) {
+    std::stringstream s(line);
+    std::string f[12];
+    for (auto& x : f) std::getline(s, x, ',');
+    const long step = std::stol(f[0]);
+    if (step != lastStep) {
+      frames.emplace_back();
+      frames.back().time = std::stod(f[1]);
+      lastStep = step;
+    }
+    Snapshot& snap = frames.back();
+    snap.id.push_back(std::stoull(f[2]));
+    snap.position.push_back({std::stod(f[3]), std::stod(f[4]), std::stod(f[5])});
+    snap.velocity.push_back({std::stod(f[6]), std::stod(f[7]), std::stod(f[8])});
+    snap.radius.push_back(radius);
+  }
+  return frames;
+}
+
+}  // namespace
+
+int renderCommand(const RenderOptions& o) {
+  SceneDesc scene;
+  try {
+    scene = loadScene(o.scene);
+  } catch (const SceneError& e) {
+    std::cerr << "graindrop: error: " << e.what() << "\n";
+    return 2;
+  }
+  try {
+    const std::string outDir = o.outDir.empty() ? (std::filesystem::path("renders") / scene.name).string() : o.outDir;
+    std::vector<Snapshot> frames;
+    double opened = o.opened >= 0.0 ? o.opened : std::numeric_limits<double>::quiet_NaN();
+    if (std::filesystem::path(o.from).extension() == ".csv") {
+      frames = readTrajectory(o.from, 0.5 * scene.diameter);
+    } else {
+      auto world = buildWorld(scene, worldSettings(scene, 1), false);
+      std::unique_ptr<HopperController> hopper;
+      if (scene.hopper.enabled) {
+        hopper = std::make_unique<HopperController>(scene.hopper, scene.diameter, scene.seed);
+        hopper->addWalls(*world);
+      }
+      readCheckpoint(o.from, *world, hopper.get());
+      frames.push_back(Snapshot::of(world->grains(), world->time()));
+      if (hopper && hopper->openedAt() >= 0.0 && o.opened < 0.0) opened = hopper->openedAt();
+    }
+    if (frames.empty()) throw std::runtime_error(o.from + ": no frames");
+    std::size_t drawn = 0;
+    for (const RenderDesc& d : scene.renders) {
+      if (!o.views.empty() && std::find(o.views.begin(), o.views.end(), d.name) == o.views.end()) continue;
+      RenderView view(d, outDir + "/" + d.name, scene.grainContacts.cohesionRange, norm(scene.gravity));
+      for (std::size_t k = 0; k < frames.size(); ++k)
+        if (frames.size() == 1 || view.due(frames[k].time, opened, k + 1 == frames.size())) view.render(frames[k], opened);
+      view.finish();
+      drawn += view.frames();
+      std::cerr << "graindrop: " << view.frames() << " frames of view '" << d.name << "' in " << outDir << "/" << d.name
+                << "/\n";
+    }
+    if (scene.renders.empty()) throw std::runtime_error(o.scene + ": the scene has no [[render]] view");
+    if (drawn == 0) throw std::runtime_error("no view of that name");
+  } catch (const std::exception& e) {
+    std::cerr << "graindrop: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+int movieCommand(const MovieOptions& o) {
+  try {
+    std::string dir = o.directory;
+    while (dir.size() > 1 && dir.back() == '/') dir.pop_back();
+    const std::string output = o.output.empty() ? dir + ".mp4" : o.output;
+    encodeMovie(dir, output, o.fps);
+    std::cerr << "graindrop: " << output << "\n";
+  } catch (const std::exception& e) {
+    std::cerr << "graindrop: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace gd

@@ -1,0 +1,16 @@
+// Checkpoint files: the World's whole state and the hopper controller's, resumed bit for bit.
+#pragma once
+
+#include <string>
+
+#include "scene/hopper.hpp"
+#include "solver/world.hpp"
+
+namespace gd {
+
+// Writes atomically (temporary name, then rename).
+void writeCheckpoint(const std::string& path, const World& world, const HopperController* hopper);
+// Into a world built from the scene without its grains (and a hopper controller if the scene has one).
+void readCheckpoint(const std::string& path, World& world, HopperController* hopper);
+
+}  // namespace gd
