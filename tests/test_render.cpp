@@ -1,6 +1,11 @@
 // The offscreen renderer and the per-grain observables it colours by.
+#include <sys/wait.h>
+
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 
 #include "analysis/observables.hpp"
 #include "render/colormap.hpp"
@@ -189,4 +194,23 @@ TEST_CASE("occlusion culling leaves the image unchanged and draws only what show
   INFO(culled.lastDrawnGrains() << " of 3000 grains drawn after culling; " << differ << " pixels differ");
   CHECK(culled.lastDrawnGrains() < 2000);
   CHECK(differ == 0);
+}
+
+TEST_CASE("graindrop movie encodes frames with ffmpeg and says clearly when ffmpeg is missing", "[render][cli]") {
+  std::filesystem::create_directories("movie_frames");
+  for (int k = 0; k < 3; ++k) {
+    char name[64];
+    std::snprintf(name, sizeof name, "movie_frames/frame_%06d.png", k);
+    writePng(name, Image(64, 48, Rgba{std::uint8_t(80 * k), 40, 200, 255}));
+  }
+  const std::string movie = std::string(GRAINDROP_BINARY) + " movie movie_frames --fps 5";
+  const int missing = std::system(("env PATH=/nonexistent " + movie + " 2> movie_missing.err").c_str());
+  CHECK(WEXITSTATUS(missing) == 1);
+  std::ifstream err("movie_missing.err");
+  const std::string text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  CHECK(text.find("ffmpeg program is not installed") != std::string::npos);
+  if (std::system("command -v ffmpeg > /dev/null") == 0) {
+    REQUIRE(std::system((movie + " 2> /dev/null").c_str()) == 0);
+    CHECK(std::filesystem::file_size("movie_frames.mp4") > 100);
+  }
 }

@@ -1,0 +1,135 @@
+#!/usr/bin/env python3
+"""Hopper discharge validation (issue "The hopper stream").
+
+    validation/hopper/run.py [--threads 1] [--flow 0.04]
+
+1. Fills and settles the plugged hopper of beverloo.toml once (checkpoint).
+2. Opens apertures D_0 = 1.2 ... 2.4 mm from that same settled bed and measures the mass flow rate W and the
+   mean axial velocity v_z,0 of the grains crossing the aperture (after a 10 ms transient).
+3. Fits the Beverloo law W = C rho_b sqrt(g) (D_0 - k d)^(5/2) (rho_b: the settled bed's bulk density, measured),
+   reporting C and k (literature: C ~ 0.58, k ~ 1.5).
+4. If the long stream_200um run exists (renders/stream_200um_flow, see docs/hopper.md), compares its mean
+   axial velocity below the aperture with free fall v_z(z) = v_z0 sqrt(1 + 2 g z / v_z0^2) (paper eq. 1).
+Writes results.json and results.md here (and a plot if matplotlib is present).
+"""
+import argparse, csv, datetime, json, math, os, subprocess, sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+BIN = os.path.join(ROOT, "build", "graindrop")
+SCENE = os.path.join(HERE, "beverloo.toml")
+WORK = os.path.join(ROOT, "renders", "validation_hopper")
+APERTURES = [1.2e-3, 1.5e-3, 1.8e-3, 2.1e-3, 2.4e-3]
+D, RHO, G = 200e-6, 2500.0, 9.81
+
+def run(args, out):
+    cmd = [BIN, "run", SCENE, "--quiet", "--out", out] + args
+    print(" ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
+    subprocess.run(cmd, check=True)
+    return json.load(open(os.path.join(out, "summary.json")))
+
+def bulk_density(trajectory):
+    # Grains of the settled bed (z > 0, inside the hopper), over the bed's volume up to its mean top layer.
+    zs = []
+    with open(trajectory) as f:
+        rows = list(csv.DictReader(f))
+    last = max(int(r["step"]) for r in rows)
+    zs = sorted(float(r["z"]) for r in rows if int(r["step"]) == last and float(r["z"]) > 0)
+    top = sum(zs[-200:]) / 200 + D / 2  # the mean height of the top grains
+    radius = 3.0e-3
+    m = RHO * math.pi / 6 * D ** 3
+    return len(zs) * m / (math.pi * radius ** 2 * top), len(zs), top
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--threads", default="1")
+    ap.add_argument("--flow", type=float, default=0.04, help="s of flow per aperture")
+    a = ap.parse_args()
+    os.makedirs(WORK, exist_ok=True)
+    settled = os.path.join(WORK, "settled")
+    if not os.path.exists(os.path.join(settled, "checkpoint.bin")):
+        run(["--threads", a.threads, "--set", "output.trajectory=true", "--set", "output.every=0.05"], settled)
+    rho_b, n_bed, height = bulk_density(os.path.join(settled, "trajectory.csv"))
+    rows = []
+    for d0 in APERTURES:
+        out = os.path.join(WORK, f"aperture_{d0 * 1e3:.1f}mm")
+        if not os.path.exists(os.path.join(out, "summary.json")):
+            run(["--threads", a.threads, "--set", f"simulation.duration={a.flow}",
+                 "--set", f"simulation.start_from=\"{os.path.join(settled, 'checkpoint.bin')}\"",
+                 "--set", f"hopper.aperture={d0}", "--set", "hopper.open_at=0.0", "--set", "output.checkpoint_every=0.0"], out)
+        s = json.load(open(os.path.join(out, "summary.json")))
+        rows.append(dict(aperture_m=d0, flow_rate_kg_per_s=s["hopper"]["mass_flow_rate_kg_per_s"],
+                         vz0_m_per_s=s["hopper"]["aperture_velocity_vz0_m_per_s"],
+                         crossings=s["hopper"]["aperture_crossings"], wall_time_s=s["wall_time_s"]))
+    # Beverloo: W^(2/5) = a (D0 - k d), a = (C rho_b sqrt g)^(2/5): a straight line in D0.
+    xs = [r["aperture_m"] for r in rows]
+    ys = [r["flow_rate_kg_per_s"] ** 0.4 for r in rows]
+    n = len(xs)
+    mx, my = sum(xs) / n, sum(ys) / n
+    slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
+    intercept = my - slope * mx
+    k = -intercept / (slope * D)
+    C = slope ** 2.5 / (rho_b * math.sqrt(G))
+    for r in rows:
+        r["beverloo_fit_kg_per_s"] = C * rho_b * math.sqrt(G) * (r["aperture_m"] - k * D) ** 2.5
+        r["beverloo_literature_kg_per_s"] = 0.58 * rho_b * math.sqrt(G) * (r["aperture_m"] - 1.5 * D) ** 2.5
+    result = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), command="validation/hopper/run.py",
+                  machine=open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].strip(": "),
+                  scene="validation/hopper/beverloo.toml", bulk_density_kg_m3=rho_b, settled_grains=n_bed,
+                  bed_height_m=height, flow_s=a.flow, apertures=rows, beverloo_C=C, beverloo_k=k)
+    # Free fall below the aperture, from the long stream_200um run if present.
+    fall = os.path.join(ROOT, "renders", "stream_200um_flow", "trajectory.csv")
+    if os.path.exists(fall):
+        result["free_fall"] = free_fall(fall, os.path.join(ROOT, "renders", "stream_200um_flow", "summary.json"))
+    json.dump(result, open(os.path.join(HERE, "results.json"), "w"), indent=2)
+    write_markdown(result)
+
+def free_fall(trajectory, summary):
+    vz0 = -json.load(open(summary))["hopper"]["aperture_velocity_vz0_m_per_s"]
+    with open(trajectory) as f:
+        rows = list(csv.DictReader(f))
+    last = max(int(r["step"]) for r in rows)
+    bins = {}
+    for r in rows:
+        if int(r["step"]) != last: continue
+        z = -float(r["z"])
+        if z <= 0: continue
+        b = int(z / 5e-3)
+        bins.setdefault(b, []).append(-float(r["vz"]))
+    out = []
+    for b in sorted(bins):
+        if len(bins[b]) < 20: continue
+        z = (b + 0.5) * 5e-3
+        out.append(dict(depth_m=z, grains=len(bins[b]), mean_vz_m_per_s=sum(bins[b]) / len(bins[b]),
+                        free_fall_m_per_s=vz0 * math.sqrt(1 + 2 * G * z / vz0 ** 2)))
+    return dict(vz0_m_per_s=vz0, bins=out)
+
+def write_markdown(r):
+    L = ["# Hopper discharge validation", "",
+         f"Measured {r['date']} on {r['machine']} by `{r['command']}` ({r['scene']}: 200 um grains, e = 0.61, "
+         f"mu = 0.5, no cohesion, D_H = 6 mm, N_hop = 12,000; each aperture opened from the same settled bed, "
+         f"{r['flow_s'] * 1e3:.0f} ms of flow, the first 10 ms left out).", "",
+         f"Settled bed: {r['settled_grains']} grains, {r['bed_height_m'] * 1e3:.2f} mm high, bulk density "
+         f"rho_b = {r['bulk_density_kg_m3']:.0f} kg/m^3.", "",
+         "| D_0 (mm) | D_0/d | W (g/s) | Beverloo fit (g/s) | C = 0.58, k = 1.5 (g/s) | v_z,0 (m/s) | crossings |",
+         "|---:|---:|---:|---:|---:|---:|---:|"]
+    for a in r["apertures"]:
+        L.append(f"| {a['aperture_m'] * 1e3:.1f} | {a['aperture_m'] / D:.1f} | {a['flow_rate_kg_per_s'] * 1e3:.3f} | "
+                 f"{a['beverloo_fit_kg_per_s'] * 1e3:.3f} | {a['beverloo_literature_kg_per_s'] * 1e3:.3f} | "
+                 f"{-a['vz0_m_per_s']:.3f} | {a['crossings']} |")
+    L += ["", f"Beverloo fit W = C rho_b sqrt(g) (D_0 - k d)^(5/2): **C = {r['beverloo_C']:.3f}, k = {r['beverloo_k']:.2f}** "
+          "(literature: C ~ 0.58, k ~ 1.5).", ""]
+    if "free_fall" in r:
+        f = r["free_fall"]
+        L += ["## Free fall below the aperture (stream_200um)", "",
+              f"v_z,0 = {f['vz0_m_per_s']:.3f} m/s (paper: ~0.10 m/s for d = 200 um, D_0 = 3 mm).", "",
+              "| depth (mm) | grains | mean v_z (m/s) | free fall (m/s) | ratio |", "|---:|---:|---:|---:|---:|"]
+        for b in f["bins"]:
+            L.append(f"| {b['depth_m'] * 1e3:.1f} | {b['grains']} | {b['mean_vz_m_per_s']:.3f} | "
+                     f"{b['free_fall_m_per_s']:.3f} | {b['mean_vz_m_per_s'] / b['free_fall_m_per_s']:.3f} |")
+        L.append("")
+    open(os.path.join(HERE, "results.md"), "w").write("\n".join(L))
+    print("\n".join(L))
+
+if __name__ == "__main__":
+    main()
