@@ -14,6 +14,7 @@ add_executable(graindrop_tests
   test_geometry.cpp
   test_hopper.cpp
   test_render.cpp
+  test_hard_cases.cpp
 )
 target_link_libraries(graindrop_tests PRIVATE graindrop_scene Catch2::Catch2)
 target_compile_definitions(graindrop_tests PRIVATE

@@ -11,6 +11,7 @@ WorldSettings worldSettings(const SceneDesc& scene, int threads) {
   s.dt = scene.dt;
   s.integrator = scene.integrator;
   s.skin = scene.skin;
+  s.maxDtOverTc = scene.maxDtOverTc;
   s.threads = threads;
   return s;
 }

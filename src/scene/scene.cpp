@@ -399,6 +399,9 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
   const bool hasDt = sim.has("dt"), hasRatio = sim.has("dt_over_tc");
   if (hasDt && hasRatio) sim.error("dt_over_tc", "give either dt or dt_over_tc, not both");
   const double dt = sim.number("dt", Quantity::Time, 0.0);
+  scene.maxDtOverTc = sim.number("max_dt_over_tc", Quantity::Dimensionless, 0.1);
+  if (sim.has("max_dt_over_tc") && !(scene.maxDtOverTc > 0.0 && scene.maxDtOverTc <= 0.5))
+    sim.error("max_dt_over_tc", "must be in (0, 0.5] (above t_c/2 a contact is not resolved at all)");
   const double ratio = sim.number("dt_over_tc", Quantity::Dimensionless, 0.02);
   if (hasDt) sim.positive("dt", dt);
   if (hasRatio) sim.positive("dt_over_tc", ratio);
@@ -624,9 +627,10 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
   const double tc = scene.grainContacts.contactTime(0.5 * mass);
   scene.dt = hasDt ? dt : ratio * tc;
   scene.dtOverTc = scene.dt / tc;
-  if (scene.dt > tc / 10.0 * (1.0 + 1e-12)) {
+  if (scene.dt > scene.maxDtOverTc * tc * (1.0 + 1e-12)) {
     const std::string key = hasDt ? "dt" : "dt_over_tc";
-    sim.error(key, "dt = " + show(scene.dt) + " s is above the limit t_c/10 = " + show(tc / 10.0) +
+    const std::string limit = scene.maxDtOverTc == 0.1 ? "t_c/10" : show(scene.maxDtOverTc) + " t_c";
+    sim.error(key, "dt = " + show(scene.dt) + " s is above the limit " + limit + " = " + show(scene.maxDtOverTc * tc) +
                        " s (contact time t_c = " + show(tc) + " s for k_n = " + show(scene.grainContacts.normalStiffness) +
                        " N/m, m_eff = " + show(0.5 * mass) + " kg, e = " + show(scene.grainContacts.restitution) + ")");
   }

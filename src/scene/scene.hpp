@@ -67,6 +67,7 @@ struct SceneDesc {
   double duration = 0.0;                 // s
   double dt = 0.0;                       // s, resolved (from dt or dt_over_tc)
   double dtOverTc = 0.0;                 // as resolved
+  double maxDtOverTc = 0.1;              // the refusal limit (raised only for time-step studies)
   Vec3 gravity{0, 0, -9.81};             // m/s^2
   Integrator integrator = Integrator::Verlet;
   std::uint64_t seed = 1;

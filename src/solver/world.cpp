@@ -198,11 +198,11 @@ void World::createBullet() {
     settings_.skin = rmax > 0.0 ? 0.2 * rmax : 1e-6;
   }
   const double tc = contactTime();
-  if (settings_.dt > tc / 10.0) {
+  if (settings_.dt > settings_.maxDtOverTc * tc * (1.0 + 1e-12)) {
     std::ostringstream m;
     m.precision(4);
-    m << "dt = " << settings_.dt << " s is above the limit t_c/10 = " << tc / 10.0 << " s (contact time t_c = " << tc
-      << " s)";
+    m << "dt = " << settings_.dt << " s is above the limit " << settings_.maxDtOverTc << " t_c = "
+      << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc << " s)";
     throw std::invalid_argument(m.str());
   }
   bullet_ = std::make_unique<BulletWorld>(PairFinderSettings{settings_.skin, grainShell(), wallShell()});

@@ -32,6 +32,7 @@ struct WorldSettings {
   double dt = 0.0;                      // s
   Integrator integrator = Integrator::Verlet;
   double skin = 0.0;                    // m; <= 0: 0.1 times the largest grain diameter at the first step
+  double maxDtOverTc = 0.1;             // dt above this fraction of t_c is refused (raise only for dt studies)
   int threads = 1;
   // Below this many contacts a step runs its force pass on one thread (fork and join would cost more);
   // results do not depend on it.

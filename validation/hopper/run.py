@@ -8,7 +8,7 @@
    mean axial velocity v_z,0 of the grains crossing the aperture (after a 10 ms transient).
 3. Fits the Beverloo law W = C rho_b sqrt(g) (D_0 - k d)^(5/2) (rho_b: the settled bed's bulk density, measured),
    reporting C and k (literature: C ~ 0.58, k ~ 1.5).
-4. If the long stream_200um run exists (renders/stream_200um_flow, see docs/hopper.md), compares its mean
+4. If a long stream_200um run exists (--stream DIR, with trajectory.csv), compares its mean
    axial velocity below the aperture with free fall v_z(z) = v_z0 sqrt(1 + 2 g z / v_z0^2) (paper eq. 1).
 Writes results.json and results.md here (and a plot if matplotlib is present).
 """
@@ -44,6 +44,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--threads", default="1")
     ap.add_argument("--flow", type=float, default=0.04, help="s of flow per aperture")
+    ap.add_argument("--stream", default=os.path.join(ROOT, "renders", "stream_200um_flow"),
+                    help="output directory of a long stream_200um run with trajectory.csv (free-fall check)")
     a = ap.parse_args()
     os.makedirs(WORK, exist_ok=True)
     settled = os.path.join(WORK, "settled")
@@ -78,9 +80,10 @@ def main():
                   scene="validation/hopper/beverloo.toml", bulk_density_kg_m3=rho_b, settled_grains=n_bed,
                   bed_height_m=height, flow_s=a.flow, apertures=rows, beverloo_C=C, beverloo_k=k)
     # Free fall below the aperture, from the long stream_200um run if present.
-    fall = os.path.join(ROOT, "renders", "stream_200um_flow", "trajectory.csv")
+    fall = os.path.join(a.stream, "trajectory.csv")
     if os.path.exists(fall):
-        result["free_fall"] = free_fall(fall, os.path.join(ROOT, "renders", "stream_200um_flow", "summary.json"))
+        result["free_fall"] = free_fall(fall, os.path.join(a.stream, "summary.json"))
+        result["free_fall"]["run"] = os.path.relpath(a.stream, ROOT)
     json.dump(result, open(os.path.join(HERE, "results.json"), "w"), indent=2)
     write_markdown(result)
 

@@ -1,0 +1,129 @@
+// Numerical stability on hard cases (issue "Speed against error"): each with a stated pass criterion.
+// (Elsewhere: e = 0.04 and e = 1 head-on collisions, test_collisions.cpp; the elastic gas's energy,
+// test_energy.cpp; positions at z = -0.2 m, test_collisions.cpp; a fast impact on a thin plate,
+// test_geometry.cpp; a dt above the limit and overlapping explicit grains, test_scene_errors.cpp.)
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <set>
+#include <utility>
+
+#include "support.hpp"
+
+using namespace gd;
+using namespace gd::test;
+
+TEST_CASE("the strongest cohesion of the paper (2000 nN): a dense packing stays bounded and never gains energy",
+          "[hard][cohesion]") {
+  // 5 x 5 x 5 grains, 50 nm apart (inside each other's shell... once touched), random velocities of 5 mm/s,
+  // no gravity, no friction (so the energy is known from positions and velocities), e = 0.61.
+  // Energy: kinetic + (k/2) delta^2 over overlaps + the cohesive potential -F_coh delta of every pair that has
+  // touched and not yet left the shell (delta < 0: the gap). Hysteresis only ever removes energy: E(t) may
+  // not exceed E(0) by more than the integrator's own fluctuation, bounded here by 1e-6 E(0).
+  WorldSettings s = collisionSettings(0.61);
+  const double F = 2000e-9, lc = 100e-9, r = 0.5 * kDiameter, m = grainMass();
+  s.grainContacts.cohesionForce = F;
+  s.grainContacts.cohesionRange = lc;
+  s.dt = s.grainContacts.contactTime(0.5 * m) / 50.0;
+  World w(s);
+  std::uint64_t state = 21;
+  auto u = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return double(state >> 11) / 9007199254740992.0 - 0.5;
+  };
+  for (int k = 0; k < 125; ++k) {
+    const Vec3 p{double(k % 5), double((k / 5) % 5), double(k / 25)};
+    w.addGrain(p * (2 * r + 50e-9), r, Vec3{u(), u(), u()} * 0.01);
+  }
+  std::set<std::pair<std::uint64_t, std::uint64_t>> touched;  // the test's own hysteresis bookkeeping
+  auto energy = [&] {
+    const Grains& g = w.grains();
+    double e = kineticEnergy(g);
+    for (std::size_t i = 0; i < g.size(); ++i)
+      for (std::size_t j = i + 1; j < g.size(); ++j) {
+        const double delta = g.radius[i] + g.radius[j] - norm(g.position[i] - g.position[j]);
+        const auto key = std::minmax(g.id[i], g.id[j]);
+        if (delta > 0) touched.insert(key);
+        if (delta < -lc) touched.erase(key);
+        if (delta > 0) e += 0.5 * 500.0 * delta * delta;
+        if (touched.count(key)) e += -F * delta;
+      }
+    return e;
+  };
+  const double e0 = energy();
+  double worst = -1e300, maxSpeed = 0.0;
+  for (int step = 0; step < 20000; ++step) {
+    w.step();
+    worst = std::max(worst, energy() - e0);
+    for (const Vec3& v : w.grains().velocity) maxSpeed = std::max(maxSpeed, norm(v));
+  }
+  const double e1 = energy();
+  INFO("E0 = " << e0 << " J, E(end) = " << e1 << " J, largest gain " << worst << " J, largest speed " << maxSpeed
+               << " m/s, largest overlap " << w.tally().maxOverlapRatio << " d, " << touched.size() << " bonds");
+  CHECK(worst <= 1e-6 * std::fabs(e0));
+  CHECK(e1 < e0);                                   // it dissipated
+  CHECK(maxSpeed < 0.05);                           // bounded: nothing was flung out
+  CHECK(w.tally().maxOverlapRatio < 1e-3);          // contacts stay resolved (delta < d/1000)
+  CHECK(touched.size() > 200);                      // a cohesive cluster formed
+}
+
+namespace {
+
+// A simple cubic stack of 6 x 6 x 8 grains resting on a floor inside a box, under gravity.
+struct StaticBed {
+  double kineticAt25 = 0.0, kineticEnd = 0.0, kineticPeak = 0.0, creep = 0.0;
+};
+
+StaticBed staticBed(double restitution, std::uint64_t steps) {
+  WorldSettings s = collisionSettings(restitution);
+  s.gravity = {0, 0, -9.81};
+  s.grainContacts.friction = 0.5;
+  s.wallContacts = s.grainContacts;
+  const double r = 0.5 * kDiameter, m = grainMass();
+  s.dt = s.grainContacts.contactTime(0.5 * m) / 50.0;
+  World w(s);
+  const double side = 6 * kDiameter;
+  w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  w.addWall(planeWall({0, 0, 0}, {1, 0, 0}));
+  w.addWall(planeWall({side, 0, 0}, {-1, 0, 0}));
+  w.addWall(planeWall({0, 0, 0}, {0, 1, 0}));
+  w.addWall(planeWall({0, side, 0}, {0, -1, 0}));
+  for (int k = 0; k < 288; ++k)
+    w.addGrain(Vec3{(k % 6) + 0.5, ((k / 6) % 6) + 0.5, (k / 36) + 0.5} * kDiameter, r);
+  StaticBed out;
+  std::vector<Vec3> half;
+  for (std::uint64_t k = 1; k <= steps; ++k) {
+    w.step();
+    const double ke = kineticEnergy(w.grains());
+    out.kineticPeak = std::max(out.kineticPeak, ke);
+    if (k == steps / 4) out.kineticAt25 = ke;
+    if (k == steps / 2) half = w.grains().position;
+  }
+  out.kineticEnd = kineticEnergy(w.grains());
+  for (std::size_t i = 0; i < half.size(); ++i) out.creep = std::max(out.creep, norm(w.grains().position[i] - half[i]));
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("a static bed under gravity for 1e5 steps: the kinetic energy decays and nothing creeps", "[hard][bed]") {
+  for (double e : {0.61, 0.04}) {
+    const StaticBed b = staticBed(e, 100000);
+    INFO("e = " << e << ": kinetic energy peak " << b.kineticPeak << " J, at 25 % " << b.kineticAt25 << " J, at the end "
+                << b.kineticEnd << " J; largest displacement over the last 50,000 steps " << b.creep << " m");
+    // Settling under its own weight compresses each contact by m g / k ~ 0.2 nm per layer: the energy involved
+    // is tiny and must die away, and over the second half nothing may move by even 1e-12 m (a picometre).
+    CHECK(b.kineticEnd < 1e-6 * b.kineticPeak);
+    CHECK(b.kineticEnd <= std::max(b.kineticAt25, 1e-15 * b.kineticPeak));  // down to round-off, then stays
+    CHECK(b.creep < 1e-12);
+  }
+}
+
+TEST_CASE("a collision 100 m from the origin gives the restitution of one at the origin", "[hard][precision]") {
+  HeadOnSetup near, far;
+  near.settings = far.settings = collisionSettings(0.61);
+  far.origin = {100.0, -100.0, 100.0};
+  const HeadOn a = headOn(near), b = headOn(far);
+  INFO("at the origin " << a.restitution << ", 100 m away " << b.restitution);
+  // Positions there have a resolution of 1.4e-14 m against overlaps of 3e-7 m.
+  CHECK(std::fabs(a.restitution - b.restitution) < 1e-6);
+}
