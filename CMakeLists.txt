@@ -51,11 +51,15 @@ target_link_libraries(graindrop_engine PUBLIC PkgConfig::BULLET OpenMP::OpenMP_C
 # ---- Analysis and the offscreen renderer (they read snapshots; the engine never includes them) ----------
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)
+find_package(Eigen3 REQUIRED NO_MODULE)
 add_library(graindrop_analysis STATIC
   src/analysis/neighbours.cpp
   src/analysis/observables.cpp
+  src/analysis/stream.cpp
 )
 target_include_directories(graindrop_analysis PUBLIC src)  # core/ headers only: no engine code
+target_link_libraries(graindrop_analysis PUBLIC Eigen3::Eigen)
 add_library(graindrop_render STATIC
   src/render/font.cpp
   src/render/png.cpp
@@ -76,20 +80,25 @@ add_library(graindrop_scene STATIC
   src/scene/hopper.cpp
   src/io/output.cpp
   src/io/checkpoint.cpp
+  src/io/h5md.cpp
   src/cli/render_command.cpp
+  src/cli/analyze_command.cpp
   src/cli/run_command.cpp
 )
 target_link_libraries(graindrop_scene PUBLIC graindrop_engine graindrop_analysis graindrop_render
-                      tomlplusplus::tomlplusplus CLI11::CLI11)
+                      tomlplusplus::tomlplusplus CLI11::CLI11 PkgConfig::HDF5)
+target_compile_definitions(graindrop_scene PRIVATE GRAINDROP_SOURCE_SCRIPTS="${PROJECT_SOURCE_DIR}/scripts")
 
 add_executable(graindrop src/cli/main.cpp)
 target_link_libraries(graindrop PRIVATE graindrop_scene)
 # The shaders travel with the binary (build/shaders), and are installed beside it.
 add_custom_command(TARGET graindrop POST_BUILD
-  COMMAND ${CMAKE_COMMAND} -E copy_directory ${PROJECT_SOURCE_DIR}/shaders $<TARGET_FILE_DIR:graindrop>/shaders)
+  COMMAND ${CMAKE_COMMAND} -E copy_directory ${PROJECT_SOURCE_DIR}/shaders $<TARGET_FILE_DIR:graindrop>/shaders
+  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/scripts/plot_analysis.py $<TARGET_FILE_DIR:graindrop>/scripts/plot_analysis.py)
 
 install(TARGETS graindrop RUNTIME DESTINATION bin)
 install(DIRECTORY shaders/ DESTINATION share/graindrop/shaders)
+install(FILES scripts/plot_analysis.py DESTINATION share/graindrop/scripts)
 
 if(GRAINDROP_TESTS)
   enable_testing()
@@ -99,3 +108,5 @@ endif()
 # ---- Benchmarks (not tests) -------------------------------------------------------------------------------
 add_executable(graindrop_render_bench EXCLUDE_FROM_ALL bench/render/render_bench.cpp)
 target_link_libraries(graindrop_render_bench PRIVATE graindrop_render)
+add_executable(graindrop_analysis_bench EXCLUDE_FROM_ALL bench/analysis/analysis_bench.cpp)
+target_link_libraries(graindrop_analysis_bench PRIVATE graindrop_scene)

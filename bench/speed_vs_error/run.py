@@ -346,7 +346,7 @@ def main():
     if a.quick:
         ratios = [1 / 5, 1 / 10, 1 / 20, 1 / 50, 1 / 100, 1 / 200]
     es = [0.04, 0.61, 1.0]
-    model = open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].strip(": ")
+    model = open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].split(":", 1)[1].strip()
     results = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=f"{model}, {os.cpu_count()} cores",
                    command="bench/speed_vs_error/run.py " + " ".join(sys.argv[1:]), pairs=a.pairs, e=es, points=[],
                    lammps=have_lammps)

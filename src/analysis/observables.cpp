@@ -7,21 +7,32 @@ namespace gd {
 
 GrainObservables grainObservables(const std::vector<Vec3>& position, const std::vector<Vec3>& velocity,
                                   const std::vector<double>& radius, const ObservableSettings& s) {
-  const std::size_t n = position.size();
+  double range = s.deviationRange;
+  if (range <= 0.0) {
+    double mean = 0.0;
+    for (double r : radius)
+      mean += 2.0 * r;
+    range = radius.empty() ? 0.0 : 1.5 * mean / double(radius.size());
+  }
+  ObservableSettings t = s;
+  t.deviationRange = range;
+  // One search for both neighbourhoods: contacts (r_i + r_j + l_c) and the deviation range.
+  return grainObservables(neighbourPairs(position, radius, s.contactRange, range, false), velocity, radius,
+                          t);
+}
+
+GrainObservables grainObservables(const std::vector<NeighbourPair>& pairs, const std::vector<Vec3>& velocity,
+                                  const std::vector<double>& radius, const ObservableSettings& s) {
+  const std::size_t n = velocity.size();
+  const double range = s.deviationRange;
   GrainObservables o;
   o.contactNumber.assign(n, 0);
   o.neighbours.assign(n, 0);
   o.speed.resize(n);
-  for (std::size_t i = 0; i < n; ++i) o.speed[i] = norm(velocity[i]);
-  double range = s.deviationRange;
-  if (range <= 0.0) {
-    double mean = 0.0;
-    for (double r : radius) mean += 2.0 * r;
-    range = n ? 1.5 * mean / double(n) : 0.0;
-  }
-  // One search for both neighbourhoods: contacts (r_i + r_j + l_c) and the deviation range.
+  for (std::size_t i = 0; i < n; ++i)
+    o.speed[i] = norm(velocity[i]);
   std::vector<double> radial(n, 0.0), axial(n, 0.0);
-  for (const NeighbourPair& p : neighbourPairs(position, radius, s.contactRange, range, false)) {
+  for (const NeighbourPair& p : pairs) {
     if (p.distance < radius[p.i] + radius[p.j] + s.contactRange) {
       ++o.contactNumber[p.i];
       ++o.contactNumber[p.j];

@@ -1,6 +1,7 @@
 // graindrop: the command line on the engine.
 #include <CLI/CLI.hpp>
 
+#include "cli/analyze_command.hpp"
 #include "cli/render_command.hpp"
 #include "cli/run_command.hpp"
 
@@ -40,7 +41,21 @@ int main(int argc, char** argv) {
   movieCmd->add_option("--output,-o", movie.output, "Movie file (default: <directory>.mp4)");
   movieCmd->add_option("--fps", movie.fps, "Frames per second (default 25)")->check(CLI::PositiveNumber);
 
+  gd::AnalyzeOptions analyze;
+  CLI::App* analyzeCmd = app.add_subcommand(
+      "analyze", "The paper's stream observables from runs with snapshots: profiles, droplets, separations, fits, plots");
+  analyzeCmd->add_option("runs", analyze.runs, "Run directories (with snapshots.h5 and summary.json); several: the lambda0 fit")
+      ->required();
+  analyzeCmd->add_option("--transient", analyze.transient, "s after the hopper opened left out (default 0.02)");
+  analyzeCmd->add_option("--saturation-depth", analyze.saturationDepth, "m below the aperture for N_sat (default 0.2)");
+  analyzeCmd->add_option("--droplet-depth", analyze.dropletDepth, "m below the aperture where droplets are measured (default 0.2)");
+  analyzeCmd->add_option("--droplet-minimum", analyze.dropletMinimum, "Grains of the smallest droplet (default 30)");
+  bool noPlots = false;
+  analyzeCmd->add_flag("--no-plots", noPlots, "CSV and JSON only");
+
   CLI11_PARSE(app, argc, argv);
+  analyze.plots = !noPlots;
+  if (*analyzeCmd) return gd::analyzeCommand(analyze);
   if (*runCmd) return gd::runCommand(run);
   if (*renderCmd) return gd::renderCommand(render);
   if (*movieCmd) return gd::movieCommand(movie);

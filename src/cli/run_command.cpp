@@ -10,6 +10,7 @@
 #include <iostream>
 #include <memory>
 #include <limits>
+#include <map>
 #include <thread>
 
 #include <fstream>
@@ -17,6 +18,7 @@
 
 #include "core/binary_io.hpp"
 #include "io/checkpoint.hpp"
+#include "io/h5md.hpp"
 #include "io/output.hpp"
 #include "render/views.hpp"
 #include "scene/scene.hpp"
@@ -188,6 +190,31 @@ int runCommand(const RunOptions& options) {
     };
     std::unique_ptr<TrajectoryCsv> trajectory;
     if (scene.output.trajectory) trajectory = std::make_unique<TrajectoryCsv>(outDir + "/trajectory.csv");
+    std::unique_ptr<H5mdWriter> snapshots;
+    const std::uint64_t snapshotEvery = stepsOf(scene.output.snapshotEvery);
+    if (scene.output.snapshots) {
+      const InteractionParameters& p = scene.grainContacts;
+      snapshots = std::make_unique<H5mdWriter>(
+          outDir + "/snapshots.h5",
+          std::map<std::string, double>{{"diameter", scene.diameter},
+                                        {"density", scene.density},
+                                        {"kn", p.normalStiffness},
+                                        {"kt", p.tangentialStiffness},
+                                        {"restitution", p.restitution},
+                                        {"friction", p.friction},
+                                        {"cohesion_force", p.cohesionForce},
+                                        {"cohesion_range", p.cohesionRange},
+                                        {"gravity_x", scene.gravity.x},
+                                        {"gravity_y", scene.gravity.y},
+                                        {"gravity_z", scene.gravity.z},
+                                        {"dt", scene.dt},
+                                        {"hopper_diameter", scene.hopper.enabled ? scene.hopper.diameter : 0.0},
+                                        {"hopper_aperture", scene.hopper.enabled ? scene.hopper.aperture : 0.0}});
+    }
+    auto snapshot = [&] {
+      StageTimer t(world->profile().output);
+      if (snapshots) snapshots->append(world->stepCount(), world->time(), world->grains());
+    };
     auto output = [&] {
       StageTimer t(world->profile().output);
       if (trajectory) trajectory->write(world->stepCount(), world->time(), world->grains());
@@ -211,6 +238,7 @@ int runCommand(const RunOptions& options) {
     };
     Progress progress(options.quiet, total - first, scene.dt);
     output();
+    snapshot();
     draw(false);
     const auto stepStart = clock::now();
     const double outputBefore = world->profile().output;
@@ -221,6 +249,7 @@ int runCommand(const RunOptions& options) {
       if (hopper) hopper->afterStep(*world);
       const std::uint64_t s = world->stepCount(), done = s - first;
       if (done % every == 0 || s == total) output();
+      if (done % snapshotEvery == 0) snapshot();
       draw(s == total);
       if (checkpoints && done % checkpointEvery == 0 && s != total) checkpoint();
       progress.update(done);
@@ -234,6 +263,7 @@ int runCommand(const RunOptions& options) {
     stepTime = std::chrono::duration<double>(clock::now() - stepStart).count() - (world->profile().output - outputBefore);
     progress.update(world->stepCount() - first, true);
     if (trajectory) trajectory->commit();
+    if (snapshots) snapshots->close();
     if (checkpoints || interrupted) checkpoint();
     for (auto& v : views) {
       StageTimer t(world->profile().output);

@@ -618,6 +618,9 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
   scene.output.directory = out.text("directory", std::string());
   scene.output.checkpointEvery = out.number("checkpoint_every", Quantity::Time, 0.0);
   out.nonNegative("checkpoint_every", scene.output.checkpointEvery);
+  scene.output.snapshots = out.boolean("snapshots", false);
+  scene.output.snapshotEvery = out.number("snapshot_every", Quantity::Time, 2e-4);
+  out.positive("snapshot_every", scene.output.snapshotEvery);
   out.finish();
 
   // The time step, against the shortest contact: two of the smallest grains.

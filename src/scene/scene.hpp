@@ -60,6 +60,8 @@ struct OutputDesc {
   bool trajectory = false;  // trajectory.csv
   std::string directory;    // empty: renders/<scene name>
   double checkpointEvery = 0.0;  // s between checkpoints (also written at the end and on Ctrl-C); 0: none
+  bool snapshots = false;        // snapshots.h5 (H5MD): positions, velocities, ids, radii
+  double snapshotEvery = 2e-4;   // s: the paper samples every 0.2 ms
 };
 
 struct SceneDesc {

@@ -76,7 +76,8 @@ def main():
         r["beverloo_fit_kg_per_s"] = C * rho_b * math.sqrt(G) * (r["aperture_m"] - k * D) ** 2.5
         r["beverloo_literature_kg_per_s"] = 0.58 * rho_b * math.sqrt(G) * (r["aperture_m"] - 1.5 * D) ** 2.5
     result = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), command="validation/hopper/run.py",
-                  machine=open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].strip(": "),
+                  machine=open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].split(":", 1)[1].strip()
+                  + f", {os.cpu_count()} cores, --threads {a.threads}",
                   scene="validation/hopper/beverloo.toml", bulk_density_kg_m3=rho_b, settled_grains=n_bed,
                   bed_height_m=height, flow_s=a.flow, apertures=rows, beverloo_C=C, beverloo_k=k)
     # Free fall below the aperture, from the long stream_200um run if present.
