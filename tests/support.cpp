@@ -1,6 +1,8 @@
 #include "support.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 namespace gd::test {
 
@@ -27,6 +29,23 @@ double kineticEnergy(const Grains& g) {
   return e;
 }
 
+bool withinLimit(const std::string& hardCase, const std::string& criterion, double measured, double limit) {
+  if (const char* path = std::getenv("GRAINDROP_MARGINS")) {
+    auto quoted = [](const std::string& text) {
+      std::string q = "\"";
+      for (char c : text)
+        q += c == '"' ? std::string("\\\"") : std::string(1, c);
+      return q + "\"";
+    };
+    if (FILE* f = std::fopen(path, "a")) {
+      std::fprintf(f, "{\"case\": %s, \"criterion\": %s, \"measured\": %.17g, \"limit\": %.17g}\n",
+                   quoted(hardCase).c_str(), quoted(criterion).c_str(), measured, limit);
+      std::fclose(f);
+    }
+  }
+  return measured <= limit;
+}
+
 HeadOn headOn(const HeadOnSetup& in) {
   WorldSettings s = in.settings;
   const double r = 0.5 * kDiameter, m = grainMass();
@@ -49,7 +68,8 @@ HeadOn headOn(const HeadOnSetup& in) {
   auto separation = [&](const Grains& g) {
     // Normal gap between the surfaces (negative: overlap) and the separation speed.
     if (in.againstWall) return std::make_pair(dot(g.position[0] - in.origin, n) - r, dot(g.velocity[0], n));
-    return std::make_pair(dot(g.position[b] - g.position[a], n) - 2 * r, dot(g.velocity[b] - g.velocity[a], n));
+    return std::make_pair(dot(g.position[b] - g.position[a], n) - 2 * r,
+                          dot(g.velocity[b] - g.velocity[a], n));
   };
   HeadOn out;
   auto [gapPrev, speedPrev] = separation(w.grains());

@@ -12,28 +12,30 @@ namespace gd::test {
 constexpr double kDiameter = 200e-6;  // m, the paper's larger grains
 constexpr double kDensity = 2500.0;   // kg/m^3
 
-inline double grainMass(double diameter = kDiameter) { return kDensity * kPi / 6.0 * diameter * diameter * diameter; }
+inline double grainMass(double diameter = kDiameter) {
+  return kDensity * kPi / 6.0 * diameter * diameter * diameter;
+}
 
 // Grain-grain settings of the paper (k_n = k_t = 500 N/m), no gravity, no friction, no cohesion.
 WorldSettings collisionSettings(double restitution, Integrator integrator = Integrator::Verlet);
 
 struct HeadOn {
-  double restitution = 0.0;   // normal relative speed after / before
-  double contactTime = 0.0;   // s, between the interpolated crossings of delta = 0
-  double peakOverlap = 0.0;   // m
-  bool separated = false;     // the grains left each other's cohesive shell for good
-  bool captured = false;      // they came back into contact after the first rebound
-  double finalSpeed = 0.0;    // m/s, relative normal speed at the end (positive: separating)
+  double restitution = 0.0;  // normal relative speed after / before
+  double contactTime = 0.0;  // s, between the interpolated crossings of delta = 0
+  double peakOverlap = 0.0;  // m
+  bool separated = false;    // the grains left each other's cohesive shell for good
+  bool captured = false;     // they came back into contact after the first rebound
+  double finalSpeed = 0.0;   // m/s, relative normal speed at the end (positive: separating)
 };
 
 struct HeadOnSetup {
   WorldSettings settings;
-  double speed = 0.1;            // m/s, relative approach speed
-  bool againstWall = false;      // grain against a plane instead of two grains
-  Vec3 origin{0, 0, 0};          // where the collision happens
-  Vec3 direction{1, 0, 0};       // line of centres
-  double phase = 0.37;           // where within a step the contact begins (fraction)
-  double duration = 0.0;         // s; 0: until well separated (or 400 contact times)
+  double speed = 0.1;        // m/s, relative approach speed
+  bool againstWall = false;  // grain against a plane instead of two grains
+  Vec3 origin{0, 0, 0};      // where the collision happens
+  Vec3 direction{1, 0, 0};   // line of centres
+  double phase = 0.37;       // where within a step the contact begins (fraction)
+  double duration = 0.0;     // s; 0: until well separated (or 400 contact times)
 };
 
 // A head-on collision (two grains approaching along `direction`, or one grain onto a plane wall).
@@ -41,5 +43,10 @@ HeadOn headOn(const HeadOnSetup& setup);
 
 // Kinetic energy (translation and rotation), J.
 double kineticEnergy(const Grains& g);
+
+// measured <= limit, for a hard case's pass criterion. With GRAINDROP_MARGINS=FILE in the environment it also
+// appends {"case", "criterion", "measured", "limit"} as a JSON line to FILE, for the report of
+// bench/speed_vs_error/run.py (the margin of every hard case).
+bool withinLimit(const std::string& hardCase, const std::string& criterion, double measured, double limit);
 
 }  // namespace gd::test

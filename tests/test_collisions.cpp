@@ -20,11 +20,13 @@ TEST_CASE("head-on restitution and contact time match the analytic spring-dashpo
     const double tc = setup.settings.grainContacts.contactTime(meff);
     setup.settings.dt = tc / 50.0;
     const HeadOn h = headOn(setup);
-    INFO((wall ? "grain-wall" : "grain-grain") << ", e = " << e << ", phase " << phase << ": measured e = "
-                                              << h.restitution << ", t_c = " << h.contactTime << " s (analytic "
-                                              << tc << " s)");
-    CHECK(std::fabs(h.restitution / e - 1.0) < 0.005);
-    CHECK(std::fabs(h.contactTime / tc - 1.0) < 0.005);
+    INFO((wall ? "grain-wall" : "grain-grain")
+         << ", e = " << e << ", phase " << phase << ": measured e = " << h.restitution
+         << ", t_c = " << h.contactTime << " s (analytic " << tc << " s)");
+    const std::string name = std::string("head-on, ") + (wall ? "grain-wall" : "grain-grain") +
+                             ", e = " + std::to_string(e).substr(0, 4) + ", dt = t_c/50";
+    CHECK(withinLimit(name, "|e_measured / e - 1|", std::fabs(h.restitution / e - 1.0), 0.005));
+    CHECK(withinLimit(name, "|t_c measured / t_c - 1|", std::fabs(h.contactTime / tc - 1.0), 0.005));
   }
 }
 

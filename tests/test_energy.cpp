@@ -109,9 +109,10 @@ TEST_CASE("an elastic frictionless gas conserves energy within the derived bound
   // Collisions of a sampled pair already in contact at its first sample have lost part of their approach
   // energy to the spring: count them with the whole stored energy bound (k delta^2/2 <= pair KE) instead.
   const double bound = 2.0 * eps * normalEnergy + 0.125 * w0dt * w0dt * storedEnergy(w, k, L) + 1e-15 * e0;
-  INFO("E0 = " << e0 << " J, drift " << (e1 - e0) << " J (" << (e1 - e0) / e0 << " relative) over " << collisions
-               << " collisions; single-collision eps = " << eps << "; bound " << bound << " J ("
+  INFO("E0 = " << e0 << " J, drift " << (e1 - e0) << " J (" << (e1 - e0) / e0 << " relative) over "
+               << collisions << " collisions; single-collision eps = " << eps << "; bound " << bound << " J ("
                << bound / e0 << " relative)");
   CHECK(collisions > 2000);  // a dense gas: ~20 collisions per grain
-  CHECK(std::fabs(e1 - e0) <= bound);
+  CHECK(withinLimit("e = 1: elastic gas of 216 grains, 1e5 steps at t_c/50", "|E_end - E_0| / derived bound",
+                    std::fabs(e1 - e0) / bound, 1.0));
 }

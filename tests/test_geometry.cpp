@@ -50,7 +50,8 @@ double bulletDistance(BulletWorld& bw, std::uint32_t w) {
 
 }  // namespace
 
-TEST_CASE("Bullet's pipeline reports exact nanometre overlaps against every wall kind", "[geometry][bullet]") {
+TEST_CASE("Bullet's pipeline reports exact nanometre overlaps against every wall kind",
+          "[geometry][bullet]") {
   const double r = 100e-6, overlap = 10e-9;
   const Vec3 far{0.0, 0.0, -0.2};  // positions of tenths of a metre
   const WallGeometry plane = planeWall(far, {0, 0, 1});
@@ -90,7 +91,8 @@ TEST_CASE("Bullet's pipeline reports exact nanometre overlaps against every wall
   }
 }
 
-TEST_CASE("broadphase candidates contain every pair within reach, found by brute force", "[geometry][broadphase]") {
+TEST_CASE("broadphase candidates contain every pair within reach, found by brute force",
+          "[geometry][broadphase]") {
   // 3,000 grains of two sizes in a 3 mm box, then moved by less than half the skin: every pair closer than
   // r_i + r_j + shell must still be a candidate.
   std::uint64_t s = 99;
@@ -100,9 +102,11 @@ TEST_CASE("broadphase candidates contain every pair within reach, found by brute
   };
   const double skin = 20e-6, shell = 100e-9;
   std::vector<Vec3> p;
-  for (int k = 0; k < 3000; ++k) p.push_back(Vec3{uniform(), uniform(), uniform()} * 3e-3 + Vec3{0, 0, -0.2});
+  for (int k = 0; k < 3000; ++k)
+    p.push_back(Vec3{uniform(), uniform(), uniform()} * 3e-3 + Vec3{0, 0, -0.2});
   Grains g = someGrains(p, 100e-6);
-  for (std::size_t i = 0; i < g.size(); i += 2) g.radius[i] = 60e-6;
+  for (std::size_t i = 0; i < g.size(); i += 2)
+    g.radius[i] = 60e-6;
   BulletWorld bw(PairFinderSettings{skin, shell, 0.0});
   bw.addGrains(g, 0);
   std::vector<PairCandidate> pairs;
@@ -113,7 +117,8 @@ TEST_CASE("broadphase candidates contain every pair within reach, found by brute
     g.position[i] += d * (0.99 * skin / norm(d) * 0.5 * uniform());  // less than skin/2
   }
   std::set<std::pair<std::uint32_t, std::uint32_t>> found;
-  for (const auto& c : pairs) found.insert(std::minmax(c.i, c.j));
+  for (const auto& c : pairs)
+    found.insert(std::minmax(c.i, c.j));
   std::size_t within = 0, missing = 0;
   for (std::uint32_t i = 0; i < g.size(); ++i)
     for (std::uint32_t j = i + 1; j < g.size(); ++j) {
@@ -129,7 +134,8 @@ TEST_CASE("broadphase candidates contain every pair within reach, found by brute
   CHECK(pairs.size() < 2 * within);
 }
 
-TEST_CASE("a hard impact on a thin plate is held back and reported, never tunnelled", "[geometry][stability]") {
+TEST_CASE("a hard impact on a thin plate is held back and reported, never tunnelled",
+          "[geometry][stability]") {
   // At 40 m/s the peak overlap k delta^2 = m v^2 exceeds the radius: the centre passes the zero-thickness
   // plate's mid-plane. The side the grain came from is remembered, so it is pushed back, and the crossing
   // is counted.
@@ -147,10 +153,13 @@ TEST_CASE("a hard impact on a thin plate is held back and reported, never tunnel
   }
   INFO("lowest centre " << lowest << " m, final z " << w.grains().position[0].z << " m, vz "
                         << w.grains().velocity[0].z << " m/s");
-  CHECK(lowest < 0.0);                          // the centre did pass the mid-plane
-  CHECK(w.grains().position[0].z > r);          // and came back up: no tunnelling
+  const std::string name = "40 m/s onto the thin base plate (centre passes its mid-plane)";
+  CHECK(lowest < 0.0);  // the centre did pass the mid-plane
+  // It came back up (no tunnelling) and the crossing was reported.
+  CHECK(
+      withinLimit(name, "grains that ended below the plate", w.grains().position[0].z > r ? 0.0 : 1.0, 0.0));
   CHECK(w.grains().velocity[0].z > 0.0);
-  CHECK(w.tally().wallCrossings > 0);           // reported
+  CHECK(withinLimit(name, "crossings not reported", w.tally().wallCrossings > 0 ? 0.0 : 1.0, 0.0));
 }
 
 TEST_CASE("a grain resting on an edge shared by two mesh triangles feels one contact", "[geometry][mesh]") {
@@ -174,10 +183,11 @@ TEST_CASE("a grain resting on an edge shared by two mesh triangles feels one con
     World w(s);
     w.addWall(meshWall(mesh));
     w.addGrain(at, r);
-    for (int k = 0; k < 20000; ++k) w.step();
+    for (int k = 0; k < 20000; ++k)
+      w.step();
     const double overlap = r - w.grains().position[0].z;
-    INFO("at (" << at.x << ", " << at.y << "): resting overlap " << overlap << " m, one contact gives m g / k = "
-                << m * 9.81 / 500.0 << " m");
+    INFO("at (" << at.x << ", " << at.y << "): resting overlap " << overlap
+                << " m, one contact gives m g / k = " << m * 9.81 / 500.0 << " m");
     CHECK(std::fabs(overlap / (m * 9.81 / 500.0) - 1.0) < 1e-3);
   }
 }

@@ -12,13 +12,14 @@
 using namespace gd;
 using namespace gd::test;
 
-TEST_CASE("the strongest cohesion of the paper (2000 nN): a dense packing stays bounded and never gains energy",
-          "[hard][cohesion]") {
+TEST_CASE(
+    "the strongest cohesion of the paper (2000 nN): a dense packing stays bounded and never gains energy",
+    "[hard][cohesion]") {
   // 5 x 5 x 5 grains, 50 nm apart (inside each other's shell... once touched), random velocities of 5 mm/s,
   // no gravity, no friction (so the energy is known from positions and velocities), e = 0.61.
-  // Energy: kinetic + (k/2) delta^2 over overlaps + the cohesive potential -F_coh delta of every pair that has
-  // touched and not yet left the shell (delta < 0: the gap). Hysteresis only ever removes energy: E(t) may
-  // not exceed E(0) by more than the integrator's own fluctuation, bounded here by 1e-6 E(0).
+  // Energy: kinetic + (k/2) delta^2 over overlaps + the cohesive potential -F_coh delta of every pair that
+  // has touched and not yet left the shell (delta < 0: the gap). Hysteresis only ever removes energy: E(t)
+  // may not exceed E(0) by more than the integrator's own fluctuation, bounded here by 1e-6 E(0).
   WorldSettings s = collisionSettings(0.61);
   const double F = 2000e-9, lc = 100e-9, r = 0.5 * kDiameter, m = grainMass();
   s.grainContacts.cohesionForce = F;
@@ -54,16 +55,19 @@ TEST_CASE("the strongest cohesion of the paper (2000 nN): a dense packing stays 
   for (int step = 0; step < 20000; ++step) {
     w.step();
     worst = std::max(worst, energy() - e0);
-    for (const Vec3& v : w.grains().velocity) maxSpeed = std::max(maxSpeed, norm(v));
+    for (const Vec3& v : w.grains().velocity)
+      maxSpeed = std::max(maxSpeed, norm(v));
   }
   const double e1 = energy();
-  INFO("E0 = " << e0 << " J, E(end) = " << e1 << " J, largest gain " << worst << " J, largest speed " << maxSpeed
-               << " m/s, largest overlap " << w.tally().maxOverlapRatio << " d, " << touched.size() << " bonds");
-  CHECK(worst <= 1e-6 * std::fabs(e0));
-  CHECK(e1 < e0);                                   // it dissipated
-  CHECK(maxSpeed < 0.05);                           // bounded: nothing was flung out
-  CHECK(w.tally().maxOverlapRatio < 1e-3);          // contacts stay resolved (delta < d/1000)
-  CHECK(touched.size() > 200);                      // a cohesive cluster formed
+  INFO("E0 = " << e0 << " J, E(end) = " << e1 << " J, largest gain " << worst << " J, largest speed "
+               << maxSpeed << " m/s, largest overlap " << w.tally().maxOverlapRatio << " d, "
+               << touched.size() << " bonds");
+  const std::string name = "F_coh = 2000 nN: dense cohesive packing, 2e4 steps";
+  CHECK(withinLimit(name, "largest energy gain / |E_0|", worst / std::fabs(e0), 1e-6));
+  CHECK(e1 < e0);                                                                    // it dissipated
+  CHECK(withinLimit(name, "largest grain speed (m/s)", maxSpeed, 0.05));             // nothing was flung out
+  CHECK(withinLimit(name, "largest overlap / d", w.tally().maxOverlapRatio, 1e-3));  // contacts stay resolved
+  CHECK(touched.size() > 200);  // a cohesive cluster formed
 }
 
 namespace {
@@ -99,31 +103,71 @@ StaticBed staticBed(double restitution, std::uint64_t steps) {
     if (k == steps / 2) half = w.grains().position;
   }
   out.kineticEnd = kineticEnergy(w.grains());
-  for (std::size_t i = 0; i < half.size(); ++i) out.creep = std::max(out.creep, norm(w.grains().position[i] - half[i]));
+  for (std::size_t i = 0; i < half.size(); ++i)
+    out.creep = std::max(out.creep, norm(w.grains().position[i] - half[i]));
   return out;
 }
 
 }  // namespace
 
-TEST_CASE("a static bed under gravity for 1e5 steps: the kinetic energy decays and nothing creeps", "[hard][bed]") {
+TEST_CASE("a static bed under gravity for 1e5 steps: the kinetic energy decays and nothing creeps",
+          "[hard][bed]") {
   for (double e : {0.61, 0.04}) {
     const StaticBed b = staticBed(e, 100000);
-    INFO("e = " << e << ": kinetic energy peak " << b.kineticPeak << " J, at 25 % " << b.kineticAt25 << " J, at the end "
-                << b.kineticEnd << " J; largest displacement over the last 50,000 steps " << b.creep << " m");
-    // Settling under its own weight compresses each contact by m g / k ~ 0.2 nm per layer: the energy involved
-    // is tiny and must die away, and over the second half nothing may move by even 1e-12 m (a picometre).
-    CHECK(b.kineticEnd < 1e-6 * b.kineticPeak);
+    INFO("e = " << e << ": kinetic energy peak " << b.kineticPeak << " J, at 25 % " << b.kineticAt25
+                << " J, at the end " << b.kineticEnd << " J; largest displacement over the last 50,000 steps "
+                << b.creep << " m");
+    // Settling under its own weight compresses each contact by m g / k ~ 0.2 nm per layer: the energy
+    // involved is tiny and must die away, and over the second half nothing may move by even 1e-12 m (a
+    // picometre).
+    const std::string name =
+        "static bed of 288 grains, 1e5 steps, e = " + std::string(e == 0.04 ? "0.04" : "0.61");
+    CHECK(withinLimit(name, "final / peak kinetic energy", b.kineticEnd / b.kineticPeak, 1e-6));
     CHECK(b.kineticEnd <= std::max(b.kineticAt25, 1e-15 * b.kineticPeak));  // down to round-off, then stays
-    CHECK(b.creep < 1e-12);
+    CHECK(withinLimit(name, "largest displacement over the last 5e4 steps (m)", b.creep, 1e-12));
   }
 }
 
-TEST_CASE("a collision 100 m from the origin gives the restitution of one at the origin", "[hard][precision]") {
+TEST_CASE("a collision 100 m from the origin gives the restitution of one at the origin",
+          "[hard][precision]") {
   HeadOnSetup near, far;
   near.settings = far.settings = collisionSettings(0.61);
   far.origin = {100.0, -100.0, 100.0};
   const HeadOn a = headOn(near), b = headOn(far);
   INFO("at the origin " << a.restitution << ", 100 m away " << b.restitution);
   // Positions there have a resolution of 1.4e-14 m against overlaps of 3e-7 m.
-  CHECK(std::fabs(a.restitution - b.restitution) < 1e-6);
+  CHECK(withinLimit("a collision at (100, -100, 100) m, e = 0.61", "|e_far - e_origin|",
+                    std::fabs(a.restitution - b.restitution), 1e-6));
+}
+
+TEST_CASE("heavy damping (e = 0.04) at the largest allowed dt, t_c/10, is stable with the right restitution",
+          "[hard][damping]") {
+  // An explicit dashpot is unstable once gamma_n dt > 2; as e -> 0 gamma_n approaches 2 (k_n/m_eff)^(1/2),
+  // critical damping. Both schemes must stay stable; verlet's implicit dashpot also keeps the restitution.
+  for (Integrator scheme : {Integrator::Verlet, Integrator::VerletHalfStep})
+    for (bool wall : {false, true}) {
+      double worst = 0.0, largestSpeed = 0.0;
+      for (double phase : {0.05, 0.37, 0.71, 0.95}) {
+        HeadOnSetup setup;
+        setup.settings = collisionSettings(0.04, scheme);
+        setup.againstWall = wall;
+        setup.phase = phase;
+        // The limit is set by the shortest contact, grain-grain (a grain-wall contact lasts sqrt(2) longer).
+        setup.settings.dt = setup.settings.grainContacts.contactTime(0.5 * grainMass()) / 10.0;
+        const HeadOn h = headOn(setup);
+        worst = std::max(worst, std::fabs(h.restitution / 0.04 - 1.0));
+        largestSpeed = std::max(largestSpeed, std::fabs(h.finalSpeed));
+      }
+      const std::string name = std::string("e = 0.04 at dt = t_c/10, ") + integratorName(scheme) + ", " +
+                               (wall ? "grain-wall" : "grain-grain");
+      INFO(name << ": largest restitution error " << worst << ", largest final speed " << largestSpeed
+                << " m/s");
+      CHECK(withinLimit(name, "final speed / impact speed (stable: < 1)", largestSpeed / 0.1, 1.0));
+      // verlet promises the restitution within 5 % here; LAMMPS's scheme (explicit dashpot at the half step)
+      // only stays stable, its rebound much too weak: |e/e - 1| <= 1 bounds it to [0, 2e].
+      if (scheme == Integrator::Verlet)
+        CHECK(withinLimit(name, "|e_measured / e - 1|", worst, 0.05));
+      else
+        CHECK(withinLimit(name, "|e_measured / e - 1| (bounded only: no accuracy promised)", worst, 1.0));
+    }
 }

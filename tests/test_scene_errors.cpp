@@ -10,6 +10,9 @@
 #include <string>
 
 #include "scene/scene.hpp"
+#include "support.hpp"
+
+using gd::test::withinLimit;
 
 namespace {
 
@@ -59,8 +62,8 @@ Outcome run(const std::string& name, const std::string& scene, const std::string
   const std::string file = name + ".toml", out = name + "_out";
   std::filesystem::remove_all(out);
   std::ofstream(file) << scene;
-  const std::string cmd = std::string(GRAINDROP_BINARY) + " run " + file + " --quiet --out " + out + " " + extra +
-                          " 2> " + name + ".err";
+  const std::string cmd = std::string(GRAINDROP_BINARY) + " run " + file + " --quiet --out " + out + " " +
+                          extra + " 2> " + name + ".err";
   const int status = std::system(cmd.c_str());
   std::ifstream in(name + ".err");
   std::stringstream err;
@@ -68,7 +71,8 @@ Outcome run(const std::string& name, const std::string& scene, const std::string
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, err.str(), std::filesystem::exists(out)};
 }
 
-void expectError(const Outcome& o, const std::string& file, int line, const std::string& key, const std::string& what) {
+void expectError(const Outcome& o, const std::string& file, int line, const std::string& key,
+                 const std::string& what) {
   INFO("stderr: " << o.err);
   CHECK(o.code == 2);
   CHECK_FALSE(o.wroteOutput);
@@ -87,14 +91,15 @@ TEST_CASE("the reference scene of the issue runs", "[scene][cli]") {
   CHECK(std::filesystem::exists("good_out/trajectory.csv"));
 }
 
-TEST_CASE("scene errors name the file, the line and the key, exit 2 and write nothing", "[scene][cli][errors]") {
+TEST_CASE("scene errors name the file, the line and the key, exit 2 and write nothing",
+          "[scene][cli][errors]") {
   SECTION("unknown key") {
-    expectError(run("unknown", replace(kGood, "friction = 0.5", "friction = 0.5\nfrictoin = 0.3")), "unknown.toml", 14,
-                "material.frictoin", "unknown key");
+    expectError(run("unknown", replace(kGood, "friction = 0.5", "friction = 0.5\nfrictoin = 0.3")),
+                "unknown.toml", 14, "material.frictoin", "unknown key");
   }
   SECTION("unknown section") {
-    expectError(run("section", std::string(kGood) + "[materials]\ndensity = 1.0\n"), "section.toml", 29, "materials",
-                "unknown section");
+    expectError(run("section", std::string(kGood) + "[materials]\ndensity = 1.0\n"), "section.toml", 29,
+                "materials", "unknown section");
   }
   SECTION("wrong type") {
     expectError(run("type", replace(kGood, "diameter = 200e-6", "diameter = true")), "type.toml", 9,
@@ -105,8 +110,8 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
                 "material.diameter", "does not measure");
   }
   SECTION("missing value") {
-    expectError(run("missing", replace(kGood, "duration = 1e-5\n", "")), "missing.toml", 1, "simulation.duration",
-                "missing required value");
+    expectError(run("missing", replace(kGood, "duration = 1e-5\n", "")), "missing.toml", 1,
+                "simulation.duration", "missing required value");
   }
   SECTION("restitution outside (0, 1]") {
     expectError(run("e_high", replace(kGood, "restitution = 0.61", "restitution = 1.5")), "e_high.toml", 12,
@@ -115,23 +120,33 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
                 "material.restitution", "(0, 1]");
   }
   SECTION("negative sizes") {
-    expectError(run("negative", replace(kGood, "diameter = 200e-6", "diameter = -200e-6")), "negative.toml", 9,
-                "material.diameter", "must be positive");
-    expectError(run("negative_k", replace(kGood, "kn = 500.0", "kn = -5.0")), "negative_k.toml", 10, "material.kn",
-                "must be positive");
+    expectError(run("negative", replace(kGood, "diameter = 200e-6", "diameter = -200e-6")), "negative.toml",
+                9, "material.diameter", "must be positive");
+    expectError(run("negative_k", replace(kGood, "kn = 500.0", "kn = -5.0")), "negative_k.toml", 10,
+                "material.kn", "must be positive");
   }
   SECTION("overlapping explicit grains") {
-    expectError(run("overlap", replace(kGood, "position = [0.0, 0.0, 3e-4]", "position = [0.0, 0.0, 1.5e-4]")),
-                "overlap.toml", 21, "grains[1].position", "overlaps grains[0]");
+    const Outcome o =
+        run("overlap", replace(kGood, "position = [0.0, 0.0, 3e-4]", "position = [0.0, 0.0, 1.5e-4]"));
+    expectError(o, "overlap.toml", 21, "grains[1].position", "overlaps grains[0]");
+    CHECK(withinLimit("a start with overlapping grains (50 um overlap)",
+                      "runs accepted (must be a clear error)", o.code == 2 ? 0.0 : 1.0, 0.0));
   }
   SECTION("dt above the limit states the limit") {
     const Outcome o = run("dt", replace(kGood, "dt = 2e-7", "dt = 2e-6"));
     expectError(o, "dt.toml", 3, "simulation.dt", "above the limit t_c/10 = 1.02914e-06 s");
+    // Just above: 1 % over t_c/10 (t_c = pi (m_eff/k_n)^(1/2) / (1 - zeta^2)^(1/2) = 1.02914e-5 s here).
+    const Outcome just = run("dt_just", replace(kGood, "dt = 2e-7", "dt = 1.0395e-6"));
+    expectError(just, "dt_just.toml", 3, "simulation.dt", "above the limit t_c/10 = 1.02914e-06 s");
+    CHECK(withinLimit("dt 1 % above the limit t_c/10", "runs accepted (must be refused, naming the limit)",
+                      just.code == 2 && just.err.find("1.02914e-06 s") != std::string::npos ? 0.0 : 1.0,
+                      0.0));
     const Outcome r = run("ratio", replace(kGood, "dt = 2e-7", "dt_over_tc = 0.2"));
     expectError(r, "ratio.toml", 3, "simulation.dt_over_tc", "above the limit");
   }
   SECTION("syntax error") {
-    expectError(run("syntax", replace(kGood, "kt = 500.0", "kt = = 500.0")), "syntax.toml", 11, "", "TOML syntax");
+    expectError(run("syntax", replace(kGood, "kt = 500.0", "kt = = 500.0")), "syntax.toml", 11, "",
+                "TOML syntax");
   }
   SECTION("a bad --set names the override") {
     const Outcome o = run("set", kGood, "--set material.restitution=2");
@@ -145,17 +160,18 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     CHECK(u.err.find("'material.colour'") != std::string::npos);
   }
   SECTION("unknown wall type and bad wall geometry") {
-    expectError(run("wall", replace(kGood, "type = \"plane\"", "type = \"sphere\"")), "wall.toml", 23, "walls[0].type",
-                "unknown wall type");
-    expectError(run("normal", replace(kGood, "normal = [0.0, 0.0, 1.0]", "normal = [0.0, 0.0, 0.0]")), "normal.toml",
-                25, "walls[0].normal", "zero vector");
+    expectError(run("wall", replace(kGood, "type = \"plane\"", "type = \"sphere\"")), "wall.toml", 23,
+                "walls[0].type", "unknown wall type");
+    expectError(run("normal", replace(kGood, "normal = [0.0, 0.0, 1.0]", "normal = [0.0, 0.0, 0.0]")),
+                "normal.toml", 25, "walls[0].normal", "zero vector");
   }
 }
 
 TEST_CASE("a failed run keeps what an earlier run wrote", "[scene][cli][errors]") {
   REQUIRE(run("keep", kGood).code == 0);
   const auto before = std::filesystem::file_size("keep_out/trajectory.csv");
-  const std::string cmd = std::string(GRAINDROP_BINARY) + " run keep.toml --quiet --out keep_out --set material.kn=-1 2>/dev/null";
+  const std::string cmd = std::string(GRAINDROP_BINARY) +
+                          " run keep.toml --quiet --out keep_out --set material.kn=-1 2>/dev/null";
   const int status = std::system(cmd.c_str());
   CHECK(WEXITSTATUS(status) == 2);
   CHECK(std::filesystem::file_size("keep_out/trajectory.csv") == before);
@@ -164,8 +180,9 @@ TEST_CASE("a failed run keeps what an earlier run wrote", "[scene][cli][errors]"
 TEST_CASE("values with units and overrides are read in SI", "[scene]") {
   std::string text = replace(kGood, "cohesion_force = 100e-9", "cohesion_force = \"250 nN\"");
   text = replace(text, "diameter = 200e-6", "diameter = \"0.2 mm\"");
-  const gd::SceneDesc s = gd::parseScene(text, "units.toml", {gd::parseOverride("material.restitution=0.4"),
-                                                              gd::parseOverride("walls.0.remove_at=5e-6")});
+  const gd::SceneDesc s = gd::parseScene(
+      text, "units.toml",
+      {gd::parseOverride("material.restitution=0.4"), gd::parseOverride("walls.0.remove_at=5e-6")});
   CHECK(s.grainContacts.cohesionForce == Approx(250e-9).epsilon(1e-15));
   CHECK(s.diameter == Approx(200e-6).epsilon(1e-15));
   CHECK(s.grainContacts.restitution == 0.4);

@@ -13,6 +13,8 @@ per particle-step, measured in the same run.
 Scene level: a settling dense bed and the small hopper stream at dt/t_c = 1/20, 1/50, 1/100: how far the final
 bed height, the discharge rate and <C> in the stream move from the finest dt, against wall time.
 
+Hard cases: the stability ctests, each criterion with its worst measured value, its limit and the margin.
+
 Writes results.json, results.md and the plots (with Debian's python3-matplotlib) here.
 """
 import argparse, csv, datetime, json, math, os, platform, re, shutil, subprocess, sys, tempfile, time
@@ -236,6 +238,23 @@ def scene_level(work, quick):
     return results
 
 
+def hard_cases(work):
+    """The hard-case ctests, run with GRAINDROP_MARGINS: each criterion's worst measured value against its limit."""
+    tests = os.path.join(ROOT, "build", "tests", "graindrop_tests")
+    margins = os.path.join(work, "margins.jsonl")
+    env = dict(os.environ, GRAINDROP_MARGINS=margins)
+    spec = "[hard],[stability],[errors],[collision][analytic],[energy]"
+    done = subprocess.run([tests, spec], cwd=work, env=env, capture_output=True, text=True)
+    worst = {}
+    for line in open(margins):
+        r = json.loads(line)
+        key = (r["case"], r["criterion"])
+        if key not in worst or r["measured"] > worst[key]["measured"]:
+            worst[key] = r
+    return dict(passed=done.returncode == 0, command=f"GRAINDROP_MARGINS=FILE build/tests/graindrop_tests \"{spec}\"",
+                rows=list(worst.values()))
+
+
 # ---- Report -----------------------------------------------------------------------------------------------
 
 def plot(results):
@@ -324,6 +343,17 @@ def markdown(results, plots):
             L.append(f"| 1/{round(1 / p['dt_over_tc'])} | {p['flow_rate_kg_per_s'] * 1e3:.4f} | {p['flow_rate_kg_per_s'] / ref - 1:+.2e} | "
                      f"{-p['vz0_m_per_s']:.4f} | {p['mean_contact_number_5_10mm']:.3f} | {p['seconds']:.1f} |")
         L.append("")
+    if "hard_cases" in results:
+        h = results["hard_cases"]
+        L += ["## Hard cases", "", f"Each row is a ctest's pass criterion (`{h['command']}`; all passed: "
+              f"{'yes' if h['passed'] else 'NO'}), with the worst value measured over its repetitions and the margin "
+              "(limit / measured; for counts that must be 0, 'holds').", "",
+              "| case | criterion | measured | limit | margin |", "|---|---|---:|---:|---:|"]
+        for r in sorted(h["rows"], key=lambda r: (r["case"], r["criterion"])):
+            m, lim = r["measured"], r["limit"]
+            margin = ("holds" if m <= lim else "FAILS") if lim == 0 else (f"{lim / m:.3g}x" if m > 0 else "exact")
+            L.append(f"| {r['case']} | {r['criterion']} | {m:.3g} | {lim:.3g} | {margin} |")
+        L.append("")
     L += ["## Recommended time step", "", "Largest dt/t_c measured at which `verlet` keeps the restitution and contact-time "
           "errors below 0.5 %:", "", "| e | dt/t_c | restitution error | contact time error | peak overlap error |", "|---:|---:|---:|---:|---:|"]
     for r in results["recommended"]:
@@ -362,6 +392,7 @@ def main():
                       f"({time.time() - t0:.1f} s)", file=sys.stderr)
     if not a.skip_scenes:
         results["scene_level"] = scene_level(work, a.quick)
+    results["hard_cases"] = hard_cases(work)
     results["recommended"] = recommend(results)
     json.dump(results, open(os.path.join(HERE, "results.json"), "w"), indent=2)
     markdown(results, plot(results))
