@@ -154,6 +154,10 @@ void StreamAnalysis::add(const Frame& f) {
     c = c * (1.0 / double(m.size())), vc = vc * (1.0 / double(m.size()));
     const double depth = -c.z, before = depth + vc.z * dt;  // its depth at the last snapshot
     if (!(depth >= s_.dropletDepth && before < s_.dropletDepth) || dt <= 0.0) continue;
+    if (dropletsSkipped_ < s_.dropletSkip) {  // formed during the start of the stream (the plug)
+      ++dropletsSkipped_;
+      continue;
+    }
     Droplet d;
     d.time = f.time;
     std::vector<Vec3> pos;

@@ -128,6 +128,7 @@ RunResult analyzeRun(const std::string& run, const AnalyzeOptions& o) {
   s.saturationDepth = o.saturationDepth;
   s.dropletDepth = o.dropletDepth;
   s.dropletMinimum = o.dropletMinimum;
+  s.dropletSkip = o.dropletSkip;
   StreamAnalysis a(s);
   auto frameOf = [](const H5mdFrame& h) {
     Frame f;

@@ -13,6 +13,7 @@ struct AnalyzeOptions {
   double saturationDepth = 0.2;  // m
   double dropletDepth = 0.2;     // m
   std::size_t dropletMinimum = 30;
+  std::size_t dropletSkip = 0;
   bool plots = true;
 };
 

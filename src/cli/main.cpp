@@ -50,6 +50,8 @@ int main(int argc, char** argv) {
   analyzeCmd->add_option("--saturation-depth", analyze.saturationDepth, "m below the aperture for N_sat (default 0.2)");
   analyzeCmd->add_option("--droplet-depth", analyze.dropletDepth, "m below the aperture where droplets are measured (default 0.2)");
   analyzeCmd->add_option("--droplet-minimum", analyze.dropletMinimum, "Grains of the smallest droplet (default 30)");
+  analyzeCmd->add_option("--skip-droplets", analyze.dropletSkip,
+                         "The first droplets to cross the measuring depth left out (the paper: 1000; default 0)");
   bool noPlots = false;
   analyzeCmd->add_flag("--no-plots", noPlots, "CSV and JSON only");
 

@@ -117,6 +117,7 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
     j.field("mass_flow_rate_kg_per_s", hopper->meanFlowRate());
     j.field("grain_flow_rate_per_s", hopper->meanFlowRate() / (g.size() ? g.mass[0] : 1.0));
     j.field("aperture_velocity_vz0_m_per_s", hopper->meanApertureVelocity());
+    j.field("aperture_slab_velocity_m_per_s", hopper->meanSlabVelocity());
     j.field("averaged_after_s", hopper->openedAt() + scene.hopper.transient);
     j.end();
   }

@@ -65,6 +65,7 @@ class BinaryReader {
     p_ += n;
     return s;
   }
+  bool atEnd() const { return p_ == end_; }
   void expect(const char* name) {
     const std::string got = getString();
     if (got != name) fail("expected section '" + std::string(name) + "', found '" + got + "'");

@@ -92,6 +92,7 @@ void HopperController::rain(World& world, std::uint64_t count) {
 void HopperController::countCrossings(const World& world) {
   const Grains& g = world.grains();
   const double apertureRadius = 0.5 * d_.aperture;
+  const bool measuring = phase_ == Phase::Open && world.time() >= openedAt_ + d_.transient;
   for (std::size_t i = 0; i < g.size(); ++i) {
     const GrainId id = g.id[i];
     if (id >= above_.size()) above_.resize(std::max<std::size_t>(2 * id + 16, above_.size()), kUnknown);
@@ -101,12 +102,17 @@ void HopperController::countCrossings(const World& world) {
       ++crossings_;
       ++intervalCrossings_;
       intervalVz_ += g.velocity[i].z;
-      if (phase_ == Phase::Open && world.time() >= openedAt_ + d_.transient) {
+      if (measuring) {
         ++statCrossings_;
         statVz_ += g.velocity[i].z;
       }
     }
     above_[id] = now;
+    if (measuring && std::fabs(g.position[i].z) < 0.5 * grainDiameter_ &&
+        std::hypot(g.position[i].x, g.position[i].y) < apertureRadius) {
+      ++statSlabSamples_;
+      statSlabVz_ += g.velocity[i].z;
+    }
   }
 }
 
@@ -187,6 +193,10 @@ double HopperController::meanApertureVelocity() const {
   return statCrossings_ ? statVz_ / double(statCrossings_) : std::numeric_limits<double>::quiet_NaN();
 }
 
+double HopperController::meanSlabVelocity() const {
+  return statSlabSamples_ ? statSlabVz_ / double(statSlabSamples_) : std::numeric_limits<double>::quiet_NaN();
+}
+
 void HopperController::save(BinaryWriter& out) const {
   out.tag("hopper");
   out.put(rng_.state());
@@ -204,6 +214,9 @@ void HopperController::save(BinaryWriter& out) const {
   out.put(statVz_);
   out.put(statTime_);
   out.putVector(samples_);
+  out.tag("hopper-aperture-slab");
+  out.put(statSlabSamples_);
+  out.put(statSlabVz_);
 }
 
 void HopperController::load(BinaryReader& in) {
@@ -223,6 +236,11 @@ void HopperController::load(BinaryReader& in) {
   statVz_ = in.get<double>();
   statTime_ = in.get<double>();
   in.getVector(samples_);
+  statSlabSamples_ = 0, statSlabVz_ = 0.0;
+  if (in.atEnd()) return;  // a checkpoint from before the slab measurement
+  in.expect("hopper-aperture-slab");
+  statSlabSamples_ = in.get<std::uint64_t>();
+  statSlabVz_ = in.get<double>();
 }
 
 }  // namespace gd

@@ -64,7 +64,10 @@ class HopperController {
   std::uint64_t crossings() const { return crossings_; }
   // Averages over the open phase after the transient.
   double meanFlowRate() const;
-  double meanApertureVelocity() const;
+  double meanApertureVelocity() const;  // crossing-weighted: the mean v_z of the grains as they cross
+  // Number-weighted: the mean v_z of the grains whose centres lie in the aperture's disc within d/2 of the
+  // plane, sampled every action (slow grains count for the time they spend there).
+  double meanSlabVelocity() const;
   // Current counts.
   std::uint64_t grainsInHopper(const World& world) const;
 
@@ -91,6 +94,8 @@ class HopperController {
   // Over the open phase after the transient.
   std::uint64_t statCrossings_ = 0;
   double statVz_ = 0.0, statTime_ = 0.0;
+  std::uint64_t statSlabSamples_ = 0;
+  double statSlabVz_ = 0.0;
   std::vector<Sample> samples_;
   double mass_ = 0.0;
 };
