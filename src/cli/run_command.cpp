@@ -8,9 +8,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <memory>
 #include <limits>
 #include <map>
+#include <memory>
 #include <thread>
 
 #include <fstream>
@@ -28,13 +28,20 @@ namespace gd {
 namespace {
 
 std::atomic<bool> gStop{false};
-extern "C" void onSignal(int) { gStop.store(true); }
+extern "C" void onSignal(int) {
+  gStop.store(true);
+}
 
 // Progress on stderr: a bar on a terminal, a plain line every few seconds otherwise.
 class Progress {
  public:
   Progress(bool quiet, std::uint64_t total, double dt)
-      : quiet_(quiet), tty_(isatty(STDERR_FILENO)), total_(total), dt_(dt), start_(clock::now()), last_(start_) {}
+      : quiet_(quiet),
+        tty_(isatty(STDERR_FILENO)),
+        total_(total),
+        dt_(dt),
+        start_(clock::now()),
+        last_(start_) {}
   void update(std::uint64_t step, bool final = false) {
     if (quiet_) return;
     const auto now = clock::now();
@@ -47,12 +54,14 @@ class Progress {
     const double fraction = total_ ? double(step) / double(total_) : 1.0;
     if (tty_) {
       const int width = 30, filled = int(fraction * width);
-      std::fprintf(stderr, "\r[%s%s] %3.0f%%  t = %.4g s  %.0f steps/s  ETA %.0f s ", std::string(filled, '=').c_str(),
-                   std::string(width - filled, ' ').c_str(), 100 * fraction, double(step) * dt_, rate, eta);
+      std::fprintf(stderr, "\r[%s%s] %3.0f%%  t = %.4g s  %.0f steps/s  ETA %.0f s ",
+                   std::string(filled, '=').c_str(), std::string(width - filled, ' ').c_str(), 100 * fraction,
+                   double(step) * dt_, rate, eta);
       if (final) std::fputc('\n', stderr);
     } else {
       std::fprintf(stderr, "graindrop: step %llu/%llu (%.0f%%), t = %.4g s, %.0f steps/s, ETA %.0f s\n",
-                   (unsigned long long)step, (unsigned long long)total_, 100 * fraction, double(step) * dt_, rate, eta);
+                   (unsigned long long)step, (unsigned long long)total_, 100 * fraction, double(step) * dt_,
+                   rate, eta);
     }
     std::fflush(stderr);
   }
@@ -73,18 +82,26 @@ double kineticEnergy(const Grains& g) {
   return e;
 }
 
+// What this invocation did: a resumed run counts its steps and pair updates from its checkpoint on.
+struct RunStart {
+  std::uint64_t step = 0, pairUpdates = 0, spatialSorts = 0;
+};
+
 std::string summaryJson(const SceneDesc& scene, World& world, const HopperController* hopper, double wallTime,
-                        double stepTime, bool interrupted, int threads) {
+                        double stepTime, bool interrupted, int threads, const RunStart& from) {
   const Grains& g = world.grains();
   const StageProfile& p = world.profile();
   double meanHeight = 0.0;
-  for (const Vec3& x : g.position) meanHeight += x.z;
+  for (const Vec3& x : g.position)
+    meanHeight += x.z;
   meanHeight = g.size() ? meanHeight / double(g.size()) : 0.0;
   Json j;
   j.begin();
-  j.field("scene", scene.path).field("steps", world.stepCount()).field("simulated_time", world.time());
+  const std::uint64_t steps = world.stepCount() - from.step;
+  j.field("scene", scene.path).field("steps", steps).field("step_index", world.stepCount());
+  j.field("simulated_time", world.time());
   j.field("wall_time_s", wallTime).field("grains", std::uint64_t(g.size()));
-  j.field("particle_steps_per_s", stepTime > 0 ? double(g.size()) * double(world.stepCount()) / stepTime : 0.0);
+  j.field("particle_steps_per_s", stepTime > 0 ? double(g.size()) * double(steps) / stepTime : 0.0);
   j.field("max_overlap_over_diameter", world.tally().maxOverlapRatio);
   j.field("dt", world.dt()).field("dt_over_tc", world.dt() / world.contactTime());
   j.field("contact_time_s", world.contactTime());
@@ -97,7 +114,8 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.end();
   j.key("profile").begin();
   j.field("pairs_s", p.pairs).field("forces_s", p.forces).field("integration_s", p.integration);
-  j.field("output_s", p.output).field("pair_updates", p.pairUpdates).field("spatial_sorts", p.spatialSorts);
+  j.field("output_s", p.output).field("pair_updates", p.pairUpdates - from.pairUpdates);
+  j.field("spatial_sorts", p.spatialSorts - from.spatialSorts);
   j.field("aabb_updates", world.pairFinderStats().aabbUpdates);
   j.field("broadphase_hits", world.pairFinderStats().broadphaseHits);
   j.end();
@@ -131,7 +149,8 @@ void writeStreamCsv(const std::string& path, const HopperController& h) {
   s.precision(17);
   s << "t_s,grains_hopper,grains_stream,crossed,flow_rate_kg_per_s,vz0_m_per_s\n";
   for (const auto& x : h.samples())
-    s << x.time << ',' << x.hopper << ',' << x.stream << ',' << x.crossed << ',' << x.flowRate << ',' << x.vz0 << '\n';
+    s << x.time << ',' << x.hopper << ',' << x.stream << ',' << x.crossed << ',' << x.flowRate << ',' << x.vz0
+      << '\n';
   writeFileAtomically(path, s.str());
 }
 
@@ -143,10 +162,12 @@ int runCommand(const RunOptions& options) {
   SceneDesc scene;
   std::unique_ptr<World> world;
   std::unique_ptr<HopperController> hopper;
-  const int threads = options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads =
+      options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   try {
     std::vector<Override> overrides;
-    for (const auto& s : options.sets) overrides.push_back(parseOverride(s));
+    for (const auto& s : options.sets)
+      overrides.push_back(parseOverride(s));
     scene = loadScene(options.scene, overrides);
     const bool resume = !scene.startFrom.empty();
     world = buildWorld(scene, worldSettings(scene, threads), !resume);
@@ -179,10 +200,13 @@ int runCommand(const RunOptions& options) {
   bool interrupted = false;
   try {
     const std::uint64_t first = world->stepCount(), total = first + scene.steps();
+    const RunStart from{first, world->profile().pairUpdates, world->profile().spatialSorts};
     auto stepsOf = [&](double seconds) {
-      return seconds > 0 ? std::max<std::uint64_t>(1, std::uint64_t(std::llround(seconds / scene.dt))) : total + 1;
+      return seconds > 0 ? std::max<std::uint64_t>(1, std::uint64_t(std::llround(seconds / scene.dt)))
+                         : total + 1;
     };
-    const std::uint64_t every = stepsOf(scene.output.every), checkpointEvery = stepsOf(scene.output.checkpointEvery);
+    const std::uint64_t every = stepsOf(scene.output.every),
+                        checkpointEvery = stepsOf(scene.output.checkpointEvery);
     const bool checkpoints = scene.output.checkpointEvery > 0;
     const std::string checkpointPath = outDir + "/checkpoint.bin";
     auto checkpoint = [&] {
@@ -197,20 +221,21 @@ int runCommand(const RunOptions& options) {
       const InteractionParameters& p = scene.grainContacts;
       snapshots = std::make_unique<H5mdWriter>(
           outDir + "/snapshots.h5",
-          std::map<std::string, double>{{"diameter", scene.diameter},
-                                        {"density", scene.density},
-                                        {"kn", p.normalStiffness},
-                                        {"kt", p.tangentialStiffness},
-                                        {"restitution", p.restitution},
-                                        {"friction", p.friction},
-                                        {"cohesion_force", p.cohesionForce},
-                                        {"cohesion_range", p.cohesionRange},
-                                        {"gravity_x", scene.gravity.x},
-                                        {"gravity_y", scene.gravity.y},
-                                        {"gravity_z", scene.gravity.z},
-                                        {"dt", scene.dt},
-                                        {"hopper_diameter", scene.hopper.enabled ? scene.hopper.diameter : 0.0},
-                                        {"hopper_aperture", scene.hopper.enabled ? scene.hopper.aperture : 0.0}});
+          std::map<std::string, double>{
+              {"diameter", scene.diameter},
+              {"density", scene.density},
+              {"kn", p.normalStiffness},
+              {"kt", p.tangentialStiffness},
+              {"restitution", p.restitution},
+              {"friction", p.friction},
+              {"cohesion_force", p.cohesionForce},
+              {"cohesion_range", p.cohesionRange},
+              {"gravity_x", scene.gravity.x},
+              {"gravity_y", scene.gravity.y},
+              {"gravity_z", scene.gravity.z},
+              {"dt", scene.dt},
+              {"hopper_diameter", scene.hopper.enabled ? scene.hopper.diameter : 0.0},
+              {"hopper_aperture", scene.hopper.enabled ? scene.hopper.aperture : 0.0}});
     }
     auto snapshot = [&] {
       StageTimer t(world->profile().output);
@@ -224,13 +249,16 @@ int runCommand(const RunOptions& options) {
     std::vector<std::unique_ptr<RenderView>> views;
     const double g = norm(scene.gravity);
     for (const RenderDesc& v : scene.renders)
-      views.push_back(std::make_unique<RenderView>(v, outDir + "/" + v.name, scene.grainContacts.cohesionRange, g));
+      views.push_back(
+          std::make_unique<RenderView>(v, outDir + "/" + v.name, scene.grainContacts.cohesionRange, g));
     auto opened = [&] {
-      return hopper && hopper->openedAt() >= 0.0 ? hopper->openedAt() : std::numeric_limits<double>::quiet_NaN();
+      return hopper && hopper->openedAt() >= 0.0 ? hopper->openedAt()
+                                                 : std::numeric_limits<double>::quiet_NaN();
     };
     auto draw = [&](bool last) {
       bool any = false;
-      for (auto& v : views) any |= v->due(world->time(), opened(), last);
+      for (auto& v : views)
+        any |= v->due(world->time(), opened(), last);
       if (!any) return;
       StageTimer t(world->profile().output);
       const Snapshot snap = Snapshot::of(world->grains(), world->time());
@@ -261,7 +289,8 @@ int runCommand(const RunOptions& options) {
         break;
       }
     }
-    stepTime = std::chrono::duration<double>(clock::now() - stepStart).count() - (world->profile().output - outputBefore);
+    stepTime = std::chrono::duration<double>(clock::now() - stepStart).count() -
+               (world->profile().output - outputBefore);
     progress.update(world->stepCount() - first, true);
     if (trajectory) trajectory->commit();
     if (snapshots) snapshots->close();
@@ -272,8 +301,8 @@ int runCommand(const RunOptions& options) {
     }
     if (hopper) writeStreamCsv(outDir + "/stream.csv", *hopper);
     const double wallTime = std::chrono::duration<double>(clock::now() - start).count();
-    writeFileAtomically(outDir + "/summary.json",
-                        summaryJson(scene, *world, hopper.get(), wallTime, stepTime, interrupted, threads));
+    writeFileAtomically(outDir + "/summary.json", summaryJson(scene, *world, hopper.get(), wallTime, stepTime,
+                                                              interrupted, threads, from));
   } catch (const std::exception& e) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
     return 1;

@@ -4,12 +4,13 @@
 
 namespace gd {
 
-BlockLayout BlockLayout::forGrains(std::size_t n) {
-  // At most 64 blocks, at least 256 grains each: enough tasks for a many-core machine, few enough that
-  // almost every contact is internal to a block once grains are sorted into slabs.
+BlockLayout BlockLayout::forGrains(std::size_t n, std::uint32_t minimumBlock) {
+  // At most 64 blocks, at least minimumBlock (>= 256) grains each: enough tasks for a many-core machine, few
+  // enough that almost every contact is internal to a block, or between neighbours, once grains are sorted.
   BlockLayout L;
   L.grains = static_cast<std::uint32_t>(n);
-  L.blockSize = std::max<std::uint32_t>(256, static_cast<std::uint32_t>((n + 63) / 64));
+  L.blockSize = std::max<std::uint32_t>(std::max<std::uint32_t>(256, minimumBlock),
+                                        static_cast<std::uint32_t>((n + 63) / 64));
   L.blocks = std::max<std::uint32_t>(1, static_cast<std::uint32_t>((n + L.blockSize - 1) / L.blockSize));
   return L;
 }
@@ -26,7 +27,9 @@ void remapPairs(PairContacts& table, const std::vector<std::uint32_t>& newIndex,
   for (std::size_t s = 0; s < table.size(); ++s) {
     const std::uint32_t i = newIndex[table.pair[s][0]], j = newIndex[table.pair[s][1]];
     if (i == kGone || j == kGone) continue;
-    entries.push_back({{i, j}, table.history.state(s), table.history.spring(s)});  // ids, hence the orientation, are unchanged
+    entries.push_back({{i, j},
+                       table.history.state(s),
+                       table.history.spring(s)});  // ids, hence the orientation, are unchanged
   }
   std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
     return table_detail::pairKey(a.c.i, a.c.j) < table_detail::pairKey(b.c.i, b.c.j);

@@ -72,7 +72,12 @@ struct Segment {
 // Fixed partition of grain indices into blocks.
 struct BlockLayout {
   std::uint32_t grains = 0, blockSize = 1, blocks = 1;
-  static BlockLayout forGrains(std::size_t n);
+  // minimumBlock: grains per block at least (the spatial sort asks for two slabs' worth, so that contacts
+  // between neighbouring slabs stay between neighbouring blocks).
+  static BlockLayout forGrains(std::size_t n, std::uint32_t minimumBlock = 256);
+  bool operator==(const BlockLayout& o) const {
+    return grains == o.grains && blockSize == o.blockSize && blocks == o.blocks;
+  }
   std::uint32_t blockOf(std::uint32_t i) const { return i / blockSize; }
   std::uint32_t begin(std::uint32_t b) const { return std::min(grains, b * blockSize); }
   std::uint32_t end(std::uint32_t b) const { return std::min(grains, (b + 1) * blockSize); }
@@ -85,7 +90,7 @@ struct PairContacts {
   ContactHistory history;                          // (P)
   std::vector<std::uint32_t> keyOrder;             // (P) contact indices in (i, j) order, for the next merge
 
-  std::vector<Segment> internal;  // (B) contacts with both grains in block b
+  std::vector<Segment> internal;             // (B) contacts with both grains in block b
   std::vector<Segment> evenCross, oddCross;  // between blocks b and b+1, b even / odd
   Segment farCross;                          // between blocks further apart
 
@@ -99,9 +104,9 @@ struct WallKey {
 };
 
 struct WallContacts {
-  std::vector<WallKey> key;          // (W) sorted by (grain, wall, feature)
-  ContactHistory history;            // (W)
-  std::vector<Segment> perBlock;     // (B) wall contacts of the grains of block b
+  std::vector<WallKey> key;       // (W) sorted by (grain, wall, feature)
+  ContactHistory history;         // (W)
+  std::vector<Segment> perBlock;  // (B) wall contacts of the grains of block b
 
   std::size_t size() const { return key.size(); }
 };

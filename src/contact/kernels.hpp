@@ -30,11 +30,11 @@ struct EventImpulse {
 };
 
 // Per-task results the run reports.
-struct KernelTally {
-  double maxOverlapRatio = 0.0;       // max delta / (r_i + r_j), or delta / (2 r) against walls
-  std::uint64_t wallCrossings = 0;    // contact-steps with a grain centre past a wall's surface
-  std::uint64_t activeContacts = 0;   // overlapping pairs at the last evaluation
-  std::uint64_t eventContacts = 0;    // contacts that started, ended or switched cohesion (scalar path)
+struct alignas(64) KernelTally {     // one cache line: tasks on different threads never share one
+  double maxOverlapRatio = 0.0;      // max delta / (r_i + r_j), or delta / (2 r) against walls
+  std::uint64_t wallCrossings = 0;   // contact-steps with a grain centre past a wall's surface
+  std::uint64_t activeContacts = 0;  // overlapping pairs at the last evaluation
+  std::uint64_t eventContacts = 0;   // contacts that started, ended or switched cohesion (scalar path)
   void merge(const KernelTally& o) {
     maxOverlapRatio = std::max(maxOverlapRatio, o.maxOverlapRatio);
     wallCrossings += o.wallCrossings;
@@ -87,7 +87,8 @@ inline bool active(const Law& law, const ContactState& st, double overlap, bool&
 // the contact, `u` the normal separation speed of the centres.
 template <class Law, bool Events>
 inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool touchedNow, double overlap,
-                            const Vec3& n, double u, const Vec3& relative, const PairCoefficients& k, double dt) {
+                            const Vec3& n, double u, const Vec3& relative, const PairCoefficients& k,
+                            double dt) {
   Interaction out{{0, 0, 0}, {0, 0, 0}, 0.0};
   const bool inContact = overlap > 0.0;
   const bool touchedPrev = st.touched();
@@ -119,7 +120,8 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
     if constexpr (Events) {
       if (st.overlapPrev > 0.0) {
         const double inside = st.overlapPrev / (st.overlapPrev - overlap);
-        out.impulse += NormalSpringDashpot::exitImpulse(inside, st.forcePrev, u, -pull / k.effectiveMass, k, dt);
+        out.impulse +=
+            NormalSpringDashpot::exitImpulse(inside, st.forcePrev, u, -pull / k.effectiveMass, k, dt);
       }
     }
     if constexpr (Law::kFriction) *spring = Vec3{};
@@ -128,7 +130,8 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
     const double F = law.cohesion.force;
     if (touchedNow && !touchedPrev) out.impulse += -F * dt * (0.5 - before);
     if (touchedPrev && !touchedNow) {
-      const double inside = std::clamp((st.overlapPrev + law.cohesion.range) / (st.overlapPrev - overlap), 0.0, 1.0);
+      const double inside =
+          std::clamp((st.overlapPrev + law.cohesion.range) / (st.overlapPrev - overlap), 0.0, 1.0);
       out.impulse += F * dt * (0.5 - inside);
     }
   }
@@ -147,7 +150,8 @@ namespace kernel_detail {
 // torque lever n x F_t.
 template <class Law, bool Events, bool Uniform>
 inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, std::uint32_t c, double dt,
-                       const PairCoefficients& uniform, std::vector<EventImpulse>& events, Vec3& force, Vec3& lever) {
+                       const PairCoefficients& uniform, std::vector<EventImpulse>& events, Vec3& force,
+                       Vec3& lever) {
   const std::uint32_t i = t.pair[c][0], j = t.pair[c][1];
   ContactState st = t.history.state(c);
   const Vec3 dx = g.position[i] - g.position[j];
@@ -162,16 +166,17 @@ inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, s
     return;
   }
   const Vec3 n = dx * (1.0 / dist);
-  const PairCoefficients k =
-      Uniform ? uniform
-              : PairCoefficients::of(1.0 / (g.inverseMass[i] + g.inverseMass[j]), law.normal.dampingScale,
-                                     tangentialScale(law), dt);
+  const PairCoefficients k = Uniform
+                                 ? uniform
+                                 : PairCoefficients::of(1.0 / (g.inverseMass[i] + g.inverseMass[j]),
+                                                        law.normal.dampingScale, tangentialScale(law), dt);
   const Vec3 v = g.velocity[i] - g.velocity[j];
   Vec3 relative = v;
   if constexpr (Law::kFriction)
     relative -= cross(g.angularVelocity[i] * g.radius[i] + g.angularVelocity[j] * g.radius[j], n);
   Vec3 spring = t.history.spring(c);
-  const Interaction out = interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
+  const Interaction out =
+      interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
   t.history.setState(c, st);
   t.history.setSpring(c, spring);
   force = out.force;
@@ -285,8 +290,10 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       if constexpr (Law::kFriction) {
         // Relative velocity of the surfaces at the contact, its tangential part.
         const double ri = Uniform ? 0.5 * uniformRadii : rad[i], rj = Uniform ? 0.5 * uniformRadii : rad[j];
-        const double ox = wp[a] * ri + wp[b] * rj, oy = wp[a + 1] * ri + wp[b + 1] * rj, oz = wp[a + 2] * ri + wp[b + 2] * rj;
-        const double rx = vx - (oy * nz - oz * ny), ry = vy - (oz * nx - ox * nz), rz = vz - (ox * ny - oy * nx);
+        const double ox = wp[a] * ri + wp[b] * rj, oy = wp[a + 1] * ri + wp[b + 1] * rj,
+                     oz = wp[a + 2] * ri + wp[b + 2] * rj;
+        const double rx = vx - (oy * nz - oz * ny), ry = vy - (oz * nx - ox * nz),
+                     rz = vz - (ox * ny - oy * nx);
         const double rn = rx * nx + ry * ny + rz * nz;
         const double vtx = rx - rn * nx, vty = ry - rn * ny, vtz = rz - rn * nz;
         // Carry the spring into the new tangent plane (TangentialSpringCoulomb::carry), add the slip.
@@ -327,7 +334,8 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       if (!special[q]) continue;
       ++tally.eventContacts;
       Vec3 f, w;
-      kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, c0 + std::uint32_t(q), dt, uniform, events, f, w);
+      kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, c0 + std::uint32_t(q), dt, uniform, events,
+                                                      f, w);
       fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
     }
     double maxRatio = tally.maxOverlapRatio;
@@ -396,7 +404,8 @@ inline void meshShadows(const WallGeometry& w, const WallContacts& t, std::uint3
 // triangle and mesh contacts are integrated without event correction.
 template <class Law, bool Events, bool Uniform>
 void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, WallContacts& t, Segment seg,
-                double dt, const PairCoefficients& uniform, std::vector<EventImpulse>& events, KernelTally& tally) {
+                double dt, const PairCoefficients& uniform, std::vector<EventImpulse>& events,
+                KernelTally& tally) {
   constexpr std::uint32_t kGroupMax = 32;
   SurfacePoint point[kGroupMax];
   bool shadowed[kGroupMax];
@@ -406,7 +415,8 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, 
     const bool mesh = wall.geometry->kind == WallKind::Mesh;
     std::uint32_t e = c + 1;
     if (mesh)
-      while (e < seg.end && e - c < kGroupMax && t.key[e].grain == i && t.key[e].wall == t.key[c].wall) ++e;
+      while (e < seg.end && e - c < kGroupMax && t.key[e].grain == i && t.key[e].wall == t.key[c].wall)
+        ++e;
     const double r = g.radius[i];
     for (std::uint32_t q = c; q < e; ++q) {
       point[q - c] = closestPoint(*wall.geometry, g.position[i], t.key[q].feature, t.history.side[q]);
@@ -428,17 +438,19 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, 
       }
       if (s.distance < 0.0) ++tally.wallCrossings;
       const Vec3& n = s.normal;
-      const PairCoefficients k =
-          Uniform ? uniform
-                  : PairCoefficients::of(1.0 / g.inverseMass[i], law.normal.dampingScale, tangentialScale(law), dt);
+      const PairCoefficients k = Uniform
+                                     ? uniform
+                                     : PairCoefficients::of(1.0 / g.inverseMass[i], law.normal.dampingScale,
+                                                            tangentialScale(law), dt);
       const Vec3 v = g.velocity[i] - wall.velocity;
       Vec3 relative = v;
       if constexpr (Law::kFriction) relative -= cross(g.angularVelocity[i] * r, n);
       Vec3 spring = t.history.spring(q);
-      const Interaction out =
-          mesh ? kernel_detail::interact<Law, false>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt)
-               : kernel_detail::interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k,
-                                                     dt);
+      const Interaction out = mesh
+                                  ? kernel_detail::interact<Law, false>(law, st, &spring, touchedNow, overlap,
+                                                                        n, dot(v, n), relative, k, dt)
+                                  : kernel_detail::interact<Law, Events>(
+                                        law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
       t.history.setState(q, st);
       t.history.setSpring(q, spring);
       g.force[i] += out.force;

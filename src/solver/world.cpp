@@ -54,7 +54,8 @@ World::World(const WorldSettings& settings) : settings_(settings) {
 
 World::~World() = default;
 
-GrainId World::addGrain(const Vec3& position, double radius, const Vec3& velocity, const Vec3& angularVelocity) {
+GrainId World::addGrain(const Vec3& position, double radius, const Vec3& velocity,
+                        const Vec3& angularVelocity) {
   if (!(radius > 0.0)) throw std::invalid_argument("grain radius must be positive");
   const std::size_t i = grains_.size();
   grains_.resize(i + 1);
@@ -72,7 +73,7 @@ GrainId World::addGrain(const Vec3& position, double radius, const Vec3& velocit
   grains_.inverseInertia[i] = 1.0 / (0.4 * mass * radius * radius);  // solid sphere
   grains_.id[i] = nextId_++;
   grains_.skinReference[i] = position;
-  layout_ = BlockLayout::forGrains(grains_.size());
+  layout_ = BlockLayout::forGrains(grains_.size(), minimumBlock_);
   uniformGrains_ = (i == 0) || (uniformGrains_ && radius == grains_.radius[0]);
   if (initialised_) bullet_->addGrains(grains_, i);
   needsPairUpdate_ = true;
@@ -103,7 +104,8 @@ void World::removeWall(std::uint32_t wall) {
 
 void World::reshapeWall(std::uint32_t wall, const WallGeometry& geometry) {
   Wall& w = walls_.at(wall);
-  if (geometry.kind != w.geometry->kind) throw std::invalid_argument("reshapeWall: a wall cannot change its kind");
+  if (geometry.kind != w.geometry->kind)
+    throw std::invalid_argument("reshapeWall: a wall cannot change its kind");
   const Vec3 offset = w.geometry->offset;
   *w.geometry = geometry;
   w.geometry->offset = offset;
@@ -122,7 +124,7 @@ std::size_t World::removeGrains(const std::vector<char>& remove) {
   const std::size_t removed = grains_.size() - next;
   if (removed == 0) return 0;
   grains_.compact(keep);
-  layout_ = BlockLayout::forGrains(grains_.size());
+  layout_ = BlockLayout::forGrains(grains_.size(), minimumBlock_);
   if (initialised_) bullet_->compactGrains(newIndex);
   remapPairs(pairs_, newIndex, layout_);
   remapWalls(wallContacts_, newIndex, layout_);
@@ -137,7 +139,8 @@ std::uint32_t World::indexOf(GrainId id) const {
 
 std::vector<std::uint32_t> World::indexById() const {
   std::vector<std::uint32_t> index(nextId_, UINT32_MAX);
-  for (std::uint32_t i = 0; i < grains_.size(); ++i) index[grains_.id[i]] = i;
+  for (std::uint32_t i = 0; i < grains_.size(); ++i)
+    index[grains_.id[i]] = i;
   return index;
 }
 
@@ -153,7 +156,8 @@ double World::contactTime() const {
 void World::reorderGrains(const std::vector<std::uint32_t>& order) {
   if (order.size() != grains_.size()) throw std::invalid_argument("reorderGrains: order has the wrong size");
   std::vector<std::uint32_t> newIndex(order.size());
-  for (std::uint32_t k = 0; k < order.size(); ++k) newIndex[order[k]] = k;
+  for (std::uint32_t k = 0; k < order.size(); ++k)
+    newIndex[order[k]] = k;
   grains_.permute(order);
   if (initialised_) bullet_->permuteGrains(order);
   remapPairs(pairs_, newIndex, layout_);
@@ -171,38 +175,57 @@ void World::sortGrainsSpatially() {
     hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
     rmax = std::max(rmax, grains_.radius[i]);
   }
-  // Slabs along z (the direction of gravity and of the hopper and stream), then rows in y, cells in x.
+  // Slabs across the longest extent (a hopper's and a stream's z), then rows, then cells, each as thick as
+  // the reach of a contact: a grain's contacts lie in its own slab or the next ones.
+  const Vec3 extent = hi - lo;
+  const int a = extent.z >= extent.x && extent.z >= extent.y ? 2 : (extent.y >= extent.x ? 1 : 0);
+  const int b = (a + 1) % 3, c = (a + 2) % 3;
+  auto axis = [](const Vec3& v, int k) { return k == 0 ? v.x : (k == 1 ? v.y : v.z); };
   const double cell = 2.0 * rmax + neighbourReach();
-  auto count = [&](double extent) { return std::uint64_t(std::min(1e6, std::floor(extent / cell))) + 1; };
-  const std::uint64_t nx = count(hi.x - lo.x), ny = count(hi.y - lo.y);
+  auto count = [&](double e) { return std::uint64_t(std::min(1e6, std::floor(e / cell))) + 1; };
+  const std::uint64_t na = count(axis(extent, a)), nb = count(axis(extent, b)), nc = count(axis(extent, c));
+  auto index = [&](double v, std::uint64_t m) {
+    return std::min<std::uint64_t>(m - 1, std::uint64_t(v / cell));
+  };
   std::vector<std::uint64_t> key(n);
+  std::vector<std::uint32_t> slab(na, 0);
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3 p = grains_.position[i] - lo;
-    const auto c = [&](double v, std::uint64_t m) { return std::min<std::uint64_t>(m - 1, std::uint64_t(v / cell)); };
-    key[i] = (std::uint64_t(p.z / cell) * ny + c(p.y, ny)) * nx + c(p.x, nx);
+    const std::uint64_t s = index(axis(p, a), na);
+    ++slab[s];
+    key[i] = (s * nb + index(axis(p, b), nb)) * nc + index(axis(p, c), nc);
   }
+  // Blocks of at least two slabs' worth of grains: contacts between neighbouring slabs then join neighbouring
+  // blocks (the parallel sweeps), hardly ever blocks further apart (the serial rest).
+  const std::uint32_t fullest = *std::max_element(slab.begin(), slab.end());
   std::vector<std::uint32_t> order(n);
   std::iota(order.begin(), order.end(), 0u);
-  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::uint32_t x, std::uint32_t y) { return key[x] < key[y]; });
   bool identity = true;
-  for (std::uint32_t k = 0; k < n && identity; ++k) identity = order[k] == k;
-  if (identity) return;
-  reorderGrains(order);
+  for (std::uint32_t k = 0; k < n && identity; ++k)
+    identity = order[k] == k;
+  const std::uint32_t minimumBlock = std::max<std::uint32_t>(256, 2 * fullest);
+  if (identity && minimumBlock == minimumBlock_) return;
+  minimumBlock_ = minimumBlock;
+  layout_ = BlockLayout::forGrains(n, minimumBlock_);
+  reorderGrains(order);  // also re-segments the contact tables for the new layout
   ++profile_.spatialSorts;
 }
 
 void World::createBullet() {
   if (settings_.skin <= 0.0) {
     double rmax = 0.0;
-    for (double r : grains_.radius) rmax = std::max(rmax, r);
+    for (double r : grains_.radius)
+      rmax = std::max(rmax, r);
     settings_.skin = rmax > 0.0 ? 0.2 * rmax : 1e-6;
   }
   const double tc = contactTime();
   if (settings_.dt > settings_.maxDtOverTc * tc * (1.0 + 1e-12)) {
     std::ostringstream m;
     m.precision(4);
-    m << "dt = " << settings_.dt << " s is above the limit " << settings_.maxDtOverTc << " t_c = "
-      << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc << " s)";
+    m << "dt = " << settings_.dt << " s is above the limit " << settings_.maxDtOverTc
+      << " t_c = " << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc << " s)";
     throw std::invalid_argument(m.str());
   }
   bullet_ = std::make_unique<BulletWorld>(PairFinderSettings{settings_.skin, grainShell(), wallShell()});
@@ -221,7 +244,8 @@ void World::initialise() {
   grains_.predictedVelocity = grains_.velocity;
   grains_.predictedAngularVelocity = grains_.angularVelocity;
   computeForces();
-  for (auto& e : events_) e.clear();
+  for (auto& e : events_)
+    e.clear();
 }
 
 void World::updateWalls(double t) {
@@ -239,7 +263,8 @@ void World::updateWalls(double t) {
     if (offset != wall.geometry->offset) {
       wall.geometry->offset = offset;
       bullet_->moveWall(wall.bulletIndex);
-      if (norm2(offset - wall.offsetAtUpdate) > 0.25 * settings_.skin * settings_.skin) needsPairUpdate_ = true;
+      if (norm2(offset - wall.offsetAtUpdate) > 0.25 * settings_.skin * settings_.skin)
+        needsPairUpdate_ = true;
     }
   }
 }
@@ -255,8 +280,9 @@ void World::updatePairs(bool all) {
   std::vector<WallCandidate> wallCandidates;
   std::vector<char> wallMoved(walls_.size(), 0);
   for (std::size_t w = 0; w < walls_.size(); ++w)
-    wallMoved[w] = walls_[w].active && (walls_[w].fresh || norm2(walls_[w].geometry->offset - walls_[w].offsetAtUpdate) >
-                                                                0.25 * settings_.skin * settings_.skin);
+    wallMoved[w] =
+        walls_[w].active && (walls_[w].fresh || norm2(walls_[w].geometry->offset - walls_[w].offsetAtUpdate) >
+                                                    0.25 * settings_.skin * settings_.skin);
   bullet_->findCandidates(grains_, all, wallMoved, pairs_, wallContacts_, pairCandidates, wallCandidates);
   const double kn = settings_.grainContacts.normalStiffness, knWall = settings_.wallContacts.normalStiffness;
   auto start = [](ContactState& st, double overlap, double stiffness) {
@@ -298,19 +324,22 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
     events_[k].clear();
     tallies_[k] = KernelTally{};
   }
-  KernelGrains g{grains_.position.data(), grains_.predictedVelocity.data(),
-                 grains_.predictedAngularVelocity.data(), grains_.radius.data(),
-                 grains_.inverseMass.data(), grains_.force.data(),
-                 grains_.torque.data()};
+  KernelGrains g{
+      grains_.position.data(), grains_.predictedVelocity.data(), grains_.predictedAngularVelocity.data(),
+      grains_.radius.data(),   grains_.inverseMass.data(),       grains_.force.data(),
+      grains_.torque.data()};
   const double dt = settings_.dt;
   const Vec3 gravity = settings_.gravity;
   // Small systems: one thread, as fork and join would cost more than the work (results are the same).
-  const int threads = pairs_.size() + wallContacts_.size() >= settings_.parallelContacts ? settings_.threads : 1;
+  const int threads =
+      pairs_.size() + wallContacts_.size() >= settings_.parallelContacts ? settings_.threads : 1;
   // All grains alike (the paper's streams): the pair coefficients are constants of the pass.
   const bool uniform = uniformGrains_;
   const double m = grains_.size() ? grains_.mass[0] : 1.0;
-  const PairCoefficients pairK = PairCoefficients::of(0.5 * m, pairLaw.normal.dampingScale, tangentialScale(pairLaw), dt);
-  const PairCoefficients wallK = PairCoefficients::of(m, wallLaw.normal.dampingScale, tangentialScale(wallLaw), dt);
+  const PairCoefficients pairK =
+      PairCoefficients::of(0.5 * m, pairLaw.normal.dampingScale, tangentialScale(pairLaw), dt);
+  const PairCoefficients wallK =
+      PairCoefficients::of(m, wallLaw.normal.dampingScale, tangentialScale(wallLaw), dt);
   auto pairs = [&](Segment seg, std::vector<EventImpulse>& events, KernelTally& tally) {
     if (uniform)
       pairForces<PairLaw, Events, true>(pairLaw, g, pairs_, seg, dt, pairK, events, tally);
@@ -319,9 +348,11 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
   };
   auto walls = [&](Segment seg, std::vector<EventImpulse>& events, KernelTally& tally) {
     if (uniform)
-      wallForces<WallLaw, Events, true>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK, events, tally);
+      wallForces<WallLaw, Events, true>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK,
+                                        events, tally);
     else
-      wallForces<WallLaw, Events, false>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK, events, tally);
+      wallForces<WallLaw, Events, false>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK,
+                                         events, tally);
   };
   // Each block: gravity, then its internal contacts, then its grains' wall contacts.
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
@@ -335,13 +366,16 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
   }
   // Contacts between neighbouring blocks: even boundaries touch disjoint blocks, then odd ones.
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (long k = 0; k < long(nEven); ++k) pairs(pairs_.evenCross[k], events_[B + k], tallies_[B + k]);
+  for (long k = 0; k < long(nEven); ++k)
+    pairs(pairs_.evenCross[k], events_[B + k], tallies_[B + k]);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (long k = 0; k < long(nOdd); ++k) pairs(pairs_.oddCross[k], events_[B + nEven + k], tallies_[B + nEven + k]);
+  for (long k = 0; k < long(nOdd); ++k)
+    pairs(pairs_.oddCross[k], events_[B + nEven + k], tallies_[B + nEven + k]);
   pairs(pairs_.farCross, events_.back(), tallies_.back());
 
   KernelTally total;
-  for (const auto& t : tallies_) total.merge(t);
+  for (const auto& t : tallies_)
+    total.merge(t);
   tally_.maxOverlapRatio = std::max(tally_.maxOverlapRatio, total.maxOverlapRatio);
   tally_.wallCrossings += total.wallCrossings;
   tally_.activeContacts = total.activeContacts;
@@ -403,7 +437,9 @@ World::ForcePass World::chooseForcePass() const {
   return nullptr;
 }
 
-void World::computeForces() { forcePass_(*this); }
+void World::computeForces() {
+  forcePass_(*this);
+}
 
 void World::applyEvents() {
   for (const auto& list : events_)
@@ -419,7 +455,8 @@ void World::step() {
   bool moved;
   {
     StageTimer t(profile_.integration);
-    moved = predict(settings_.integrator, grains_, settings_.dt, 0.5 * settings_.skin, rotation_, settings_.threads);
+    moved = predict(settings_.integrator, grains_, settings_.dt, 0.5 * settings_.skin, rotation_,
+                    settings_.threads);
   }
   {
     StageTimer t(profile_.pairs);
@@ -506,16 +543,20 @@ void World::save(BinaryWriter& out) const {
   out.putVector(wallContacts_.key);
   putHistory(out, wallContacts_.history);
   out.putVector(wallContacts_.perBlock);
+  out.tag("layout");
+  out.put(minimumBlock_);
   out.tag("end of world");
 }
 
 void World::load(BinaryReader& in) {
-  if (initialised_ || grains_.size() != 0) throw std::logic_error("World::load: the world must be new and empty");
+  if (initialised_ || grains_.size() != 0)
+    throw std::logic_error("World::load: the world must be new and empty");
   in.expect("world");
   steps_ = in.get<std::uint64_t>();
   stepOrigin_ = in.get<std::uint64_t>();
   timeOrigin_ = in.get<double>();
-  const double dt = in.get<double>(), skin = in.get<double>(), shell = in.get<double>(), wallShellWas = in.get<double>();
+  const double dt = in.get<double>(), skin = in.get<double>(), shell = in.get<double>(),
+               wallShellWas = in.get<double>();
   nextId_ = in.get<GrainId>();
   updatesSinceSort_ = in.get<std::uint64_t>();
   needsPairUpdate_ = in.get<bool>();
@@ -529,15 +570,18 @@ void World::load(BinaryReader& in) {
   std::vector<char> fresh;
   in.getVector(fresh);
   in.expect("walls");
-  if (in.get<std::uint64_t>() != walls_.size()) in.fail("the scene has another number of walls than the checkpoint");
+  if (in.get<std::uint64_t>() != walls_.size())
+    in.fail("the scene has another number of walls than the checkpoint");
   for (Wall& w : walls_) {
     // The walls' state (moved, reshaped, removed) comes from the checkpoint; meshes keep the scene's file.
     WallGeometry& g = *w.geometry;
-    if (in.get<WallKind>() != g.kind) in.fail("a wall of the scene is of another kind than in the checkpoint");
+    if (in.get<WallKind>() != g.kind)
+      in.fail("a wall of the scene is of another kind than in the checkpoint");
     w.active = in.get<bool>();
     w.fresh = in.get<bool>();
     w.offsetAtUpdate = in.get<Vec3>();
-    g.point = in.get<Vec3>(), g.axis = in.get<Vec3>(), g.radius = in.get<double>(), g.outerRadius = in.get<double>();
+    g.point = in.get<Vec3>(), g.axis = in.get<Vec3>(), g.radius = in.get<double>(),
+    g.outerRadius = in.get<double>();
     g.length = in.get<double>(), g.thickness = in.get<double>(), g.offset = in.get<Vec3>();
   }
   in.expect("pairs");
@@ -552,9 +596,16 @@ void World::load(BinaryReader& in) {
   in.getVector(wallContacts_.key);
   getHistory(in, wallContacts_.history);
   in.getVector(wallContacts_.perBlock);
-  in.expect("end of world");
+  minimumBlock_ = 256;
+  const std::string tag = in.getString();
+  if (tag == "layout") {  // (checkpoints from before it have none)
+    minimumBlock_ = in.get<std::uint32_t>();
+    in.expect("end of world");
+  } else if (tag != "end of world") {
+    in.fail("expected section 'layout' or 'end of world', found '" + tag + "'");
+  }
 
-  layout_ = BlockLayout::forGrains(grains_.size());
+  layout_ = BlockLayout::forGrains(grains_.size(), minimumBlock_);
   // A different dt continues the clock from the checkpoint's time.
   if (dt != settings_.dt) {
     timeOrigin_ = timeOrigin_ + double(steps_ - stepOrigin_) * dt;

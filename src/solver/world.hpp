@@ -31,13 +31,13 @@ struct WorldSettings {
   Vec3 gravity{0.0, 0.0, -9.81};        // m/s^2
   double dt = 0.0;                      // s
   Integrator integrator = Integrator::Verlet;
-  double skin = 0.0;                    // m; <= 0: 0.1 times the largest grain diameter at the first step
-  double maxDtOverTc = 0.1;             // dt above this fraction of t_c is refused (raise only for dt studies)
+  double skin = 0.0;         // m; <= 0: 0.1 times the largest grain diameter at the first step
+  double maxDtOverTc = 0.1;  // dt above this fraction of t_c is refused (raise only for dt studies)
   int threads = 1;
   // Below this many contacts a step runs its force pass on one thread (fork and join would cost more);
   // results do not depend on it.
   std::size_t parallelContacts = 20000;
-  std::uint32_t sortInterval = 50;      // pair updates between spatial re-orderings (0: never)
+  std::uint32_t sortInterval = 50;  // pair updates between spatial re-orderings (0: never)
 };
 
 // Time-dependent behaviour of a wall: translation at constant velocity over [moveStart, moveStop), and
@@ -58,10 +58,11 @@ WallGeometry meshWall(std::shared_ptr<const TriangleMesh> mesh);
 
 // Run-wide results the kernels report.
 struct RunTally {
-  double maxOverlapRatio = 0.0;     // max over the run of delta / d (grain-grain: d = r_i + r_j)
-  std::uint64_t wallCrossings = 0;  // contact-steps with a centre past a wall surface (held back by side memory)
-  std::uint64_t activeContacts = 0; // overlapping contacts at the last step
-  std::uint64_t eventContacts = 0;  // contact-steps with an event (onset, end, cohesion switching)
+  double maxOverlapRatio = 0.0;  // max over the run of delta / d (grain-grain: d = r_i + r_j)
+  std::uint64_t wallCrossings =
+      0;  // contact-steps with a centre past a wall surface (held back by side memory)
+  std::uint64_t activeContacts = 0;  // overlapping contacts at the last step
+  std::uint64_t eventContacts = 0;   // contact-steps with an event (onset, end, cohesion switching)
 };
 
 class World {
@@ -73,7 +74,8 @@ class World {
 
   // Adds a solid sphere of the world's density; returns its id (unique over the run). Grains may be added
   // between steps; the next step consults the broadphase.
-  GrainId addGrain(const Vec3& position, double radius, const Vec3& velocity = {}, const Vec3& angularVelocity = {});
+  GrainId addGrain(const Vec3& position, double radius, const Vec3& velocity = {},
+                   const Vec3& angularVelocity = {});
   // Returns the wall index (stable: removed walls keep theirs).
   std::uint32_t addWall(const WallGeometry& geometry, const WallMotion& motion = {});
   void removeWall(std::uint32_t wall);
@@ -87,7 +89,8 @@ class World {
 
   void step();
   void run(std::uint64_t steps) {
-    for (std::uint64_t k = 0; k < steps; ++k) step();
+    for (std::uint64_t k = 0; k < steps; ++k)
+      step();
   }
 
   const Grains& grains() const { return grains_; }
@@ -109,7 +112,9 @@ class World {
   // Smallest grain-grain contact time t_c over the grains present (s).
   double contactTime() const;
   // What the chosen kernel computes.
-  bool modelsFriction() const { return settings_.grainContacts.hasFriction() || settings_.wallContacts.hasFriction(); }
+  bool modelsFriction() const {
+    return settings_.grainContacts.hasFriction() || settings_.wallContacts.hasFriction();
+  }
   bool modelsCohesion() const { return settings_.grainContacts.hasCohesion(); }
   bool modelsWallCohesion() const { return settings_.wallContacts.hasCohesion(); }
   // Centre-distance cutoff of grain pairs beyond r_i + r_j: shell (l_c with cohesion, else 0) + skin.
@@ -155,8 +160,12 @@ class World {
   void updatePairs(bool all);
   void computeForces();
   void applyEvents();
-  double grainShell() const { return settings_.grainContacts.hasCohesion() ? settings_.grainContacts.cohesionRange : 0.0; }
-  double wallShell() const { return settings_.wallContacts.hasCohesion() ? settings_.wallContacts.cohesionRange : 0.0; }
+  double grainShell() const {
+    return settings_.grainContacts.hasCohesion() ? settings_.grainContacts.cohesionRange : 0.0;
+  }
+  double wallShell() const {
+    return settings_.wallContacts.hasCohesion() ? settings_.wallContacts.cohesionRange : 0.0;
+  }
 
   WorldSettings settings_;
   Grains grains_;
@@ -166,6 +175,7 @@ class World {
   PairContacts pairs_;
   WallContacts wallContacts_;
   BlockLayout layout_;
+  std::uint32_t minimumBlock_ = 256;               // grains per block at least, from the last spatial sort
   std::vector<std::vector<EventImpulse>> events_;  // per task, in canonical order
   std::vector<KernelTally> tallies_;
   std::vector<KernelWall> kernelWalls_;
