@@ -54,8 +54,9 @@ struct Tiny {
 
 }  // namespace
 
-TEST_CASE("rain-in never overlaps, ids stay unique, N_hop is held and the sink removes exactly what passed it",
-          "[hopper]") {
+TEST_CASE(
+    "rain-in never overlaps, ids stay unique, N_hop is held and the sink removes exactly what passed it",
+    "[hopper]") {
   Tiny t;
   World& w = *t.world;
   const double d = t.scene.diameter, depth = t.scene.hopper.sinkDepth;
@@ -76,10 +77,15 @@ TEST_CASE("rain-in never overlaps, ids stay unique, N_hop is held and the sink r
     if (t.hopper->removed() != removedBefore) {
       passedSink += belowSink.size();
       CHECK(t.hopper->removed() - removedBefore == belowSink.size());
-      for (GrainId id : belowSink) CHECK(w.indexOf(id) == UINT32_MAX);
+      for (GrainId id : belowSink)
+        CHECK(w.indexOf(id) == UINT32_MAX);
     }
-    if (acts)
-      for (std::size_t i = 0; i < g.size(); ++i) leftBelowSink |= g.position[i].z < -depth;
+    if (acts) {  // the sink sweeps in batches: fewer than a batch may wait past its depth
+      std::uint64_t past = 0;
+      for (std::size_t i = 0; i < g.size(); ++i)
+        past += g.position[i].z < -depth ? 1 : 0;
+      leftBelowSink |= past >= t.scene.hopper.batch;
+    }
     // New grains: ids never seen before and above all earlier ones, no overlap with any grain.
     for (std::size_t i = 0; i < g.size(); ++i) {
       if (seen.count(g.id[i])) continue;
@@ -128,7 +134,8 @@ TEST_CASE("a plugged, settled bed loses no grain", "[hopper]") {
     lowest = std::min(lowest, w.grains().position[i].z);
     speed2 += norm2(w.grains().velocity[i]);
   }
-  INFO("lowest centre " << lowest << " m, rms speed " << std::sqrt(speed2 / double(w.grains().size())) << " m/s");
+  INFO("lowest centre " << lowest << " m, rms speed " << std::sqrt(speed2 / double(w.grains().size()))
+                        << " m/s");
   CHECK(w.grains().size() == 400);
   CHECK(t.hopper->grainsInHopper(w) == 400);
   CHECK(t.hopper->crossings() == 0);
@@ -162,7 +169,9 @@ TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][c
   std::ofstream("ckpt.toml") << kTiny;
   // Straight through 30 ms, against 16 ms + checkpoint, then 14 ms from it (the stream is flowing then).
   REQUIRE(run("ckpt.toml --out ckpt_full") == 0);
-  REQUIRE(run("ckpt.toml --out ckpt_half --set simulation.duration=0.016 --set output.checkpoint_every=0.016") == 0);
+  REQUIRE(
+      run("ckpt.toml --out ckpt_half --set simulation.duration=0.016 --set output.checkpoint_every=0.016") ==
+      0);
   REQUIRE(run("ckpt.toml --out ckpt_resumed --set simulation.duration=0.014 "
               "--set simulation.start_from='\"ckpt_half/checkpoint.bin\"'") == 0);
   const std::string a = lastFrame("ckpt_full/trajectory.csv"), b = lastFrame("ckpt_resumed/trajectory.csv");

@@ -33,8 +33,12 @@ def machine():
     return f"{model}, {os.cpu_count()} cores"
 
 
-def run(out, checkpoint, window, threads, extra=()):
-    cmd = [BIN, "run", SCENE, "--quiet", "--out", out, "--threads", str(threads),
+D = 200e-6  # m, the scene's grain diameter
+SKIN = 0.2 * D  # the engine's default skin; given explicitly, as a checkpoint carries the skin it was made with
+
+
+def run(out, checkpoint, window, threads, extra=(), skin=SKIN):
+    cmd = [BIN, "run", SCENE, "--quiet", "--out", out, "--threads", str(threads), "--set", f"simulation.skin={skin!r}",
            "--set", f"simulation.duration={window}", "--set", f"simulation.start_from=\"{checkpoint}\"",
            "--set", "output.checkpoint_every=0.0", "--set", "output.every=0.0", "--set", "hopper.transient=0.0"]
     cmd += list(extra)
@@ -53,6 +57,7 @@ def main():
     ap.add_argument("--checkpoint", default=os.path.join(WORK, "develop", "checkpoint.bin"))
     ap.add_argument("--fill-summary", default=None, help="summary.json of the fill-and-settle run, for the projection")
     ap.add_argument("--window", type=float, default=0.005, help="s of simulated time per measurement")
+    ap.add_argument("--sweep-window", type=float, default=0.002, help="s of simulated time per skin of the sweep")
     a = ap.parse_args()
     os.makedirs(WORK, exist_ok=True)
     if not os.path.exists(a.checkpoint):
@@ -70,6 +75,13 @@ def main():
                 particle_steps_per_s=s["particle_steps_per_s"], profile=s["profile"],
                 flow_rate_kg_per_s=h["mass_flow_rate_kg_per_s"], vz0_m_per_s=h["aperture_velocity_vz0_m_per_s"],
                 slab_velocity_m_per_s=h.get("aperture_slab_velocity_m_per_s"))
+    # The skin's trade-off on the full stream, 2 threads: fewer pair updates against more candidate pairs.
+    sweep = []
+    for f in (0.1, 0.2, 0.3, 0.5):
+        s = run(os.path.join(WORK, f"skin_{f}"), a.checkpoint, a.sweep_window, 2, skin=f * D)
+        p = s["profile"]
+        sweep.append(dict(skin_over_d=f, wall_s=s["wall_time_s"], steps=s["steps"], pairs_s=p["pairs_s"],
+                          forces_s=p["forces_s"], integration_s=p["integration_s"], pair_updates=p["pair_updates"]))
     # Per grain-step: the hopper's from the hopper-only run, the stream's from the difference.
     costs = {}
     for threads in (1, 2):
@@ -93,12 +105,14 @@ def main():
                           / (speedup if fill["threads"] == 1 else 1.0))
     doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=machine(),
                command="bench/stream/run.py " + " ".join(sys.argv[1:]), checkpoint=os.path.relpath(a.checkpoint, ROOT),
-               window_s=a.window, runs=rows, cost=costs, projection=projection)
+               window_s=a.window, skin_m=SKIN, runs=rows, cost=costs, projection=projection, skin_sweep=sweep,
+               sweep_window_s=a.sweep_window)
     json.dump(doc, open(os.path.join(HERE, "results.json"), "w"), indent=2)
     f1, f2 = rows["full_1"], rows["full_2"]
     L = ["# Cost of the stream_200um run", "",
          f"Measured {doc['date']} on {doc['machine']} by `{doc['command']}`: {a.window * 1e3:.0f} ms of simulated time "
-         f"(dt = t_c/50, {f1['steps']} steps) from a developed stream (`{doc['checkpoint']}`), e = 0.61, F_coh = 300 nN.",
+         f"(dt = t_c/50, {f1['steps']} steps) from a developed stream (`{doc['checkpoint']}`), e = 0.61, F_coh = 300 nN, "
+         f"skin {SKIN / D:.1f} d (the default).",
          "", "| run | threads | grains (hopper + stream) | particle-steps/s | wall time (s) |", "|---|---:|---:|---:|---:|"]
     for k in ("full_1", "hopper_1", "full_2", "hopper_2"):
         r = rows[k]
@@ -121,7 +135,14 @@ def main():
         L.append(f"| fill and settle (from the fill run, {p['fill_threads']} thread(s), scaled to 2) | "
                  f"{p['fill_simulated_s']:.3f} | {p['fill_wall_s'] / 60:.0f} min |")
     L += [f"| first grains fall to 20 cm | 0.2 | {p['develop_s'] / 60:.0f} min |",
-          f"| each further second of steady stream | 1.0 | {p['per_stream_second_s'] / 3600:.1f} h |", ""]
+          f"| each further second of steady stream | 1.0 | {p['per_stream_second_s'] / 3600:.1f} h |", "",
+          "## Skin", "", f"The full stream on 2 threads, {a.sweep_window * 1e3:.0f} ms of simulated time per skin:", "",
+          "| skin / d | pair updates | pairs (s) | forces (s) | integration (s) | wall time (s) |",
+          "|---:|---:|---:|---:|---:|---:|"]
+    for r in sweep:
+        L.append(f"| {r['skin_over_d']:.1f} | {r['pair_updates']} | {r['pairs_s']:.1f} | {r['forces_s']:.1f} | "
+                 f"{r['integration_s']:.1f} | {r['wall_s']:.1f} |")
+    L.append("")
     open(os.path.join(HERE, "results.md"), "w").write("\n".join(L))
     print("\n".join(L))
 

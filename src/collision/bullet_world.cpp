@@ -6,6 +6,7 @@
 #include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
 #include <BulletCollision/CollisionShapes/btTriangleCallback.h>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <new>
 #include <stdexcept>
@@ -14,20 +15,27 @@ namespace gd {
 
 namespace {
 
-static_assert(sizeof(btScalar) == sizeof(double), "graindrop needs Bullet's double-precision build (bullet-float64)");
+static_assert(sizeof(btScalar) == sizeof(double),
+              "graindrop needs Bullet's double-precision build (bullet-float64)");
 
 constexpr int kGrainGroup = btBroadphaseProxy::DefaultFilter;
 constexpr int kWallGroup = btBroadphaseProxy::StaticFilter;
 constexpr double kLarge = 1e30;  // m, extent of unbounded walls
 
-btVector3 toBt(const Vec3& v) { return {v.x, v.y, v.z}; }
-Vec3 fromBt(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
+btVector3 toBt(const Vec3& v) {
+  return {v.x, v.y, v.z};
+}
+Vec3 fromBt(const btVector3& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 // Bullet shape for the analytic two-sided walls (inside of a cylinder, plate with a hole): a custom concave
 // shape whose contacts come only from graindrop's exact algorithm.
 class AnalyticWallShape : public btConcaveShape {
  public:
-  explicit AnalyticWallShape(const WallGeometry* g) : geometry_(g) { m_shapeType = CUSTOM_CONCAVE_SHAPE_TYPE; }
+  explicit AnalyticWallShape(const WallGeometry* g) : geometry_(g) {
+    m_shapeType = CUSTOM_CONCAVE_SHAPE_TYPE;
+  }
   void getAabb(const btTransform& t, btVector3& aabbMin, btVector3& aabbMax) const override {
     const WallGeometry& g = *geometry_;
     const Vec3 a = g.axis;
@@ -77,7 +85,8 @@ class GrainScalePlaneShape : public btStaticPlaneShape {
     const btVector3& n = getPlaneNormal();
     for (int k = 0; k < 3; ++k) {
       if (std::fabs(n[k]) != 1.0) continue;
-      const double surface = n[k] * getPlaneConstant() + t.getOrigin()[k];  // coordinate of the plane on axis k
+      const double surface =
+          n[k] * getPlaneConstant() + t.getOrigin()[k];  // coordinate of the plane on axis k
       if (n[k] > 0)
         aabbMax[k] = surface;
       else
@@ -91,7 +100,9 @@ class GrainScalePlaneShape : public btStaticPlaneShape {
 struct ProxyHits : btDbvt::ICollide {
   std::vector<const btBroadphaseProxy*> hits;
   btNodeStack stack;
-  void Process(const btDbvtNode* leaf) override { hits.push_back(static_cast<const btBroadphaseProxy*>(leaf->data)); }
+  void Process(const btDbvtNode* leaf) override {
+    hits.push_back(static_cast<const btBroadphaseProxy*>(leaf->data));
+  }
   void query(btDbvtBroadphase& bp, const btVector3& lo, const btVector3& hi) {
     hits.clear();
     const btDbvtVolume volume = btDbvtVolume::FromMM(lo, hi);
@@ -103,7 +114,9 @@ struct ProxyHits : btDbvt::ICollide {
 // Triangles of a mesh near a sphere, from Bullet's BVH.
 struct TriangleIndices : btTriangleCallback {
   std::vector<std::uint32_t> found;
-  void processTriangle(btVector3*, int, int triangleIndex) override { found.push_back(std::uint32_t(triangleIndex)); }
+  void processTriangle(btVector3*, int, int triangleIndex) override {
+    found.push_back(std::uint32_t(triangleIndex));
+  }
 };
 
 class FeatureCollector;
@@ -124,7 +137,8 @@ class SphereWallAlgorithm : public btCollisionAlgorithm {
                         const btDispatcherInfo&, btManifoldResult* out) override {
     const bool direct = isCollector(out);
     if (!direct) {
-      if (!manifold_) manifold_ = m_dispatcher->getNewManifold(body0->getCollisionObject(), body1->getCollisionObject());
+      if (!manifold_)
+        manifold_ = m_dispatcher->getNewManifold(body0->getCollisionObject(), body1->getCollisionObject());
       manifold_->clearManifold();
       out->setPersistentManifold(manifold_);
     }
@@ -159,17 +173,19 @@ class SphereWallAlgorithm : public btCollisionAlgorithm {
   }
 
   template <class Report>
-  static void reportTriangles(const btCollisionObjectWrapper* wall, const Vec3& centre, double r, double threshold,
-                              Report&& report) {
+  static void reportTriangles(const btCollisionObjectWrapper* wall, const Vec3& centre, double r,
+                              double threshold, Report&& report) {
     const auto* geometry = static_cast<const WallGeometry*>(wall->getCollisionObject()->getUserPointer());
     const auto* shape = static_cast<const btBvhTriangleMeshShape*>(wall->getCollisionShape());
     const Vec3 local = centre - geometry->offset;
     const double reach = r + std::max(threshold, 0.0);
     TriangleIndices near;
-    shape->processAllTriangles(&near, toBt(local - Vec3{reach, reach, reach}), toBt(local + Vec3{reach, reach, reach}));
+    shape->processAllTriangles(&near, toBt(local - Vec3{reach, reach, reach}),
+                               toBt(local + Vec3{reach, reach, reach}));
     std::sort(near.found.begin(), near.found.end());
     near.found.erase(std::unique(near.found.begin(), near.found.end()), near.found.end());
-    for (std::uint32_t t : near.found) report(t);
+    for (std::uint32_t t : near.found)
+      report(t);
   }
 
   btScalar calculateTimeOfImpact(btCollisionObject*, btCollisionObject*, const btDispatcherInfo&,
@@ -215,13 +231,16 @@ class FeatureCollector : public btManifoldResult {
   int feature_ = 0;
 };
 
-bool SphereWallAlgorithm::isCollector(btManifoldResult* out) { return dynamic_cast<FeatureCollector*>(out) != nullptr; }
+bool SphereWallAlgorithm::isCollector(btManifoldResult* out) {
+  return dynamic_cast<FeatureCollector*>(out) != nullptr;
+}
 
 }  // namespace
 
 void registerExactWallAlgorithms(btCollisionDispatcher& dispatcher) {
   gSwapped.m_swapped = true;
-  for (int wallType : {int(STATIC_PLANE_PROXYTYPE), int(CUSTOM_CONCAVE_SHAPE_TYPE), int(TRIANGLE_MESH_SHAPE_PROXYTYPE)}) {
+  for (int wallType :
+       {int(STATIC_PLANE_PROXYTYPE), int(CUSTOM_CONCAVE_SHAPE_TYPE), int(TRIANGLE_MESH_SHAPE_PROXYTYPE)}) {
     dispatcher.registerCollisionCreateFunc(SPHERE_SHAPE_PROXYTYPE, wallType, &gDirect);
     dispatcher.registerCollisionCreateFunc(wallType, SPHERE_SHAPE_PROXYTYPE, &gSwapped);
     dispatcher.registerClosestPointsCreateFunc(SPHERE_SHAPE_PROXYTYPE, wallType, &gDirect);
@@ -259,7 +278,9 @@ BulletWorld::~BulletWorld() {
     if (w.active) impl_->world.removeCollisionObject(w.object.get());
 }
 
-btCollisionWorld& BulletWorld::collisionWorld() { return impl_->world; }
+btCollisionWorld& BulletWorld::collisionWorld() {
+  return impl_->world;
+}
 
 btSphereShape* BulletWorld::sphereShape(double radius) {
   for (auto& s : sphereShapes_)
@@ -396,19 +417,22 @@ void BulletWorld::wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vec
   btCollisionObject* g = grainObjects_[grain].get();
   btCollisionObjectWrapper gw(nullptr, g->getCollisionShape(), g, g->getWorldTransform(), -1, -1);
   btCollisionObjectWrapper ww(nullptr, w.shape.get(), w.object.get(), w.object->getWorldTransform(), -1, -1);
-  if (!w.algorithm) w.algorithm = impl_->dispatcher.findAlgorithm(&gw, &ww, nullptr, BT_CONTACT_POINT_ALGORITHMS);
+  if (!w.algorithm)
+    w.algorithm = impl_->dispatcher.findAlgorithm(&gw, &ww, nullptr, BT_CONTACT_POINT_ALGORITHMS);
   if (!w.algorithm) return;
   thread_local FeatureCollector collector(0.0);
   collector.m_closestPointDistanceThreshold = settings_.wallShell + settings_.skin;
   collector.features.clear();
   btDispatcherInfo info;
   w.algorithm->processCollision(&gw, &ww, info, &collector);
-  for (std::uint32_t f : collector.features) out.push_back({{grain, wall, f}});
+  for (std::uint32_t f : collector.features)
+    out.push_back({{grain, wall, f}});
 }
 
 void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<char>& wallMoved,
                                  const PairContacts& previousPairs, const WallContacts& previousWalls,
-                                 std::vector<PairCandidate>& pairs, std::vector<WallCandidate>& wallCandidates) {
+                                 std::vector<PairCandidate>& pairs,
+                                 std::vector<WallCandidate>& wallCandidates) {
   ++stats_.updates;
   const std::size_t n = grains.size();
   fresh_.resize(n, 1);
@@ -426,44 +450,73 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
       setGrainAabb(grains, i);
       fresh_[i] = 0;
     }
-  auto wallGone = [&](std::uint32_t w) { return !walls_[w].active || (w < wallMoved.size() && wallMoved[w]); };
+  auto wallGone = [&](std::uint32_t w) {
+    return !walls_[w].active || (w < wallMoved.size() && wallMoved[w]);
+  };
 
-  // Candidates that nothing moved for are still candidates.
+  // Candidates that nothing moved for are still candidates; taken in key order, they are a sorted prefix
+  // that mergePairs need not sort again.
   pairs.clear();
   wallCandidates.clear();
-  for (const auto& p : previousPairs.pair)
+  for (const std::uint32_t s : previousPairs.keyOrder) {
+    const auto& p = previousPairs.pair[s];
     if (!refreshed[p[0]] && !refreshed[p[1]]) pairs.push_back({p[0], p[1]});
+  }
   for (const WallKey& k : previousWalls.key)
     if (!refreshed[k.grain] && !wallGone(k.wall)) wallCandidates.push_back({k});
 
-  // Ask the Dbvt about each moved grain.
+  // Ask the Dbvt about each moved grain: read-only queries, in parallel over fixed chunks of the moved
+  // grains; the wall hits are resolved serially after (Bullet's dispatcher is not thread-safe). Whatever the
+  // thread count, the candidates are the same set, and mergePairs and mergeWalls sort them.
   const double reachPairs = settings_.grainShell + settings_.skin;
-  ProxyHits query;
-  for (std::uint32_t r : moved) {
-    const double h = grains.radius[r] + 0.5 * reachPairs;
-    const Vec3 e{h, h, h};
-    query.query(impl_->broadphase, toBt(grains.skinReference[r] - e), toBt(grains.skinReference[r] + e));
-    stats_.broadphaseHits += query.hits.size();
-    const Vec3 centre = grains.skinReference[r];
-    for (const btBroadphaseProxy* p : query.hits) {
-      if (p->m_collisionFilterGroup == kGrainGroup) {
-        // Filter on the proxy's own AABB (centre: the skin reference; half extent: r + reach/2) before
-        // touching anything else: the hits are scattered in memory.
-        const Vec3 lo = fromBt(p->m_aabbMin), hi = fromBt(p->m_aabbMax);
-        const Vec3 other = (lo + hi) * 0.5;
-        const double reach = grains.radius[r] + 0.5 * (hi.x - lo.x) + 0.5 * reachPairs;
-        if (norm2(centre - other) >= reach * reach) continue;
-        std::uint32_t k = grainOfProxy_[std::size_t(p->m_uniqueId)];
-        if (k == r || (refreshed[k] && k < r)) continue;  // a pair of moved grains is found from its higher index
-        std::uint32_t i = r;
-        if (grains.id[i] > grains.id[k]) std::swap(i, k);  // oriented by id (contact/contact_table.hpp)
-        pairs.push_back({i, k});
-      } else {
-        const std::uint32_t w = std::uint32_t(static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex());
-        if (walls_[w].active) wallFeatures(r, w, wallCandidates);
+  constexpr std::size_t kChunk = 256;
+  const std::size_t chunks = (moved.size() + kChunk - 1) / kChunk;
+  std::vector<std::vector<PairCandidate>> found(chunks);
+  std::vector<std::vector<std::array<std::uint32_t, 2>>> wallHits(chunks);  // (grain, wall)
+  std::uint64_t hits = 0;
+  const int threads = moved.size() >= 4 * kChunk ? settings_.threads : 1;
+#pragma omp parallel num_threads(threads) reduction(+ : hits)
+  {
+    ProxyHits query;
+#pragma omp for schedule(dynamic, 1)
+    for (std::size_t c = 0; c < chunks; ++c) {
+      for (std::size_t m = c * kChunk; m < std::min(moved.size(), (c + 1) * kChunk); ++m) {
+        const std::uint32_t r = moved[m];
+        const double h = grains.radius[r] + 0.5 * reachPairs;
+        const Vec3 e{h, h, h};
+        query.query(impl_->broadphase, toBt(grains.skinReference[r] - e), toBt(grains.skinReference[r] + e));
+        hits += query.hits.size();
+        const Vec3 centre = grains.skinReference[r];
+        for (const btBroadphaseProxy* p : query.hits) {
+          if (p->m_collisionFilterGroup == kGrainGroup) {
+            // Filter on the proxy's own AABB (centre: the skin reference; half extent: r + reach/2) before
+            // touching anything else: the hits are scattered in memory.
+            const Vec3 lo = fromBt(p->m_aabbMin), hi = fromBt(p->m_aabbMax);
+            const Vec3 other = (lo + hi) * 0.5;
+            const double reach = grains.radius[r] + 0.5 * (hi.x - lo.x) + 0.5 * reachPairs;
+            if (norm2(centre - other) >= reach * reach) continue;
+            std::uint32_t k = grainOfProxy_[std::size_t(p->m_uniqueId)];
+            if (k == r || (refreshed[k] && k < r))
+              continue;  // a pair of moved grains is found from its higher index
+            std::uint32_t i = r;
+            if (grains.id[i] > grains.id[k]) std::swap(i, k);  // oriented by id (contact/contact_table.hpp)
+            found[c].push_back({i, k});
+          } else {
+            const std::uint32_t w =
+                std::uint32_t(static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex());
+            if (walls_[w].active) wallHits[c].push_back({r, w});
+          }
+        }
       }
     }
   }
+  stats_.broadphaseHits += hits;
+  for (std::size_t c = 0; c < chunks; ++c) {
+    pairs.insert(pairs.end(), found[c].begin(), found[c].end());
+    for (const auto& [r, w] : wallHits[c])
+      wallFeatures(r, w, wallCandidates);
+  }
+  ProxyHits query;
   // Walls that moved: all grains near them, except the moved grains just handled.
   for (std::uint32_t w = 0; w < walls_.size(); ++w) {
     if (!walls_[w].active || w >= wallMoved.size() || !wallMoved[w]) continue;

@@ -32,9 +32,10 @@ class btCollisionAlgorithm;
 namespace gd {
 
 struct PairFinderSettings {
-  double skin = 0.0;         // m
-  double grainShell = 0.0;   // m, cohesion range between grains (0 without cohesion)
-  double wallShell = 0.0;    // m, cohesion range against walls
+  double skin = 0.0;        // m
+  double grainShell = 0.0;  // m, cohesion range between grains (0 without cohesion)
+  double wallShell = 0.0;   // m, cohesion range against walls
+  int threads = 1;          // for the broadphase queries of moved grains (the results do not depend on it)
 };
 
 struct PairFinderStats {
@@ -68,9 +69,9 @@ class BulletWorld {
   // than r_i + r_j + grainShell + skin (reference positions), and grain-wall features closer than
   // wallShell + skin, from the registered exact algorithms. Candidates of `previousPairs` and
   // `previousWalls` whose grains and walls did not move are kept as they are.
-  void findCandidates(Grains& grains, bool all, const std::vector<char>& wallMoved, const PairContacts& previousPairs,
-                      const WallContacts& previousWalls, std::vector<PairCandidate>& pairs,
-                      std::vector<WallCandidate>& walls);
+  void findCandidates(Grains& grains, bool all, const std::vector<char>& wallMoved,
+                      const PairContacts& previousPairs, const WallContacts& previousWalls,
+                      std::vector<PairCandidate>& pairs, std::vector<WallCandidate>& walls);
 
   const PairFinderStats& stats() const { return stats_; }
   // Grains added since the last update (checkpoints save and restore them).
@@ -89,7 +90,7 @@ class BulletWorld {
     const WallGeometry* geometry = nullptr;
     std::unique_ptr<btCollisionShape> shape;
     std::unique_ptr<btCollisionObject> object;
-    std::shared_ptr<void> meshData;  // Bullet's copy of a mesh
+    std::shared_ptr<void> meshData;             // Bullet's copy of a mesh
     btCollisionAlgorithm* algorithm = nullptr;  // the dispatcher's sphere-versus-this-wall algorithm
     bool active = false;
   };
@@ -101,7 +102,7 @@ class BulletWorld {
   PairFinderSettings settings_;
   std::unique_ptr<Impl> impl_;
   std::vector<std::unique_ptr<btCollisionObject>> grainObjects_;
-  std::vector<char> fresh_;  // (N) added since the last update: pairs not yet found
+  std::vector<char> fresh_;                  // (N) added since the last update: pairs not yet found
   std::vector<std::uint32_t> grainOfProxy_;  // grain index by Bullet proxy id (UINT32_MAX: not a grain)
   std::vector<std::pair<double, std::unique_ptr<btSphereShape>>> sphereShapes_;
   std::vector<Wall> walls_;

@@ -12,7 +12,9 @@ namespace table_detail {
 inline std::uint64_t pairKey(std::uint32_t i, std::uint32_t j) {
   return i < j ? (std::uint64_t(i) << 32) | j : (std::uint64_t(j) << 32) | i;
 }
-inline auto wallKeyTuple(const WallKey& k) { return std::make_tuple(k.grain, k.wall, k.feature); }
+inline auto wallKeyTuple(const WallKey& k) {
+  return std::make_tuple(k.grain, k.wall, k.feature);
+}
 
 // Segment of a pair in the processing layout (see contact_table.hpp).
 inline std::uint32_t pairSegment(std::uint32_t i, std::uint32_t j, const BlockLayout& L) {
@@ -25,15 +27,19 @@ inline std::uint32_t pairSegment(std::uint32_t i, std::uint32_t j, const BlockLa
 
 // Stable counting sort of entries (given in key order) into segments: returns each entry's slot and the
 // segment boundaries.
-inline std::vector<std::uint32_t> slotsBySegment(const std::vector<std::uint32_t>& segment, std::uint32_t nSeg,
-                                                 std::vector<Segment>& bounds) {
+inline std::vector<std::uint32_t> slotsBySegment(const std::vector<std::uint32_t>& segment,
+                                                 std::uint32_t nSeg, std::vector<Segment>& bounds) {
   std::vector<std::uint32_t> start(nSeg + 1, 0);
-  for (std::uint32_t s : segment) ++start[s + 1];
-  for (std::uint32_t s = 0; s < nSeg; ++s) start[s + 1] += start[s];
+  for (std::uint32_t s : segment)
+    ++start[s + 1];
+  for (std::uint32_t s = 0; s < nSeg; ++s)
+    start[s + 1] += start[s];
   bounds.resize(nSeg);
-  for (std::uint32_t s = 0; s < nSeg; ++s) bounds[s] = {start[s], start[s + 1]};
+  for (std::uint32_t s = 0; s < nSeg; ++s)
+    bounds[s] = {start[s], start[s + 1]};
   std::vector<std::uint32_t> slot(segment.size());
-  for (std::size_t k = 0; k < segment.size(); ++k) slot[k] = start[segment[k]]++;
+  for (std::size_t k = 0; k < segment.size(); ++k)
+    slot[k] = start[segment[k]]++;
   return slot;
 }
 
@@ -43,7 +49,8 @@ inline void layoutPairs(PairContacts& t, const std::vector<PairCandidate>& sorte
   const std::uint32_t B = L.blocks, nEven = B / 2, nOdd = (B - 1) / 2;
   const std::uint32_t nSeg = B + nEven + nOdd + 1;
   std::vector<std::uint32_t> segment(sorted.size());
-  for (std::size_t k = 0; k < sorted.size(); ++k) segment[k] = pairSegment(sorted[k].i, sorted[k].j, L);
+  for (std::size_t k = 0; k < sorted.size(); ++k)
+    segment[k] = pairSegment(sorted[k].i, sorted[k].j, L);
   std::vector<Segment> bounds;
   const std::vector<std::uint32_t> slot = slotsBySegment(segment, nSeg, bounds);
   const std::size_t n = sorted.size();
@@ -77,7 +84,8 @@ inline void layoutWalls(WallContacts& t, const std::vector<WallCandidate>& sorte
   std::uint32_t k = 0;
   for (std::uint32_t b = 0; b < L.blocks; ++b) {
     t.perBlock[b].begin = k;
-    while (k < n && L.blockOf(t.key[k].grain) == b) ++k;
+    while (k < n && L.blockOf(t.key[k].grain) == b)
+      ++k;
     t.perBlock[b].end = k;
   }
 }
@@ -88,8 +96,13 @@ template <class Init>
 void mergePairs(PairContacts& table, std::vector<PairCandidate>& candidates, const BlockLayout& layout,
                 Init&& initialise) {
   using table_detail::pairKey;
-  std::sort(candidates.begin(), candidates.end(),
-            [](const PairCandidate& a, const PairCandidate& b) { return pairKey(a.i, a.j) < pairKey(b.i, b.j); });
+  // The candidates that survive from the last update come first, in key order: sort only the rest, merge.
+  auto less = [](const PairCandidate& a, const PairCandidate& b) {
+    return pairKey(a.i, a.j) < pairKey(b.i, b.j);
+  };
+  const auto prefix = std::is_sorted_until(candidates.begin(), candidates.end(), less);
+  std::sort(prefix, candidates.end(), less);
+  std::inplace_merge(candidates.begin(), prefix, candidates.end(), less);
   candidates.erase(std::unique(candidates.begin(), candidates.end(),
                                [](const PairCandidate& a, const PairCandidate& b) {
                                  return pairKey(a.i, a.j) == pairKey(b.i, b.j);
@@ -125,7 +138,9 @@ template <class Init>
 void mergeWalls(WallContacts& table, std::vector<WallCandidate>& candidates, const BlockLayout& layout,
                 Init&& initialise) {
   using table_detail::wallKeyTuple;
-  auto less = [](const WallCandidate& a, const WallCandidate& b) { return wallKeyTuple(a.key) < wallKeyTuple(b.key); };
+  auto less = [](const WallCandidate& a, const WallCandidate& b) {
+    return wallKeyTuple(a.key) < wallKeyTuple(b.key);
+  };
   std::sort(candidates.begin(), candidates.end(), less);
   candidates.erase(std::unique(candidates.begin(), candidates.end(),
                                [](const WallCandidate& a, const WallCandidate& b) {
@@ -139,7 +154,8 @@ void mergeWalls(WallContacts& table, std::vector<WallCandidate>& candidates, con
   const std::size_t nOld = table.key.size();  // the wall table is kept in key order
   for (std::size_t k = 0; k < n; ++k) {
     const auto key = wallKeyTuple(candidates[k].key);
-    while (old < nOld && wallKeyTuple(table.key[old]) < key) ++old;
+    while (old < nOld && wallKeyTuple(table.key[old]) < key)
+      ++old;
     if (old < nOld && wallKeyTuple(table.key[old]) == key) {
       state[k] = table.history.state(old);
       spring[k] = table.history.spring(old);

@@ -46,7 +46,8 @@ std::uint64_t HopperController::stepsPerAction(const World& world) const {
 std::uint64_t HopperController::grainsInHopper(const World& world) const {
   const Grains& g = world.grains();
   std::uint64_t n = 0;
-  for (std::size_t i = 0; i < g.size(); ++i) n += g.position[i].z > 0.0 ? 1 : 0;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    n += g.position[i].z > 0.0 ? 1 : 0;
   return n;
 }
 
@@ -126,17 +127,18 @@ void HopperController::beforeStep(World& world) {
   if (std::isfinite(d_.sinkDepth)) {
     const Grains& g = world.grains();
     std::vector<char> gone(g.size(), 0);
-    bool any = false;
+    std::uint64_t past = 0;
     for (std::size_t i = 0; i < g.size(); ++i)
-      if (g.position[i].z < -d_.sinkDepth) gone[i] = 1, any = true;
-    if (any) removed_ += world.removeGrains(gone);
+      if (g.position[i].z < -d_.sinkDepth) gone[i] = 1, ++past;
+    if (past >= d_.batch) removed_ += world.removeGrains(gone);
   }
 
   const std::uint64_t inHopper = grainsInHopper(world);
   const std::uint64_t deficit = d_.grains > inHopper ? d_.grains - inHopper : 0;
   if (phase_ == Phase::Filling) {
     std::uint64_t quota = deficit;
-    if (d_.rainRate > 0.0) quota = std::min<std::uint64_t>(deficit, std::uint64_t(std::ceil(d_.rainRate * dtAction)));
+    if (d_.rainRate > 0.0)
+      quota = std::min<std::uint64_t>(deficit, std::uint64_t(std::ceil(d_.rainRate * dtAction)));
     rain(world, std::min<std::uint64_t>(quota, d_.grains - std::min(d_.grains, inserted_)));
     if (inserted_ >= d_.grains) phase_ = Phase::Settling;
   }
@@ -163,7 +165,7 @@ void HopperController::beforeStep(World& world) {
     phase_ = Phase::Open;
     openedAt_ = t;
   }
-  if (phase_ == Phase::Open) rain(world, deficit);
+  if (phase_ == Phase::Open && deficit >= d_.batch) rain(world, deficit);
 }
 
 void HopperController::afterStep(World& world) {
@@ -179,14 +181,16 @@ void HopperController::afterStep(World& world) {
   s.stream = world.grains().size() - hopper;
   s.crossed = crossings_;
   s.flowRate = double(intervalCrossings_) * mass_ / interval;
-  s.vz0 = intervalCrossings_ ? intervalVz_ / double(intervalCrossings_) : std::numeric_limits<double>::quiet_NaN();
+  s.vz0 = intervalCrossings_ ? intervalVz_ / double(intervalCrossings_)
+                             : std::numeric_limits<double>::quiet_NaN();
   samples_.push_back(s);
   intervalCrossings_ = 0;
   intervalVz_ = 0.0;
 }
 
 double HopperController::meanFlowRate() const {
-  return statTime_ > 0.0 ? double(statCrossings_) * mass_ / statTime_ : std::numeric_limits<double>::quiet_NaN();
+  return statTime_ > 0.0 ? double(statCrossings_) * mass_ / statTime_
+                         : std::numeric_limits<double>::quiet_NaN();
 }
 
 double HopperController::meanApertureVelocity() const {

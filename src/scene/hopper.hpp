@@ -28,6 +28,9 @@ struct HopperDesc {
   double openAt = -1.0;        // s; < 0: once settled
   double settledSpeed = 1e-3;  // m/s: settled when the rms speed of the hopper's grains falls below
   double sinkDepth = std::numeric_limits<double>::infinity();  // m below the aperture
+  // Grains per replenishment and per sink sweep once open: each insertion or removal re-finds pairs or
+  // re-indexes the contact tables (O(N) each), so they come in batches. 1: every action.
+  std::uint64_t batch = 8;
   double measureEvery = 1e-3;  // s between rows of the discharge time series
   double transient = 0.0;      // s after opening excluded from the summary's averages
   double actEvery = 0.0;       // s between the controller's actions; 0: from the grain size (see hopper.cpp)
@@ -51,12 +54,12 @@ class HopperController {
   double openedAt() const { return openedAt_; }
 
   struct Sample {
-    double time;                // s
-    std::uint64_t hopper;       // grains in the hopper
-    std::uint64_t stream;       // grains below the aperture
-    std::uint64_t crossed;      // grains that crossed the aperture so far
-    double flowRate;            // kg/s through the aperture over the last interval
-    double vz0;                 // m/s, mean axial velocity of the grains that crossed in the interval (NaN: none)
+    double time;            // s
+    std::uint64_t hopper;   // grains in the hopper
+    std::uint64_t stream;   // grains below the aperture
+    std::uint64_t crossed;  // grains that crossed the aperture so far
+    double flowRate;        // kg/s through the aperture over the last interval
+    double vz0;             // m/s, mean axial velocity of the grains that crossed in the interval (NaN: none)
   };
   const std::vector<Sample>& samples() const { return samples_; }
   std::uint64_t inserted() const { return inserted_; }

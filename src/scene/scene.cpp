@@ -1,5 +1,6 @@
 #include "scene/scene.hpp"
 
+#include <toml++/toml.h>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -8,7 +9,6 @@
 #include <optional>
 #include <set>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "collision/stl.hpp"
 #include "scene/fill.hpp"
@@ -16,7 +16,8 @@
 
 namespace gd {
 
-SceneError::SceneError(const std::string& source, long line, const std::string& key, const std::string& message)
+SceneError::SceneError(const std::string& source, long line, const std::string& key,
+                       const std::string& message)
     : std::runtime_error(source + (line > 0 ? ":" + std::to_string(line) : std::string()) +
                          (key.empty() ? std::string() : ": key '" + key + "'") + ": " + message),
       source_(source),
@@ -48,7 +49,9 @@ struct Context {
   throw SceneError(c.source, line, key, message);
 }
 
-long lineOf(const toml::node* n) { return n ? long(n->source().begin.line) : 0; }
+long lineOf(const toml::node* n) {
+  return n ? long(n->source().begin.line) : 0;
+}
 
 // Typed reading of one table, remembering which keys were read so that any other key is an error.
 class Section {
@@ -82,7 +85,8 @@ class Section {
     used_.insert(key);
     const toml::node* n = t_ ? t_->get(key) : nullptr;
     if (!n) {
-      if (!fallback) error(key, std::string("missing required value (an array of three numbers)") + unitHint(q));
+      if (!fallback)
+        error(key, std::string("missing required value (an array of three numbers)") + unitHint(q));
       return *fallback;
     }
     const toml::array* a = n->as_array();
@@ -153,7 +157,8 @@ class Section {
   }
   std::string suggestion() const {
     std::string known;
-    for (const auto& k : used_) known += (known.empty() ? "" : ", ") + k;
+    for (const auto& k : used_)
+      known += (known.empty() ? "" : ", ") + k;
     return known.empty() ? std::string() : " (known here: " + known + ")";
   }
   double toNumber(const std::string& key, const toml::node& n, Quantity q) const {
@@ -182,7 +187,8 @@ const toml::table* subTable(const Context& c, const toml::table& root, const std
   return n->as_table();
 }
 
-std::vector<const toml::table*> tableArray(const Context& c, const toml::table& root, const std::string& name) {
+std::vector<const toml::table*> tableArray(const Context& c, const toml::table& root,
+                                           const std::string& name) {
   std::vector<const toml::table*> out;
   const toml::node* n = root.get(name);
   if (!n) return out;
@@ -198,12 +204,14 @@ std::vector<const toml::table*> tableArray(const Context& c, const toml::table& 
 void readInteraction(Section& s, InteractionParameters& p, const InteractionParameters& defaults, bool wall) {
   p.normalStiffness = s.number("kn", Quantity::Stiffness, defaults.normalStiffness);
   s.positive("kn", p.normalStiffness);
-  p.tangentialStiffness = s.number("kt", Quantity::Stiffness, wall ? defaults.tangentialStiffness : p.normalStiffness);
+  p.tangentialStiffness =
+      s.number("kt", Quantity::Stiffness, wall ? defaults.tangentialStiffness : p.normalStiffness);
   s.nonNegative("kt", p.tangentialStiffness);
   p.restitution = s.number("restitution", Quantity::Dimensionless, defaults.restitution);
   if (!(p.restitution > 0.0 && p.restitution <= 1.0))
     s.error("restitution", "must be in (0, 1], got " + show(p.restitution));
-  p.tangentialRestitution = s.number("tangential_restitution", Quantity::Dimensionless, defaults.tangentialRestitution);
+  p.tangentialRestitution =
+      s.number("tangential_restitution", Quantity::Dimensionless, defaults.tangentialRestitution);
   if (s.has("tangential_restitution") && !(p.tangentialRestitution > 0.0 && p.tangentialRestitution <= 1.0))
     s.error("tangential_restitution", "must be in (0, 1], got " + show(p.tangentialRestitution));
   p.friction = s.number("friction", Quantity::Dimensionless, defaults.friction);
@@ -217,12 +225,15 @@ void readInteraction(Section& s, InteractionParameters& p, const InteractionPara
 }
 
 // "section.key" or "section.N.key" -> the table to write and the name errors use.
-void applyOverride(const Context& c, toml::table& root, const Override& o, std::map<std::string, std::string>& record) {
+void applyOverride(const Context& c, toml::table& root, const Override& o,
+                   std::map<std::string, std::string>& record) {
   const std::string text = o.path + "=" + o.value;
   std::vector<std::string> parts;
   std::stringstream ss(o.path);
-  for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
-  if (parts.size() != 2 && parts.size() != 3) throw SceneError("--set " + text, 0, o.path, "expected section.key=value");
+  for (std::string p; std::getline(ss, p, '.');)
+    parts.push_back(p);
+  if (parts.size() != 2 && parts.size() != 3)
+    throw SceneError("--set " + text, 0, o.path, "expected section.key=value");
   toml::table* target = nullptr;
   std::string name;
   if (parts.size() == 2) {
@@ -251,7 +262,8 @@ void applyOverride(const Context& c, toml::table& root, const Override& o, std::
     try {
       parsed = toml::parse("v = \"" + o.value + "\"");  // a bare word: a string
     } catch (const toml::parse_error& e) {
-      throw SceneError("--set " + text, 0, name, std::string("cannot read the value: ") + std::string(e.description()));
+      throw SceneError("--set " + text, 0, name,
+                       std::string("cannot read the value: ") + std::string(e.description()));
     }
   }
   const toml::node* v = parsed.get("v");
@@ -331,23 +343,27 @@ Override parseOverride(const std::string& text) {
   return {text.substr(0, eq), text.substr(eq + 1)};
 }
 
-SceneDesc parseScene(const std::string& text, const std::string& sourceName, const std::vector<Override>& overrides) {
+SceneDesc parseScene(const std::string& text, const std::string& sourceName,
+                     const std::vector<Override>& overrides) {
   Context c;
   c.source = sourceName;
   toml::table root;
   try {
     root = toml::parse(text, sourceName);
   } catch (const toml::parse_error& e) {
-    throw SceneError(sourceName, long(e.source().begin.line), "", "TOML syntax: " + std::string(e.description()));
+    throw SceneError(sourceName, long(e.source().begin.line), "",
+                     "TOML syntax: " + std::string(e.description()));
   }
-  for (const Override& o : overrides) applyOverride(c, root, o, c.overridden);
+  for (const Override& o : overrides)
+    applyOverride(c, root, o, c.overridden);
 
   static const std::set<std::string> sections = {"simulation", "material", "wall_material", "grains", "fill",
                                                  "walls",      "hopper",   "render",        "output"};
   for (auto&& [k, v] : root)
     if (!sections.count(std::string(k.str())))
       fail(c, lineOf(&v), std::string(k.str()),
-           "unknown section (simulation, material, wall_material, grains, fill, walls, hopper, render, output)");
+           "unknown section (simulation, material, wall_material, grains, fill, walls, hopper, render, "
+           "output)");
 
   SceneDesc scene;
   scene.path = sourceName;
@@ -381,7 +397,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
   const std::string integrator = sim.text("integrator", std::string("verlet"));
   if (!parseIntegrator(integrator, scene.integrator)) {
     std::string names;
-    for (const auto& n : integratorNames()) names += (names.empty() ? "" : ", ") + n;
+    for (const auto& n : integratorNames())
+      names += (names.empty() ? "" : ", ") + n;
     sim.error("integrator", "unknown integrator '" + integrator + "' (" + names + ")");
   }
   const std::int64_t seed = sim.integer("seed", 1);
@@ -453,8 +470,9 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
       f.nonNegative("jitter", d.jitter);
       d.allowOverlap = f.boolean("allow_overlap", false);
       if (!d.allowOverlap && d.spacing < d.diameter * (1.0 - 1e-12))
-        f.error("spacing", "lattice spacing " + show(d.spacing) + " m is below the diameter " + show(d.diameter) +
-                               " m: grains would overlap (set allow_overlap = true for a pre-compressed packing)");
+        f.error("spacing",
+                "lattice spacing " + show(d.spacing) + " m is below the diameter " + show(d.diameter) +
+                    " m: grains would overlap (set allow_overlap = true for a pre-compressed packing)");
       if (!d.allowOverlap && d.jitter > 0.0 && d.spacing - 2.0 * std::sqrt(3.0) * d.jitter < d.diameter)
         f.error("jitter", "jitter would let neighbouring grains overlap");
     } else {
@@ -465,7 +483,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
     f.finish();
     const std::size_t before = scene.grains.size();
     std::string why;
-    if (!expandFill(d, scene.seed, k, scene.grains, why)) f.error(d.kind == FillDesc::Kind::Random ? "count" : "max", why);
+    if (!expandFill(d, scene.seed, k, scene.grains, why))
+      f.error(d.kind == FillDesc::Kind::Random ? "count" : "max", why);
     if (!(d.kind == FillDesc::Kind::Lattice && d.allowOverlap) && findOverlap(scene.grains, before, a, b))
       f.error("min", "filled grains overlap grains placed before this fill");
     scene.fills.push_back(d);
@@ -516,6 +535,9 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
     h.positive("settled_speed", d.settledSpeed);
     d.sinkDepth = h.number("sink_depth", Quantity::Length, std::numeric_limits<double>::infinity());
     h.positive("sink_depth", d.sinkDepth);
+    const std::int64_t batch = h.integer("batch", 8);
+    if (batch < 1) h.error("batch", "must be at least 1 grain");
+    d.batch = std::uint64_t(batch);
     d.measureEvery = h.number("measure_every", Quantity::Time, 1e-3);
     h.positive("measure_every", d.measureEvery);
     d.transient = h.number("transient", Quantity::Time, 0.0);
@@ -555,7 +577,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
     } else {
       v.width = int(size.x), v.height = int(size.y);
     }
-    if (v.width < 16 || v.height < 16 || v.width > 8192 || v.height > 8192) r.error("size", "must be 16 to 8192 pixels");
+    if (v.width < 16 || v.height < 16 || v.width > 8192 || v.height > 8192)
+      r.error("size", "must be 16 to 8192 pixels");
     v.every = r.number("every", Quantity::Time, 0.0);
     r.nonNegative("every", v.every);
     const std::string projection = r.text("projection", std::string("orthographic"));
@@ -625,7 +648,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
 
   // The time step, against the shortest contact: two of the smallest grains.
   double dmin = scene.diameter;
-  for (const auto& g : scene.grains) dmin = std::min(dmin, g.diameter);
+  for (const auto& g : scene.grains)
+    dmin = std::min(dmin, g.diameter);
   const double mass = scene.density * kPi / 6.0 * dmin * dmin * dmin;
   const double tc = scene.grainContacts.contactTime(0.5 * mass);
   scene.dt = hasDt ? dt : ratio * tc;
@@ -633,9 +657,10 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName, con
   if (scene.dt > scene.maxDtOverTc * tc * (1.0 + 1e-12)) {
     const std::string key = hasDt ? "dt" : "dt_over_tc";
     const std::string limit = scene.maxDtOverTc == 0.1 ? "t_c/10" : show(scene.maxDtOverTc) + " t_c";
-    sim.error(key, "dt = " + show(scene.dt) + " s is above the limit " + limit + " = " + show(scene.maxDtOverTc * tc) +
-                       " s (contact time t_c = " + show(tc) + " s for k_n = " + show(scene.grainContacts.normalStiffness) +
-                       " N/m, m_eff = " + show(0.5 * mass) + " kg, e = " + show(scene.grainContacts.restitution) + ")");
+    sim.error(key, "dt = " + show(scene.dt) + " s is above the limit " + limit + " = " +
+                       show(scene.maxDtOverTc * tc) + " s (contact time t_c = " + show(tc) + " s for k_n = " +
+                       show(scene.grainContacts.normalStiffness) + " N/m, m_eff = " + show(0.5 * mass) +
+                       " kg, e = " + show(scene.grainContacts.restitution) + ")");
   }
   sim.finish();
   return scene;

@@ -218,7 +218,8 @@ void World::createBullet() {
     double rmax = 0.0;
     for (double r : grains_.radius)
       rmax = std::max(rmax, r);
-    settings_.skin = rmax > 0.0 ? 0.2 * rmax : 1e-6;
+    settings_.skin =
+        rmax > 0.0 ? 0.4 * rmax : 1e-6;  // 0.2 d: fastest of 0.1-0.5 d on stream_200um (bench/stream)
   }
   const double tc = contactTime();
   if (settings_.dt > settings_.maxDtOverTc * tc * (1.0 + 1e-12)) {
@@ -228,7 +229,8 @@ void World::createBullet() {
       << " t_c = " << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc << " s)";
     throw std::invalid_argument(m.str());
   }
-  bullet_ = std::make_unique<BulletWorld>(PairFinderSettings{settings_.skin, grainShell(), wallShell()});
+  bullet_ = std::make_unique<BulletWorld>(
+      PairFinderSettings{settings_.skin, grainShell(), wallShell(), settings_.threads});
   for (auto& w : walls_)
     if (w.active) w.bulletIndex = bullet_->addWall(w.geometry.get());
   bullet_->addGrains(grains_, 0);
