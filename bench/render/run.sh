@@ -12,23 +12,25 @@ cd "$work"
 runs=()
 for k in 1 2 3; do runs+=("$("$root/build/graindrop_render_bench" 50000 1024 10)"); done
 machine="$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores"
-printf '%s\n' "${runs[@]}" | python3 -c '
+printf '%s\n' "${runs[@]}" >"$work/runs.jsonl"
+python3 - "$machine" "$here" "$work/runs.jsonl" <<'PY'
 import json, statistics, sys, datetime
-runs = [json.loads(l) for l in sys.stdin if l.strip()]
+runs = [json.loads(l) for l in open(sys.argv[3]) if l.strip()]
 keys = ["draw_ms", "png_ms", "draw_plus_png_ms", "sequence_ms_per_frame"]
 med = {k: statistics.median(r[k] for r in runs) for k in keys}
 doc = {"date": datetime.datetime.now().isoformat(timespec="seconds"), "machine": sys.argv[1],
        "command": "bench/render/run.sh", "runs": runs, "median": med}
 json.dump(doc, open(sys.argv[2] + "/results.json", "w"), indent=2)
 lines = ["# Renderer frame cost", "",
-         f"Measured {doc[\"date\"]} on {doc[\"machine\"]} by `bench/render/run.sh` (3 runs of 10 frames, medians): "
-         f"{runs[0][\"grains\"]} grains (a dense column seen from the side) at {runs[0][\"size\"]}x{runs[0][\"size\"]}, "
-         f"coloured by velocity deviation; {runs[0][\"drawn_after_culling\"]} grains drawn after occlusion culling.", "",
+         f"Measured {doc['date']} on {doc['machine']} by `bench/render/run.sh` (3 runs of 10 frames, medians): "
+         f"{runs[0]['grains']} grains (a dense column seen from the side) at {runs[0]['size']}x{runs[0]['size']}, "
+         f"coloured by velocity deviation; {runs[0]['drawn_after_culling']} grains drawn after occlusion culling.", "",
          "| stage | ms per frame |", "|---|---:|",
-         f"| drawing (observables, colours, culling, OSMesa draw and read-back, overlays) | {med[\"draw_ms\"]:.1f} |",
-         f"| PNG (zlib level 1, no filter) | {med[\"png_ms\"]:.1f} |",
-         f"| drawing and PNG together | {med[\"draw_plus_png_ms\"]:.1f} |",
-         f"| a frame of a sequence, PNG on the background thread | {med[\"sequence_ms_per_frame\"]:.1f} |", ""]
+         f"| drawing (observables, colours, culling, OSMesa draw and read-back, overlays) | {med['draw_ms']:.1f} |",
+         f"| PNG (zlib level 1, no filter) | {med['png_ms']:.1f} |",
+         f"| drawing and PNG together | {med['draw_plus_png_ms']:.1f} |",
+         f"| a frame of a sequence, PNG on the background thread | {med['sequence_ms_per_frame']:.1f} |", ""]
 open(sys.argv[2] + "/results.md", "w").write("\n".join(lines))
 print("\n".join(lines))
-' "$machine" "$here"
+PY
+
