@@ -130,9 +130,11 @@ def main():
     lines = [f"# Dense-bed benchmark results", "",
              f"Measured {doc['date']} on {doc['machine']}, by `{doc['command']}` "
              f"({a.repeat} interleaved repetitions, medians; {one['grains']} grains, {a.steps} steps of {dt} s, skin {skin} m).", "",
-             "| run | particle-steps/s | wall time of the steps (s) |", "|---|---:|---:|"]
+             "| run | particle-steps/s (median) | range over the repetitions | wall time of the steps (s) |",
+             "|---|---:|---:|---:|"]
     for name, r in result.items():
-        lines.append(f"| {name} | {r['particle_steps_per_s'] / 1e6:.2f} M | {statistics.median(r['seconds']):.2f} |")
+        lines.append(f"| {name} | {r['particle_steps_per_s'] / 1e6:.2f} M | {min(r['all']) / 1e6:.2f} - "
+                     f"{max(r['all']) / 1e6:.2f} M | {statistics.median(r['seconds']):.2f} |")
     lines += ["", "| ratio | value |", "|---|---:|"] + [f"| {k} | {v:.2f} |" for k, v in ratios.items()]
     lines += ["", "Physics cross-check after the last step (graindrop against LAMMPS):", "", "| quantity | difference |", "|---|---:|"]
     lines += [f"| {k} | {v:+.2e} |" for k, v in check.items()]

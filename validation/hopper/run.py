@@ -10,6 +10,9 @@
    reporting C and k (literature: C ~ 0.58, k ~ 1.5).
 4. If a long stream_200um run exists (--stream DIR, with trajectory.csv), compares its mean
    axial velocity below the aperture with free fall v_z(z) = v_z0 sqrt(1 + 2 g z / v_z0^2) (paper eq. 1).
+   Such a run (a few hours on 2 cores):
+       build/graindrop run scenes/stream_200um.toml --threads 2 --set simulation.duration=0.3 \
+           --set output.trajectory=true --set output.every=0.01 --out renders/stream_200um_flow
 Writes results.json and results.md here (and a plot if matplotlib is present).
 """
 import argparse, csv, datetime, json, math, os, subprocess, sys
@@ -89,7 +92,10 @@ def main():
     write_markdown(result)
 
 def free_fall(trajectory, summary):
-    vz0 = -json.load(open(summary))["hopper"]["aperture_velocity_vz0_m_per_s"]
+    run = json.load(open(summary))
+    hop = run["hopper"]
+    vz0 = -hop["aperture_velocity_vz0_m_per_s"]  # flux-weighted
+    slab = -hop["aperture_slab_velocity_m_per_s"] if hop.get("aperture_slab_velocity_m_per_s") else None
     with open(trajectory) as f:
         rows = list(csv.DictReader(f))
     last = max(int(r["step"]) for r in rows)
@@ -105,8 +111,10 @@ def free_fall(trajectory, summary):
         if len(bins[b]) < 20: continue
         z = (b + 0.5) * 5e-3
         out.append(dict(depth_m=z, grains=len(bins[b]), mean_vz_m_per_s=sum(bins[b]) / len(bins[b]),
-                        free_fall_m_per_s=vz0 * math.sqrt(1 + 2 * G * z / vz0 ** 2)))
-    return dict(vz0_m_per_s=vz0, bins=out)
+                        free_fall_m_per_s=vz0 * math.sqrt(1 + 2 * G * z / vz0 ** 2),
+                        free_fall_slab_m_per_s=slab * math.sqrt(1 + 2 * G * z / slab ** 2) if slab else None))
+    return dict(vz0_m_per_s=vz0, slab_velocity_m_per_s=slab, bins=out, simulated_s=run["simulated_time"],
+                opened_at_s=hop["opened_at_s"])
 
 def write_markdown(r):
     L = ["# Hopper discharge validation", "",
@@ -126,11 +134,24 @@ def write_markdown(r):
     if "free_fall" in r:
         f = r["free_fall"]
         L += ["## Free fall below the aperture (stream_200um)", "",
-              f"v_z,0 = {f['vz0_m_per_s']:.3f} m/s (paper: ~0.10 m/s for d = 200 um, D_0 = 3 mm).", "",
-              "| depth (mm) | grains | mean v_z (m/s) | free fall (m/s) | ratio |", "|---:|---:|---:|---:|---:|"]
+              f"A stream_200um run of {f['simulated_s']:.2f} s (aperture open since {f['opened_at_s'] * 1e3:.0f} ms; "
+              "its summary.json and the last frame of its trajectory.csv): v_z,0 = "
+              f"{f['vz0_m_per_s']:.3f} m/s over the grains as they cross the aperture (flux-weighted)"
+              + (f", {f['slab_velocity_m_per_s']:.3f} m/s over the grains in the aperture's slab (number-weighted)"
+                 if f["slab_velocity_m_per_s"] else "")
+              + "; paper: ~0.10 m/s for d = 200 um, D_0 = 3 mm. Mean v_z of the grains in 5 mm bins against paper "
+              "eq. 1, v_z(z) = v_z,0 sqrt(1 + 2 g z / v_z,0^2):", ""]
+        slab = bool(f["slab_velocity_m_per_s"])
+        L += ["| depth (mm) | grains | mean v_z (m/s) | eq. 1, flux-weighted v_z,0 (m/s) | ratio |"
+              + (" eq. 1, slab v_z,0 (m/s) | ratio |" if slab else ""),
+              "|---:|---:|---:|---:|---:|" + ("---:|---:|" if slab else "")]
         for b in f["bins"]:
-            L.append(f"| {b['depth_m'] * 1e3:.1f} | {b['grains']} | {b['mean_vz_m_per_s']:.3f} | "
-                     f"{b['free_fall_m_per_s']:.3f} | {b['mean_vz_m_per_s'] / b['free_fall_m_per_s']:.3f} |")
+            row = (f"| {b['depth_m'] * 1e3:.1f} | {b['grains']} | {b['mean_vz_m_per_s']:.3f} | "
+                   f"{b['free_fall_m_per_s']:.3f} | {b['mean_vz_m_per_s'] / b['free_fall_m_per_s']:.3f} |")
+            if slab:
+                row += (f" {b['free_fall_slab_m_per_s']:.3f} | "
+                        f"{b['mean_vz_m_per_s'] / b['free_fall_slab_m_per_s']:.3f} |")
+            L.append(row)
         L.append("")
     open(os.path.join(HERE, "results.md"), "w").write("\n".join(L))
     print("\n".join(L))
