@@ -122,6 +122,8 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.key("final").begin();
   j.field("kinetic_energy_J", kineticEnergy(g)).field("mean_height_m", meanHeight);
   j.field("active_contacts", world.tally().activeContacts);
+  j.field("candidate_pairs", std::uint64_t(world.pairContacts().size()));
+  j.field("candidate_wall_contacts", std::uint64_t(world.wallContacts().size()));
   j.field("wall_crossings", world.tally().wallCrossings);
   j.field("event_contact_steps", world.tally().eventContacts);
   j.end();

@@ -48,11 +48,18 @@ inline void layoutPairs(PairContacts& t, const std::vector<PairCandidate>& sorte
                         std::vector<ContactState>& state, std::vector<Vec3>& spring, const BlockLayout& L) {
   const std::uint32_t B = L.blocks, nEven = B / 2, nOdd = (B - 1) / 2;
   const std::uint32_t nSeg = B + nEven + nOdd + 1;
-  std::vector<std::uint32_t> segment(sorted.size());
-  for (std::size_t k = 0; k < sorted.size(); ++k)
-    segment[k] = pairSegment(sorted[k].i, sorted[k].j, L);
-  std::vector<Segment> bounds;
-  const std::vector<std::uint32_t> slot = slotsBySegment(segment, nSeg, bounds);
+  // Within each segment, the contacts in touch at the last step (or cohesive) first, the idle ones after,
+  // each part in key order: the kernel's chunks then are mostly one kind or the other (pairForces' light
+  // pass).
+  std::vector<std::uint32_t> bucket(sorted.size());
+  for (std::size_t k = 0; k < sorted.size(); ++k) {
+    const bool idle = !(state[k].overlapPrev > 0.0) && !(state[k].flags & ContactState::kTouched);
+    bucket[k] = 2 * pairSegment(sorted[k].i, sorted[k].j, L) + (idle ? 1u : 0u);
+  }
+  std::vector<Segment> halves, bounds(nSeg);
+  const std::vector<std::uint32_t> slot = slotsBySegment(bucket, 2 * nSeg, halves);
+  for (std::uint32_t s = 0; s < nSeg; ++s)
+    bounds[s] = {halves[2 * s].begin, halves[2 * s + 1].end};
   const std::size_t n = sorted.size();
   t.pair.resize(n);
   t.history.resize(n);

@@ -240,104 +240,156 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
     double* __restrict ex0 = springX + c0;
     double* __restrict ey0 = springY + c0;
     double* __restrict ez0 = springZ + c0;
+    // Idle contacts (apart at the last step and never touched: no force, nothing to carry) are most of a
+    // dense packing's candidates (~70 % in a settled hopper). The layout puts them at the end of each segment
+    // (table_detail::layoutPairs), and a chunk that was mostly idle at the last step takes the light pass.
+    std::uint32_t busy = 0;
+#pragma omp simd reduction(+ : busy)
+    for (std::size_t q = 0; q < n; ++q) {
+      std::uint32_t b = op[q] > 0.0 ? 1u : 0u;
+      if constexpr (Law::kCohesion) b |= fl[q] & ContactState::kTouched;
+      busy += b;
+    }
+    if (4 * busy <= n) {
+      // Light pass: the gaps, vectorised; the idle contacts record theirs, as the full pass would; any other
+      // (in touch now or at the last step, or cohesive) goes through the scalar path. fx holds the overlaps
+      // until then.
 #pragma omp simd
-    for (std::size_t q = 0; q < n; ++q) {
-      const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
-      const std::size_t a = 3 * std::size_t(i), b = 3 * std::size_t(j);
-      const double dxx = x[a] - x[b], dxy = x[a + 1] - x[b + 1], dxz = x[a + 2] - x[b + 2];
-      const double dist = std::sqrt(dxx * dxx + dxy * dxy + dxz * dxz);
-      const double inv = 1.0 / dist;
-      const double radii = Uniform ? uniformRadii : rad[i] + rad[j];
-      const double overlap = radii - dist;
-      const double nx = dxx * inv, ny = dxy * inv, nz = dxz * inv;
-      const bool inContact = overlap > 0.0;
-      const double prevOverlap = op[q];
-      // Flags as 0/1 integers combined bitwise: the vectoriser handles neither && and || (control flow)
-      // nor arithmetic on bool.
-      const std::uint32_t in = inContact ? 1u : 0u;
-      std::uint32_t tp = 0u, tn = 0u;
-      if constexpr (Law::kCohesion) {
-        tp = fl[q] & ContactState::kTouched;
-        tn = in | (tp & (-overlap <= range ? 1u : 0u));
+      for (std::size_t q = 0; q < n; ++q) {
+        const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
+        const std::size_t a = 3 * std::size_t(i), b = 3 * std::size_t(j);
+        const double dxx = x[a] - x[b], dxy = x[a + 1] - x[b + 1], dxz = x[a + 2] - x[b + 2];
+        const double radii = Uniform ? uniformRadii : rad[i] + rad[j];
+        const double overlap = radii - std::sqrt(dxx * dxx + dxy * dxy + dxz * dxz);
+        std::uint32_t need = (overlap > 0.0 ? 1u : 0u) | (op[q] > 0.0 ? 1u : 0u);
+        if constexpr (Law::kCohesion) need |= fl[q] & ContactState::kTouched;
+        special[q] = need;
+        fx[q] = overlap;
+        ov[q] = overlap / radii;
+        op[q] = need ? op[q] : overlap;
+        fp[q] = need ? fp[q] : 0.0;
+        if constexpr (Law::kFriction) {
+          ex0[q] = need ? ex0[q] : 0.0;
+          ey0[q] = need ? ey0[q] : 0.0;
+          ez0[q] = need ? ez0[q] : 0.0;
+        }
       }
-      const std::uint32_t eventBits = Events ? ((prevOverlap > 0.0 ? 1u : 0u) ^ in) : 0u;
-      special[q] = eventBits | (tn ^ tp);
-      const bool isSpecial = special[q] != 0u;
-      const bool touchedPrev = tp != 0u, touchedNow = tn != 0u;
-      // Mass coefficients.
-      double meff, cn, ct, h, scale;
-      if constexpr (Uniform) {
-        meff = uniform.effectiveMass, cn = uniform.normalDamping, ct = uniform.tangentialDamping;
-        h = uniform.halfStepPerMass, scale = uniform.implicitScale;
-      } else {
-        meff = 1.0 / (im[i] + im[j]);
-        const double sm = std::sqrt(meff);
-        cn = law.normal.dampingScale * sm, ct = ctScale * sm;
-        h = 0.5 * dt / meff, scale = 1.0 / (1.0 + h * cn);
+      for (std::size_t q = 0; q < n; ++q) {
+        if (!special[q]) continue;
+        // The full pass's test for the scalar path (contact events, cohesion switching), for the tally.
+        const double overlap = fx[q];
+        bool event = Events && ((op[q] > 0.0) != (overlap > 0.0));
+        if constexpr (Law::kCohesion) {
+          const bool touched = fl[q] & ContactState::kTouched;
+          event |= touched != (overlap > 0.0 || (touched && -overlap <= range));
+        }
+        if (event) ++tally.eventContacts;
+        Vec3 f, w;
+        kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, c0 + std::uint32_t(q), dt, uniform, events,
+                                                        f, w);
+        fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
       }
-      (void)meff;
-      const double vx = vp[a] - vp[b], vy = vp[a + 1] - vp[b + 1], vz = vp[a + 2] - vp[b + 2];
-      const double u = vx * nx + vy * ny + vz * nz;
-      const double pull = touchedNow ? pullForce : 0.0, pullPrev = touchedPrev ? pullForce : 0.0;
-      const double spr = kn * overlap;
-      double normal;
-      if constexpr (Events)
-        normal = spr - cn * ((u + h * (spr - pull - (fp[q] - pullPrev))) * scale);
-      else
-        normal = spr - cn * u;
-      normal = inContact ? normal : 0.0;
-      double tx = 0.0, ty = 0.0, tz = 0.0, sx = 0.0, sy = 0.0, sz = 0.0;
-      if constexpr (Law::kFriction) {
-        // Relative velocity of the surfaces at the contact, its tangential part.
-        const double ri = Uniform ? 0.5 * uniformRadii : rad[i], rj = Uniform ? 0.5 * uniformRadii : rad[j];
-        const double ox = wp[a] * ri + wp[b] * rj, oy = wp[a + 1] * ri + wp[b + 1] * rj,
-                     oz = wp[a + 2] * ri + wp[b + 2] * rj;
-        const double rx = vx - (oy * nz - oz * ny), ry = vy - (oz * nx - ox * nz),
-                     rz = vz - (ox * ny - oy * nx);
-        const double rn = rx * nx + ry * ny + rz * nz;
-        const double vtx = rx - rn * nx, vty = ry - rn * ny, vtz = rz - rn * nz;
-        // Carry the spring into the new tangent plane (TangentialSpringCoulomb::carry), add the slip.
-        const double oldX = ex0[q], oldY = ey0[q], oldZ = ez0[q];
-        const double before = oldX * oldX + oldY * oldY + oldZ * oldZ;
-        const double p = oldX * nx + oldY * ny + oldZ * nz;
-        const double after = before - p * p;
-        const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : 1.0)) : 1.0;
-        double ex = (oldX - p * nx) * keep + vtx * dt, ey = (oldY - p * ny) * keep + vty * dt,
-               ez = (oldZ - p * nz) * keep + vtz * dt;
-        // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
-        double ftx = -kt * ex - ct * vtx, fty = -kt * ey - ct * vty, ftz = -kt * ez - ct * vtz;
-        const double limit = mu * (normal > 0.0 ? normal : 0.0);
-        const double f2 = ftx * ftx + fty * fty + ftz * ftz;
-        const bool slides = f2 > limit * limit;
-        const double cut = slides ? limit / std::sqrt(f2 > 0.0 ? f2 : 1.0) : 1.0;
-        ftx *= cut, fty *= cut, ftz *= cut;
-        const bool reset = slides && kt > 0.0;  // keep the spring consistent with the sliding force
-        ex = reset ? -(ftx + ct * vtx) * invKt : ex;
-        ey = reset ? -(fty + ct * vty) * invKt : ey;
-        ez = reset ? -(ftz + ct * vtz) * invKt : ez;
-        tx = inContact ? ftx : 0.0, ty = inContact ? fty : 0.0, tz = inContact ? ftz : 0.0;
-        sx = inContact ? ex : 0.0, sy = inContact ? ey : 0.0, sz = inContact ? ez : 0.0;
-        // Special contacts keep their state for the scalar path.
-        ex0[q] = isSpecial ? oldX : sx;
-        ey0[q] = isSpecial ? oldY : sy;
-        ez0[q] = isSpecial ? oldZ : sz;
+    } else {
+#pragma omp simd
+      for (std::size_t q = 0; q < n; ++q) {
+        const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
+        const std::size_t a = 3 * std::size_t(i), b = 3 * std::size_t(j);
+        const double dxx = x[a] - x[b], dxy = x[a + 1] - x[b + 1], dxz = x[a + 2] - x[b + 2];
+        const double dist = std::sqrt(dxx * dxx + dxy * dxy + dxz * dxz);
+        const double inv = 1.0 / dist;
+        const double radii = Uniform ? uniformRadii : rad[i] + rad[j];
+        const double overlap = radii - dist;
+        const double nx = dxx * inv, ny = dxy * inv, nz = dxz * inv;
+        const bool inContact = overlap > 0.0;
+        const double prevOverlap = op[q];
+        // Flags as 0/1 integers combined bitwise: the vectoriser handles neither && and || (control flow)
+        // nor arithmetic on bool.
+        const std::uint32_t in = inContact ? 1u : 0u;
+        std::uint32_t tp = 0u, tn = 0u;
+        if constexpr (Law::kCohesion) {
+          tp = fl[q] & ContactState::kTouched;
+          tn = in | (tp & (-overlap <= range ? 1u : 0u));
+        }
+        const std::uint32_t eventBits = Events ? ((prevOverlap > 0.0 ? 1u : 0u) ^ in) : 0u;
+        special[q] = eventBits | (tn ^ tp);
+        const bool isSpecial = special[q] != 0u;
+        const bool touchedPrev = tp != 0u, touchedNow = tn != 0u;
+        // Mass coefficients.
+        double meff, cn, ct, h, scale;
+        if constexpr (Uniform) {
+          meff = uniform.effectiveMass, cn = uniform.normalDamping, ct = uniform.tangentialDamping;
+          h = uniform.halfStepPerMass, scale = uniform.implicitScale;
+        } else {
+          meff = 1.0 / (im[i] + im[j]);
+          const double sm = std::sqrt(meff);
+          cn = law.normal.dampingScale * sm, ct = ctScale * sm;
+          h = 0.5 * dt / meff, scale = 1.0 / (1.0 + h * cn);
+        }
+        (void)meff;
+        const double vx = vp[a] - vp[b], vy = vp[a + 1] - vp[b + 1], vz = vp[a + 2] - vp[b + 2];
+        const double u = vx * nx + vy * ny + vz * nz;
+        const double pull = touchedNow ? pullForce : 0.0, pullPrev = touchedPrev ? pullForce : 0.0;
+        const double spr = kn * overlap;
+        double normal;
+        if constexpr (Events)
+          normal = spr - cn * ((u + h * (spr - pull - (fp[q] - pullPrev))) * scale);
+        else
+          normal = spr - cn * u;
+        normal = inContact ? normal : 0.0;
+        double tx = 0.0, ty = 0.0, tz = 0.0, sx = 0.0, sy = 0.0, sz = 0.0;
+        if constexpr (Law::kFriction) {
+          // Relative velocity of the surfaces at the contact, its tangential part.
+          const double ri = Uniform ? 0.5 * uniformRadii : rad[i], rj = Uniform ? 0.5 * uniformRadii : rad[j];
+          const double ox = wp[a] * ri + wp[b] * rj, oy = wp[a + 1] * ri + wp[b + 1] * rj,
+                       oz = wp[a + 2] * ri + wp[b + 2] * rj;
+          const double rx = vx - (oy * nz - oz * ny), ry = vy - (oz * nx - ox * nz),
+                       rz = vz - (ox * ny - oy * nx);
+          const double rn = rx * nx + ry * ny + rz * nz;
+          const double vtx = rx - rn * nx, vty = ry - rn * ny, vtz = rz - rn * nz;
+          // Carry the spring into the new tangent plane (TangentialSpringCoulomb::carry), add the slip.
+          const double oldX = ex0[q], oldY = ey0[q], oldZ = ez0[q];
+          const double before = oldX * oldX + oldY * oldY + oldZ * oldZ;
+          const double p = oldX * nx + oldY * ny + oldZ * nz;
+          const double after = before - p * p;
+          const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : 1.0)) : 1.0;
+          double ex = (oldX - p * nx) * keep + vtx * dt, ey = (oldY - p * ny) * keep + vty * dt,
+                 ez = (oldZ - p * nz) * keep + vtz * dt;
+          // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
+          double ftx = -kt * ex - ct * vtx, fty = -kt * ey - ct * vty, ftz = -kt * ez - ct * vtz;
+          const double limit = mu * (normal > 0.0 ? normal : 0.0);
+          const double f2 = ftx * ftx + fty * fty + ftz * ftz;
+          const bool slides = f2 > limit * limit;
+          const double cut = slides ? limit / std::sqrt(f2 > 0.0 ? f2 : 1.0) : 1.0;
+          ftx *= cut, fty *= cut, ftz *= cut;
+          const bool reset = slides && kt > 0.0;  // keep the spring consistent with the sliding force
+          ex = reset ? -(ftx + ct * vtx) * invKt : ex;
+          ey = reset ? -(fty + ct * vty) * invKt : ey;
+          ez = reset ? -(ftz + ct * vtz) * invKt : ez;
+          tx = inContact ? ftx : 0.0, ty = inContact ? fty : 0.0, tz = inContact ? ftz : 0.0;
+          sx = inContact ? ex : 0.0, sy = inContact ? ey : 0.0, sz = inContact ? ez : 0.0;
+          // Special contacts keep their state for the scalar path.
+          ex0[q] = isSpecial ? oldX : sx;
+          ey0[q] = isSpecial ? oldY : sy;
+          ez0[q] = isSpecial ? oldZ : sz;
+        }
+        const double total = normal - pull;
+        fx[q] = nx * total + tx, fy[q] = ny * total + ty, fz[q] = nz * total + tz;
+        wx[q] = ny * tz - nz * ty, wy[q] = nz * tx - nx * tz, wz[q] = nx * ty - ny * tx;
+        ov[q] = overlap / radii;
+        op[q] = isSpecial ? prevOverlap : overlap;
+        fp[q] = isSpecial ? fp[q] : normal;
+        if constexpr (Law::kCohesion) fl[q] = isSpecial ? fl[q] : tn;
       }
-      const double total = normal - pull;
-      fx[q] = nx * total + tx, fy[q] = ny * total + ty, fz[q] = nz * total + tz;
-      wx[q] = ny * tz - nz * ty, wy[q] = nz * tx - nx * tz, wz[q] = nx * ty - ny * tx;
-      ov[q] = overlap / radii;
-      op[q] = isSpecial ? prevOverlap : overlap;
-      fp[q] = isSpecial ? fp[q] : normal;
-      if constexpr (Law::kCohesion) fl[q] = isSpecial ? fl[q] : tn;
+      for (std::size_t q = 0; q < n; ++q) {
+        if (!special[q]) continue;
+        ++tally.eventContacts;
+        Vec3 f, w;
+        kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, c0 + std::uint32_t(q), dt, uniform, events,
+                                                        f, w);
+        fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
+      }
     }
-    for (std::size_t q = 0; q < n; ++q) {
-      if (!special[q]) continue;
-      ++tally.eventContacts;
-      Vec3 f, w;
-      kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, c0 + std::uint32_t(q), dt, uniform, events,
-                                                      f, w);
-      fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
-    }
+    const bool light = 4 * busy <= n;
     double maxRatio = tally.maxOverlapRatio;
     std::uint64_t active = 0;
 #pragma omp simd reduction(max : maxRatio) reduction(+ : active)
@@ -348,6 +400,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
     tally.maxOverlapRatio = maxRatio;
     tally.activeContacts += active;
     for (std::size_t q = 0; q < n; ++q) {
+      if (light && !special[q]) continue;  // an idle contact adds nothing
       const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
       const Vec3 f{fx[q], fy[q], fz[q]};
       g.force[i] += f;
