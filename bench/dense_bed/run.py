@@ -121,14 +121,16 @@ def main():
         "mean height, graindrop verlet vs LAMMPS (relative)": one["mean_height_m"] / L["mean_height_m"] - 1,
         "kinetic energy, graindrop verlet vs LAMMPS (relative)": one["kinetic_energy_J"] / L["kinetic_energy_J"] - 1,
     }
-    doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=machine(),
+    commit = subprocess.run(["git", "-C", ROOT, "describe", "--always", "--dirty"], capture_output=True,
+                            text=True).stdout.strip()
+    doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=machine(), commit=commit,
                command="bench/dense_bed/run.py " + " ".join(sys.argv[1:]), steps=a.steps, dt=dt, skin=skin,
                grains=one["grains"], repeat=a.repeat, runs=result, ratios=ratios, physics_check=check,
                lammps_version=sh(["lmp", "-h"]).stdout.splitlines()[1].strip() if shutil.which("lmp") else None)
     with open(os.path.join(HERE, "results.json"), "w") as f:
         json.dump(doc, f, indent=2)
     lines = [f"# Dense-bed benchmark results", "",
-             f"Measured {doc['date']} on {doc['machine']}, by `{doc['command']}` "
+             f"Measured {doc['date']} on {doc['machine']} at commit {doc['commit']}, by `{doc['command']}` "
              f"({a.repeat} interleaved repetitions, medians; {one['grains']} grains, {a.steps} steps of {dt} s, skin {skin} m).", "",
              "| run | particle-steps/s (median) | range over the repetitions | wall time of the steps (s) |",
              "|---|---:|---:|---:|"]

@@ -103,14 +103,16 @@ def main():
         projection.update(fill_simulated_s=fill["hopper"]["opened_at_s"], fill_threads=fill["threads"],
                           fill_wall_s=fill["wall_time_s"] * fill["hopper"]["opened_at_s"] / fill["simulated_time"]
                           / (speedup if fill["threads"] == 1 else 1.0))
-    doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=machine(),
+    commit = subprocess.run(["git", "-C", ROOT, "describe", "--always", "--dirty"], capture_output=True,
+                            text=True).stdout.strip()
+    doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=machine(), commit=commit,
                command="bench/stream/run.py " + " ".join(sys.argv[1:]), checkpoint=os.path.relpath(a.checkpoint, ROOT),
                window_s=a.window, skin_m=SKIN, runs=rows, cost=costs, projection=projection, skin_sweep=sweep,
                sweep_window_s=a.sweep_window)
     json.dump(doc, open(os.path.join(HERE, "results.json"), "w"), indent=2)
     f1, f2 = rows["full_1"], rows["full_2"]
     L = ["# Cost of the stream_200um run", "",
-         f"Measured {doc['date']} on {doc['machine']} by `{doc['command']}`: {a.window * 1e3:.0f} ms of simulated time "
+         f"Measured {doc['date']} on {doc['machine']} at commit {doc['commit']} by `{doc['command']}`: {a.window * 1e3:.0f} ms of simulated time "
          f"(dt = t_c/50, {f1['steps']} steps) from a developed stream (`{doc['checkpoint']}`), e = 0.61, F_coh = 300 nN, "
          f"skin {SKIN / D:.1f} d (the default).",
          "", "| run | threads | grains (hopper + stream) | particle-steps/s | wall time (s) |", "|---|---:|---:|---:|---:|"]
