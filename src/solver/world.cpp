@@ -219,7 +219,7 @@ void World::createBullet() {
     for (double r : grains_.radius)
       rmax = std::max(rmax, r);
     settings_.skin =
-        rmax > 0.0 ? 0.4 * rmax : 1e-6;  // 0.2 d: fastest of 0.1-0.5 d on stream_200um (bench/stream)
+        rmax > 0.0 ? 0.4 * rmax : 1e-6;  // 0.2 d: among the fastest on stream_200um (bench/stream)
   }
   const double tc = contactTime();
   if (settings_.dt > settings_.maxDtOverTc * tc * (1.0 + 1e-12)) {
