@@ -125,6 +125,11 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     expectError(run("negative_k", replace(kGood, "kn = 500.0", "kn = -5.0")), "negative_k.toml", 10,
                 "material.kn", "must be positive");
   }
+  SECTION("a hopper batch of no grains") {
+    expectError(run("batch", std::string(kGood) +
+                                 "[hopper]\ndiameter = 4e-3\naperture = 1.8e-3\ngrains = 100\nbatch = 0\n"),
+                "batch.toml", 33, "hopper.batch", "at least 1 grain");
+  }
   SECTION("overlapping explicit grains") {
     const Outcome o =
         run("overlap", replace(kGood, "position = [0.0, 0.0, 3e-4]", "position = [0.0, 0.0, 1.5e-4]"));
