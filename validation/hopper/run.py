@@ -78,7 +78,10 @@ def main():
     for r in rows:
         r["beverloo_fit_kg_per_s"] = C * rho_b * math.sqrt(G) * (r["aperture_m"] - k * D) ** 2.5
         r["beverloo_literature_kg_per_s"] = 0.58 * rho_b * math.sqrt(G) * (r["aperture_m"] - 1.5 * D) ** 2.5
+    commit = subprocess.run(["git", "-C", ROOT, "describe", "--always", "--dirty"], capture_output=True,
+                            text=True).stdout.strip()
     result = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), command="validation/hopper/run.py",
+                  commit=commit,
                   machine=open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].split(":", 1)[1].strip()
                   + f", {os.cpu_count()} cores, --threads {a.threads}",
                   scene="validation/hopper/beverloo.toml", bulk_density_kg_m3=rho_b, settled_grains=n_bed,
@@ -118,7 +121,8 @@ def free_fall(trajectory, summary):
 
 def write_markdown(r):
     L = ["# Hopper discharge validation", "",
-         f"Measured {r['date']} on {r['machine']} by `{r['command']}` ({r['scene']}: 200 um grains, e = 0.61, "
+         f"Measured {r['date']} on {r['machine']} by `{r['command']}` at commit {r['commit']} (the aperture runs; "
+         f"the script reuses finished runs) ({r['scene']}: 200 um grains, e = 0.61, "
          f"mu = 0.5, no cohesion, D_H = 6 mm, N_hop = 12,000; each aperture opened from the same settled bed, "
          f"{r['flow_s'] * 1e3:.0f} ms of flow, the first 10 ms left out).", "",
          f"Settled bed: {r['settled_grains']} grains, {r['bed_height_m'] * 1e3:.2f} mm high, bulk density "
