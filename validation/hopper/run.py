@@ -121,8 +121,8 @@ def free_fall(trajectory, summary):
 
 def write_markdown(r):
     L = ["# Hopper discharge validation", "",
-         f"Measured {r['date']} on {r['machine']} by `{r['command']}` at commit {r['commit']} (the aperture runs; "
-         f"the script reuses finished runs) ({r['scene']}: 200 um grains, e = 0.61, "
+         f"Measured {r['date']} on {r['machine']} by `{r['command']}` at commit {r['commit']} (it reuses finished runs "
+         f"in renders/validation_hopper/; {r['scene']}: 200 um grains, e = 0.61, "
          f"mu = 0.5, no cohesion, D_H = 6 mm, N_hop = 12,000; each aperture opened from the same settled bed, "
          f"{r['flow_s'] * 1e3:.0f} ms of flow, the first 10 ms left out).", "",
          f"Settled bed: {r['settled_grains']} grains, {r['bed_height_m'] * 1e3:.2f} mm high, bulk density "
