@@ -314,7 +314,7 @@ def recommend(results):
 
 def markdown(results, plots):
     L = ["# Speed against error", "",
-         f"Measured {results['date']} on {results['machine']} by `{results['command']}`. Head-on collisions of "
+         f"Measured {results['date']} on {results['machine']} at commit {results['commit']} by `{results['command']}`. Head-on collisions of "
          f"200 um glass grains (k_n = 500 N/m, approach speed {SPEED} m/s), {results['pairs']} pairs per batch with the "
          "onset spread over the step; errors are the largest over the pairs. Wall time per contact: the batch's "
          "step time divided by its contacts, graindrop and LAMMPS on one thread, in the same run.", ""]
@@ -377,7 +377,10 @@ def main():
         ratios = [1 / 5, 1 / 10, 1 / 20, 1 / 50, 1 / 100, 1 / 200]
     es = [0.04, 0.61, 1.0]
     model = open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].split(":", 1)[1].strip()
-    results = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=f"{model}, {os.cpu_count()} cores",
+    commit = subprocess.run(["git", "-C", ROOT, "describe", "--always", "--dirty"], capture_output=True,
+                            text=True).stdout.strip()
+    results = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), commit=commit,
+                   machine=f"{model}, {os.cpu_count()} cores",
                    command="bench/speed_vs_error/run.py " + " ".join(sys.argv[1:]), pairs=a.pairs, e=es, points=[],
                    lammps=have_lammps)
     work = tempfile.mkdtemp(prefix="graindrop_speed_error_")
