@@ -12,7 +12,9 @@
 using namespace gd;
 using Clock = std::chrono::steady_clock;
 
-static double seconds(Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); }
+static double seconds(Clock::time_point a) {
+  return std::chrono::duration<double>(Clock::now() - a).count();
+}
 
 int main(int argc, char** argv) {
   const int grains = argc > 1 ? std::atoi(argv[1]) : 50000, size = argc > 2 ? std::atoi(argv[2]) : 1024;
@@ -55,11 +57,15 @@ int main(int argc, char** argv) {
   }
   // A sequence as a run writes it: PNG on the background thread, overlapping the next draw.
   auto t0 = Clock::now();
-  for (int k = 0; k < frames; ++k) view.render(s, 0.0);
+  for (int k = 0; k < frames; ++k)
+    view.render(s, 0.0);
   view.finish();
   const double sequence = seconds(t0) / frames;
-  std::printf("{\"grains\": %d, \"drawn_after_culling\": %zu, \"size\": %d, \"frames\": %d, \"draw_ms\": %.1f, \"png_ms\": %.1f, "
-              "\"draw_plus_png_ms\": %.1f, \"sequence_ms_per_frame\": %.1f}\n",
-              grains, view.lastDrawnGrains(), size, frames, 1e3 * draw / frames, 1e3 * png / frames, 1e3 * (draw + png) / frames, 1e3 * sequence);
+  std::printf(
+      "{\"grains\": %d, \"drawn_after_culling\": %zu, \"size\": %d, \"frames\": %d, \"draw_ms\": %.1f, "
+      "\"png_ms\": %.1f, "
+      "\"draw_plus_png_ms\": %.1f, \"sequence_ms_per_frame\": %.1f}\n",
+      grains, view.lastDrawnGrains(), size, frames, 1e3 * draw / frames, 1e3 * png / frames,
+      1e3 * (draw + png) / frames, 1e3 * sequence);
   return 0;
 }

@@ -20,7 +20,8 @@ struct NeighbourPair {
 
 // Pairs whose centres are closer than r_i + r_j + beyondContact, or than `absolute` when it is larger.
 // Sorted by (i, j) if `sorted`, else in the search's order (the same for the same input).
-std::vector<NeighbourPair> neighbourPairs(const std::vector<Vec3>& position, const std::vector<double>& radius,
-                                          double beyondContact, double absolute = 0.0, bool sorted = true);
+std::vector<NeighbourPair> neighbourPairs(const std::vector<Vec3>& position,
+                                          const std::vector<double>& radius, double beyondContact,
+                                          double absolute = 0.0, bool sorted = true);
 
 }  // namespace gd

@@ -37,8 +37,8 @@ struct StreamSettings {
   double c0Depth = 1e-3;                                               // m
   double saturationDepth = 0.2;                                        // m
   std::size_t dropletMinimum = 30;
-  std::size_t dropletSkip = 0;   // the first droplets to cross (the farthest at the end; paper: 1000) left out
-  double dropletDepth = 0.2;                                           // m
+  std::size_t dropletSkip = 0;  // the first droplets to cross (the farthest at the end; paper: 1000) left out
+  double dropletDepth = 0.2;    // m
   double apertureVelocity = std::numeric_limits<double>::quiet_NaN();  // v_z0 > 0, m/s (for the fits)
   double hopperDepth = 0.02;  // m above the aperture included in the profiles
 };

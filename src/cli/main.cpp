@@ -12,46 +12,67 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   gd::RunOptions run;
-  CLI::App* runCmd = app.add_subcommand("run", "Run a scene file and write its outputs (summary.json, trajectory.csv)");
+  CLI::App* runCmd =
+      app.add_subcommand("run", "Run a scene file and write its outputs (summary.json, trajectory.csv)");
   runCmd->add_option("scene", run.scene, "Scene file (TOML), e.g. scenes/quickstart.toml")->required();
-  runCmd->add_option("--out", run.outDir, "Output directory (default: the scene's [output] directory, else renders/<scene name>)");
-  runCmd->add_option("--set", run.sets,
-                     "Override a scene value, e.g. --set material.restitution=0.4 or --set walls.0.remove_at=1e-3 "
-                     "(repeatable; values are TOML, strings may carry units: --set material.cohesion_force='\"100 nN\"')")
+  runCmd->add_option("--out", run.outDir,
+                     "Output directory (default: the scene's [output] directory, else renders/<scene name>)");
+  runCmd
+      ->add_option(
+          "--set", run.sets,
+          "Override a scene value, e.g. --set material.restitution=0.4 or --set walls.0.remove_at=1e-3 "
+          "(repeatable; values are TOML, strings may carry units: --set material.cohesion_force='\"100 "
+          "nN\"')")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
-  runCmd->add_option("--threads", run.threads, "Worker threads (default: all hardware threads); results do not depend on it")
+  runCmd
+      ->add_option("--threads", run.threads,
+                   "Worker threads (default: all hardware threads); results do not depend on it")
       ->check(CLI::PositiveNumber);
   runCmd->add_flag("--quiet,-q", run.quiet, "No progress output");
 
   gd::RenderOptions render;
-  CLI::App* renderCmd =
-      app.add_subcommand("render", "Draw the frames of a scene's [[render]] views from a checkpoint or a trajectory");
+  CLI::App* renderCmd = app.add_subcommand(
+      "render", "Draw the frames of a scene's [[render]] views from a checkpoint or a trajectory");
   renderCmd->add_option("scene", render.scene, "Scene file with the [[render]] views")->required();
-  renderCmd->add_option("--from", render.from, "checkpoint.bin (one frame) or trajectory.csv (a frame per output)")
+  renderCmd
+      ->add_option("--from", render.from, "checkpoint.bin (one frame) or trajectory.csv (a frame per output)")
       ->required()
       ->check(CLI::ExistingFile);
   renderCmd->add_option("--out", render.outDir, "Output directory (default: renders/<scene name>)");
-  renderCmd->add_option("--view", render.views, "Only this view (repeatable)")->expected(1)->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
-  renderCmd->add_option("--opened", render.opened, "Time the aperture opened, s, for co-moving views (default: the checkpoint's)");
+  renderCmd->add_option("--view", render.views, "Only this view (repeatable)")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  renderCmd->add_option("--opened", render.opened,
+                        "Time the aperture opened, s, for co-moving views (default: the checkpoint's)");
 
   gd::MovieOptions movie;
-  CLI::App* movieCmd = app.add_subcommand("movie", "Encode a directory of frame_NNNNNN.png to an MP4 (H.264) movie with ffmpeg");
-  movieCmd->add_option("directory", movie.directory, "Directory of frames, e.g. renders/quickstart/contacts")->required();
+  CLI::App* movieCmd = app.add_subcommand(
+      "movie", "Encode a directory of frame_NNNNNN.png to an MP4 (H.264) movie with ffmpeg");
+  movieCmd->add_option("directory", movie.directory, "Directory of frames, e.g. renders/quickstart/contacts")
+      ->required();
   movieCmd->add_option("--output,-o", movie.output, "Movie file (default: <directory>.mp4)");
   movieCmd->add_option("--fps", movie.fps, "Frames per second (default 25)")->check(CLI::PositiveNumber);
 
   gd::AnalyzeOptions analyze;
-  CLI::App* analyzeCmd = app.add_subcommand(
-      "analyze", "The paper's stream observables from runs with snapshots: profiles, droplets, separations, fits, plots");
-  analyzeCmd->add_option("runs", analyze.runs, "Run directories (with snapshots.h5 and summary.json); several: the lambda0 fit")
+  CLI::App* analyzeCmd = app.add_subcommand("analyze",
+                                            "The paper's stream observables from runs with snapshots: "
+                                            "profiles, droplets, separations, fits, plots");
+  analyzeCmd
+      ->add_option("runs", analyze.runs,
+                   "Run directories (with snapshots.h5 and summary.json); several: the lambda0 fit")
       ->required();
-  analyzeCmd->add_option("--transient", analyze.transient, "s after the hopper opened left out (default 0.02)");
-  analyzeCmd->add_option("--saturation-depth", analyze.saturationDepth, "m below the aperture for N_sat (default 0.2)");
-  analyzeCmd->add_option("--droplet-depth", analyze.dropletDepth, "m below the aperture where droplets are measured (default 0.2)");
-  analyzeCmd->add_option("--droplet-minimum", analyze.dropletMinimum, "Grains of the smallest droplet (default 30)");
-  analyzeCmd->add_option("--skip-droplets", analyze.dropletSkip,
-                         "The first droplets to cross the measuring depth left out (the paper: 1000; default 0)");
+  analyzeCmd->add_option("--transient", analyze.transient,
+                         "s after the hopper opened left out (default 0.02)");
+  analyzeCmd->add_option("--saturation-depth", analyze.saturationDepth,
+                         "m below the aperture for N_sat (default 0.2)");
+  analyzeCmd->add_option("--droplet-depth", analyze.dropletDepth,
+                         "m below the aperture where droplets are measured (default 0.2)");
+  analyzeCmd->add_option("--droplet-minimum", analyze.dropletMinimum,
+                         "Grains of the smallest droplet (default 30)");
+  analyzeCmd->add_option(
+      "--skip-droplets", analyze.dropletSkip,
+      "The first droplets to cross the measuring depth left out (the paper: 1000; default 0)");
   bool noPlots = false;
   analyzeCmd->add_flag("--no-plots", noPlots, "CSV and JSON only");
 
