@@ -38,7 +38,8 @@ TEST_CASE("grains render in their colours at their projected centres, nearest fi
   const double r = 100e-6;
   const Vec3 base{0.01, 0.0, -0.2};
   Snapshot s;
-  s.position = {base, base + Vec3{2 * r - 10e-9, 0, 0}, base + Vec3{-0.8e-3, 0, 0.5e-3}, base + Vec3{0, 0.5e-3, 0}};
+  s.position = {base, base + Vec3{2 * r - 10e-9, 0, 0}, base + Vec3{-0.8e-3, 0, 0.5e-3},
+                base + Vec3{0, 0.5e-3, 0}};
   s.velocity.assign(4, Vec3{});
   s.radius.assign(4, r);
   s.id = {0, 1, 2, 3};
@@ -65,8 +66,8 @@ TEST_CASE("grains render in their colours at their projected centres, nearest fi
   for (int k : {0, 1, 2}) {
     const Vec3 p = renderer.project(s.position[k], cam);
     const Rgba got = back.at(int(std::lround(p.x)), int(std::lround(p.y)));
-    INFO("grain " << k << " at pixel (" << p.x << ", " << p.y << "): " << int(got[0]) << " " << int(got[1]) << " "
-                  << int(got[2]));
+    INFO("grain " << k << " at pixel (" << p.x << ", " << p.y << "): " << int(got[0]) << " " << int(got[1])
+                  << " " << int(got[2]));
     CHECK(near(got, colors[k], centreShade(), 6));
   }
   CHECK(near(back.at(int(std::lround(renderer.project(s.position[2], cam).x)),
@@ -75,7 +76,8 @@ TEST_CASE("grains render in their colours at their projected centres, nearest fi
   // Nothing of the hidden grain shows: no green pixel anywhere, and A's disc is A's colour.
   bool green = false;
   for (int y = 0; y < back.height; ++y)
-    for (int x = 0; x < back.width; ++x) green |= back.at(x, y)[1] > 200 && back.at(x, y)[0] < 50;
+    for (int x = 0; x < back.width; ++x)
+      green |= back.at(x, y)[1] > 200 && back.at(x, y)[0] < 50;
   CHECK_FALSE(green);
   // Silhouettes are discs: a pixel just inside the radius is lit, one at the corner of its square is not.
   const Vec3 pd = renderer.project(s.position[2], cam);
@@ -97,8 +99,8 @@ TEST_CASE("contact numbers and velocity deviations match a brute-force count", "
   for (int x = 0; x < 8; ++x)
     for (int y = 0; y < 8; ++y)
       for (int z = 0; z < 8; ++z) {
-        p.push_back(Vec3{double(x), double(y), double(z)} * (d + 0.5 * lc) + Vec3{u(), u(), u()} * (0.6 * lc) +
-                    Vec3{0, 0, -0.1});
+        p.push_back(Vec3{double(x), double(y), double(z)} * (d + 0.5 * lc) +
+                    Vec3{u(), u(), u()} * (0.6 * lc) + Vec3{0, 0, -0.1});
         v.push_back(Vec3{u() - 0.5, u() - 0.5, u() - 0.5} * 0.01);
         rad.push_back(0.5 * d);
       }
@@ -187,16 +189,19 @@ TEST_CASE("occlusion culling leaves the image unchanged and draws only what show
   RenderDesc plain = desc;
   plain.cull = false;
   RenderView culled(desc, "cull_on", 100e-9, 9.81), full(plain, "cull_off", 100e-9, 9.81);
-  const Image a = culled.renderNow(s, 0.0, "cull_on/frame.png"), b = full.renderNow(s, 0.0, "cull_off/frame.png");
+  const Image a = culled.renderNow(s, 0.0, "cull_on/frame.png"),
+              b = full.renderNow(s, 0.0, "cull_off/frame.png");
   std::size_t differ = 0;
   for (std::size_t k = 0; k < a.pixels.size(); k += 4)
-    differ += a.pixels[k] != b.pixels[k] || a.pixels[k + 1] != b.pixels[k + 1] || a.pixels[k + 2] != b.pixels[k + 2];
+    differ += a.pixels[k] != b.pixels[k] || a.pixels[k + 1] != b.pixels[k + 1] ||
+              a.pixels[k + 2] != b.pixels[k + 2];
   INFO(culled.lastDrawnGrains() << " of 3000 grains drawn after culling; " << differ << " pixels differ");
   CHECK(culled.lastDrawnGrains() < 2000);
   CHECK(differ == 0);
 }
 
-TEST_CASE("graindrop movie encodes frames with ffmpeg and says clearly when ffmpeg is missing", "[render][cli]") {
+TEST_CASE("graindrop movie encodes frames with ffmpeg and says clearly when ffmpeg is missing",
+          "[render][cli]") {
   std::filesystem::create_directories("movie_frames");
   for (int k = 0; k < 3; ++k) {
     char name[64];

@@ -20,13 +20,15 @@ std::vector<Snapshot> readTrajectory(const std::string& path, double radius) {
   if (!in) throw std::runtime_error(path + ": cannot open");
   std::string line;
   std::getline(in, line);
-  if (line.rfind("step,t,id,x,y,z,vx,vy,vz", 0) != 0) throw std::runtime_error(path + ": not a graindrop trajectory");
+  if (line.rfind("step,t,id,x,y,z,vx,vy,vz", 0) != 0)
+    throw std::runtime_error(path + ": not a graindrop trajectory");
   std::vector<Snapshot> frames;
   long lastStep = -1;
   while (std::getline(in, line)) {
     std::stringstream s(line);
     std::string f[12];
-    for (auto& x : f) std::getline(s, x, ',');
+    for (auto& x : f)
+      std::getline(s, x, ',');
     const long step = std::stol(f[0]);
     if (step != lastStep) {
       frames.emplace_back();
@@ -53,7 +55,8 @@ int renderCommand(const RenderOptions& o) {
     return 2;
   }
   try {
-    const std::string outDir = o.outDir.empty() ? (std::filesystem::path("renders") / scene.name).string() : o.outDir;
+    const std::string outDir =
+        o.outDir.empty() ? (std::filesystem::path("renders") / scene.name).string() : o.outDir;
     std::vector<Snapshot> frames;
     double opened = o.opened >= 0.0 ? o.opened : std::numeric_limits<double>::quiet_NaN();
     if (std::filesystem::path(o.from).extension() == ".csv") {
@@ -75,11 +78,12 @@ int renderCommand(const RenderOptions& o) {
       if (!o.views.empty() && std::find(o.views.begin(), o.views.end(), d.name) == o.views.end()) continue;
       RenderView view(d, outDir + "/" + d.name, scene.grainContacts.cohesionRange, norm(scene.gravity));
       for (std::size_t k = 0; k < frames.size(); ++k)
-        if (frames.size() == 1 || view.due(frames[k].time, opened, k + 1 == frames.size())) view.render(frames[k], opened);
+        if (frames.size() == 1 || view.due(frames[k].time, opened, k + 1 == frames.size()))
+          view.render(frames[k], opened);
       view.finish();
       drawn += view.frames();
-      std::cerr << "graindrop: " << view.frames() << " frames of view '" << d.name << "' in " << outDir << "/" << d.name
-                << "/\n";
+      std::cerr << "graindrop: " << view.frames() << " frames of view '" << d.name << "' in " << outDir << "/"
+                << d.name << "/\n";
     }
     if (scene.renders.empty()) throw std::runtime_error(o.scene + ": the scene has no [[render]] view");
     if (drawn == 0) throw std::runtime_error("no view of that name");
@@ -93,7 +97,8 @@ int renderCommand(const RenderOptions& o) {
 int movieCommand(const MovieOptions& o) {
   try {
     std::string dir = o.directory;
-    while (dir.size() > 1 && dir.back() == '/') dir.pop_back();
+    while (dir.size() > 1 && dir.back() == '/')
+      dir.pop_back();
     const std::string output = o.output.empty() ? dir + ".mp4" : o.output;
     encodeMovie(dir, output, o.fps);
     std::cerr << "graindrop: " << output << "\n";

@@ -11,7 +11,7 @@ struct RenderOptions {
   std::string from;                // checkpoint.bin or trajectory.csv
   std::string outDir;              // default: renders/<scene name>
   std::vector<std::string> views;  // only these views (default: all)
-  double opened = -1.0;            // s: when the aperture opened, for co-moving views (default: the checkpoint's)
+  double opened = -1.0;  // s: when the aperture opened, for co-moving views (default: the checkpoint's)
 };
 int renderCommand(const RenderOptions& options);
 

@@ -40,7 +40,8 @@ class BinaryWriter {
 
 class BinaryReader {
  public:
-  BinaryReader(const char* data, std::size_t size, std::string source) : p_(data), end_(data + size), source_(std::move(source)) {}
+  BinaryReader(const char* data, std::size_t size, std::string source)
+      : p_(data), end_(data + size), source_(std::move(source)) {}
   template <class T>
   T get() {
     static_assert(std::is_trivially_copyable_v<T>);
@@ -70,7 +71,9 @@ class BinaryReader {
     const std::string got = getString();
     if (got != name) fail("expected section '" + std::string(name) + "', found '" + got + "'");
   }
-  [[noreturn]] void fail(const std::string& why) const { throw std::runtime_error(source_ + ": bad checkpoint: " + why); }
+  [[noreturn]] void fail(const std::string& why) const {
+    throw std::runtime_error(source_ + ": bad checkpoint: " + why);
+  }
 
  private:
   void need(std::size_t n) const {

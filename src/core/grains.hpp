@@ -13,12 +13,12 @@ using GrainId = std::uint64_t;
 
 struct Grains {
   // Hot state, read or written every step.
-  std::vector<Vec3> position;         // (N x 3) m
-  std::vector<Vec3> velocity;         // (N x 3) m/s
-  std::vector<Vec3> angularVelocity;  // (N x 3) rad/s
-  std::vector<Vec3> force;            // (N x 3) N, total force of the last evaluation (gravity included)
-  std::vector<Vec3> torque;           // (N x 3) N m, about the grain centre
-  std::vector<Vec3> predictedVelocity;         // (N x 3) m/s, velocity the contact laws see at t + dt
+  std::vector<Vec3> position;           // (N x 3) m
+  std::vector<Vec3> velocity;           // (N x 3) m/s
+  std::vector<Vec3> angularVelocity;    // (N x 3) rad/s
+  std::vector<Vec3> force;              // (N x 3) N, total force of the last evaluation (gravity included)
+  std::vector<Vec3> torque;             // (N x 3) N m, about the grain centre
+  std::vector<Vec3> predictedVelocity;  // (N x 3) m/s, velocity the contact laws see at t + dt
   std::vector<Vec3> predictedAngularVelocity;  // (N x 3) rad/s, likewise
 
   // Per-grain constants.
@@ -28,8 +28,8 @@ struct Grains {
   std::vector<double> inverseInertia;  // (N) 1/(kg m^2), solid sphere I = (2/5) m r^2
 
   // Bookkeeping, cold.
-  std::vector<GrainId> id;            // (N) unique over the whole run, never reused
-  std::vector<Vec3> skinReference;    // (N x 3) m, centre when the grain's fattened AABB was last set
+  std::vector<GrainId> id;          // (N) unique over the whole run, never reused
+  std::vector<Vec3> skinReference;  // (N x 3) m, centre when the grain's fattened AABB was last set
 
   std::size_t size() const { return position.size(); }
 

@@ -32,9 +32,9 @@ void readCheckpoint(const std::string& path, World& world, HopperController* hop
   world.load(r);
   const bool hadHopper = r.get<bool>();
   if (hadHopper != (hopper != nullptr))
-    r.fail(hadHopper ? "it holds a hopper and the scene has none" : "the scene has a hopper and the checkpoint none");
+    r.fail(hadHopper ? "it holds a hopper and the scene has none"
+                     : "the scene has a hopper and the checkpoint none");
   if (hopper) hopper->load(r);
 }
-
 
 }  // namespace gd

@@ -78,7 +78,9 @@ const std::map<char, Glyph>& glyphs() {
 
 }  // namespace
 
-int textWidth(const std::string& text, int scale) { return int(text.size()) * 6 * scale; }
+int textWidth(const std::string& text, int scale) {
+  return int(text.size()) * 6 * scale;
+}
 
 int drawText(Image& img, int x, int y, const std::string& text, Rgba color, int scale) {
   const auto& g = glyphs();
@@ -89,7 +91,8 @@ int drawText(Image& img, int x, int y, const std::string& text, Rgba color, int 
     if (it != g.end()) {
       for (int row = 0; row < 7; ++row)
         for (int col = 0; col < 5; ++col)
-          if (it->second[row] & (0x10 >> col)) img.fillRect(cx + col * scale, y + row * scale, scale, scale, color);
+          if (it->second[row] & (0x10 >> col))
+            img.fillRect(cx + col * scale, y + row * scale, scale, scale, color);
     } else {
       img.fillRect(cx, y, 5 * scale, 7 * scale, color);  // unknown: a box
     }

@@ -17,7 +17,8 @@ struct Image {
   Image() = default;
   Image(int w, int h, Rgba fill = {0, 0, 0, 255}) : width(w), height(h), pixels(std::size_t(w) * h * 4) {
     for (std::size_t k = 0; k < pixels.size(); k += 4)
-      for (int c = 0; c < 4; ++c) pixels[k + c] = fill[c];
+      for (int c = 0; c < 4; ++c)
+        pixels[k + c] = fill[c];
   }
   Rgba at(int x, int y) const {
     const std::size_t k = (std::size_t(y) * width + x) * 4;
@@ -26,11 +27,13 @@ struct Image {
   void set(int x, int y, Rgba c) {
     if (x < 0 || y < 0 || x >= width || y >= height) return;
     const std::size_t k = (std::size_t(y) * width + x) * 4;
-    for (int i = 0; i < 4; ++i) pixels[k + i] = c[i];
+    for (int i = 0; i < 4; ++i)
+      pixels[k + i] = c[i];
   }
   void fillRect(int x0, int y0, int w, int h, Rgba c) {
     for (int y = y0; y < y0 + h; ++y)
-      for (int x = x0; x < x0 + w; ++x) set(x, y, c);
+      for (int x = x0; x < x0 + w; ++x)
+        set(x, y, c);
   }
 };
 

@@ -23,8 +23,8 @@ void writePng(const std::string& path, const Image& img, int compression) {
   png_init_io(png, f);
   png_set_compression_level(png, compression);
   png_set_filter(png, 0, PNG_FILTER_NONE);
-  png_set_IHDR(png, info, png_uint_32(img.width), png_uint_32(img.height), 8, PNG_COLOR_TYPE_RGBA, PNG_INTERLACE_NONE,
-               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_IHDR(png, info, png_uint_32(img.width), png_uint_32(img.height), 8, PNG_COLOR_TYPE_RGBA,
+               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_write_info(png, info);
   for (int y = 0; y < img.height; ++y)
     png_write_row(png, const_cast<png_bytep>(img.pixels.data() + std::size_t(y) * img.width * 4));
@@ -37,7 +37,8 @@ void writePng(const std::string& path, const Image& img, int compression) {
 Image readPng(const std::string& path) {
   png_image image{};
   image.version = PNG_IMAGE_VERSION;
-  if (!png_image_begin_read_from_file(&image, path.c_str())) throw std::runtime_error(path + ": not a PNG file");
+  if (!png_image_begin_read_from_file(&image, path.c_str()))
+    throw std::runtime_error(path + ": not a PNG file");
   image.format = PNG_FORMAT_RGBA;
   Image out(int(image.width), int(image.height));
   if (!png_image_finish_read(&image, nullptr, out.pixels.data(), 0, nullptr))

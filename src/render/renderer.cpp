@@ -1,9 +1,9 @@
 #include "render/renderer.hpp"
 
 #define GL_GLEXT_PROTOTYPES 1
-#include <GL/osmesa.h>
 #include <GL/gl.h>
 #include <GL/glext.h>
+#include <GL/osmesa.h>
 #include <unistd.h>
 
 #include <array>
@@ -11,8 +11,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <limits>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -27,7 +27,8 @@ Mat4 multiply(const Mat4& a, const Mat4& b) {
   for (int c = 0; c < 4; ++c)
     for (int row = 0; row < 4; ++row) {
       double s = 0.0;
-      for (int k = 0; k < 4; ++k) s += a[k * 4 + row] * b[c * 4 + k];
+      for (int k = 0; k < 4; ++k)
+        s += a[k * 4 + row] * b[c * 4 + k];
       r[c * 4 + row] = s;
     }
   return r;
@@ -107,7 +108,8 @@ std::string findShaderDirectory() {
   candidates.emplace_back(GRAINDROP_SOURCE_SHADERS);
 #endif
   for (const auto& c : candidates)
-    if (std::filesystem::exists(c / "spheres.vert") && std::filesystem::exists(c / "spheres.frag")) return c.string();
+    if (std::filesystem::exists(c / "spheres.vert") && std::filesystem::exists(c / "spheres.frag"))
+      return c.string();
   throw std::runtime_error("cannot find the shaders (spheres.vert, spheres.frag): set GRAINDROP_SHADERS");
 }
 
@@ -126,8 +128,17 @@ struct SphereRenderer::Impl {
 SphereRenderer::SphereRenderer(int width, int height, const std::string& shaderDirectory)
     : impl_(std::make_unique<Impl>()), width_(width), height_(height) {
   if (width < 1 || height < 1) throw std::invalid_argument("image size must be positive");
-  const int attributes[] = {OSMESA_FORMAT,  OSMESA_RGBA, OSMESA_DEPTH_BITS, 24, OSMESA_PROFILE, OSMESA_CORE_PROFILE,
-                            OSMESA_CONTEXT_MAJOR_VERSION, 4, OSMESA_CONTEXT_MINOR_VERSION, 5, 0};
+  const int attributes[] = {OSMESA_FORMAT,
+                            OSMESA_RGBA,
+                            OSMESA_DEPTH_BITS,
+                            24,
+                            OSMESA_PROFILE,
+                            OSMESA_CORE_PROFILE,
+                            OSMESA_CONTEXT_MAJOR_VERSION,
+                            4,
+                            OSMESA_CONTEXT_MINOR_VERSION,
+                            5,
+                            0};
   impl_->context = OSMesaCreateContextAttribs(attributes, nullptr);
   if (!impl_->context) throw std::runtime_error("OSMesa: cannot create an OpenGL 4.5 core context");
   impl_->buffer.resize(std::size_t(width) * height * 4);
@@ -195,7 +206,8 @@ Image SphereRenderer::draw(const std::vector<Vec3>& centres, const std::vector<d
   double nearest = std::numeric_limits<double>::infinity(), farthest = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3 p = centres[i] - camera.target;  // double, then float: small numbers near the view
-    d[5 * i] = float(p.x), d[5 * i + 1] = float(p.y), d[5 * i + 2] = float(p.z), d[5 * i + 3] = float(radii[i]);
+    d[5 * i] = float(p.x), d[5 * i + 1] = float(p.y), d[5 * i + 2] = float(p.z),
+          d[5 * i + 3] = float(radii[i]);
     std::memcpy(&d[5 * i + 4], colors[i].data(), 4);
     const double depth = -(view[2] * p.x + view[6] * p.y + view[10] * p.z + view[14]);
     nearest = std::min(nearest, depth - 2.0 * radii[i]);
@@ -210,23 +222,28 @@ Image SphereRenderer::draw(const std::vector<Vec3>& centres, const std::vector<d
   glUseProgram(impl_->program);
   const Mat4 projection = projectionMatrix(camera, double(width_) / height_, nearest, farthest);
   float v[16], p[16];
-  for (int k = 0; k < 16; ++k) v[k] = float(view[k]), p[k] = float(projection[k]);
+  for (int k = 0; k < 16; ++k)
+    v[k] = float(view[k]), p[k] = float(projection[k]);
   glUniformMatrix4fv(impl_->uView, 1, GL_FALSE, v);
   glUniformMatrix4fv(impl_->uProjection, 1, GL_FALSE, p);
   glUniform1i(impl_->uPerspective, camera.perspective ? 1 : 0);
   glBindVertexArray(impl_->vao);
   glBindBuffer(GL_ARRAY_BUFFER, impl_->instances);
-  glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(impl_->data.size() * sizeof(float)), impl_->data.data(), GL_STREAM_DRAW);
+  glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(impl_->data.size() * sizeof(float)), impl_->data.data(),
+               GL_STREAM_DRAW);
   if (n) glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, GLsizei(n));
   glFinish();
   Image img(width_, height_);
   const std::size_t row = std::size_t(width_) * 4;
   for (int y = 0; y < height_; ++y)  // OSMesa's rows are bottom-up
-    std::memcpy(img.pixels.data() + std::size_t(y) * row, impl_->buffer.data() + std::size_t(height_ - 1 - y) * row, row);
+    std::memcpy(img.pixels.data() + std::size_t(y) * row,
+                impl_->buffer.data() + std::size_t(height_ - 1 - y) * row, row);
   return img;
 }
 
-Vec3 SphereRenderer::project(const Vec3& point, const Camera& camera) const { return project(std::vector<Vec3>{point}, camera)[0]; }
+Vec3 SphereRenderer::project(const Vec3& point, const Camera& camera) const {
+  return project(std::vector<Vec3>{point}, camera)[0];
+}
 
 std::vector<Vec3> SphereRenderer::project(const std::vector<Vec3>& points, const Camera& camera) const {
   const Mat4 v = viewMatrix(camera);
@@ -235,7 +252,8 @@ std::vector<Vec3> SphereRenderer::project(const std::vector<Vec3>& points, const
   for (std::size_t k = 0; k < points.size(); ++k) {
     const Vec3 q = points[k] - camera.target;
     double clip[4];
-    for (int r = 0; r < 4; ++r) clip[r] = m[r] * q.x + m[4 + r] * q.y + m[8 + r] * q.z + m[12 + r];
+    for (int r = 0; r < 4; ++r)
+      clip[r] = m[r] * q.x + m[4 + r] * q.y + m[8 + r] * q.z + m[12 + r];
     const double x = clip[0] / clip[3], y = clip[1] / clip[3];
     const double depth = -(v[2] * q.x + v[6] * q.y + v[10] * q.z + v[14]);
     out[k] = {(x + 1.0) * 0.5 * width_, (1.0 - y) * 0.5 * height_, depth};

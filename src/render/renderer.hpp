@@ -33,8 +33,8 @@ class SphereRenderer {
   SphereRenderer(const SphereRenderer&) = delete;
   SphereRenderer& operator=(const SphereRenderer&) = delete;
 
-  Image draw(const std::vector<Vec3>& centres, const std::vector<double>& radii, const std::vector<Rgba>& colors,
-             const Camera& camera, Rgba background = {0, 0, 0, 255});
+  Image draw(const std::vector<Vec3>& centres, const std::vector<double>& radii,
+             const std::vector<Rgba>& colors, const Camera& camera, Rgba background = {0, 0, 0, 255});
   // Pixel position (x right, y down, from the top-left corner) of a world point, and its view depth (m).
   Vec3 project(const Vec3& p, const Camera& camera) const;
   std::vector<Vec3> project(const std::vector<Vec3>& points, const Camera& camera) const;

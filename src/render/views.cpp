@@ -58,12 +58,14 @@ void drawColorbar(Image& img, const RenderDesc& view, double lo, double hi) {
     for (int c = 0; c <= 6; ++c) {
       const int y = y0 + (6 - c) * box;
       img.fillRect(x0, y, barW, box - scale, contactNumberColor(c));
-      drawText(img, x0 + barW + 4 * scale, y + box / 2 - 4 * scale, c == 6 ? ">=6" : std::to_string(c), white, scale);
+      drawText(img, x0 + barW + 4 * scale, y + box / 2 - 4 * scale, c == 6 ? ">=6" : std::to_string(c), white,
+               scale);
     }
     return;
   }
   if (view.color == ColorMode::Id) return;
-  for (int y = 0; y < barH; ++y) img.fillRect(x0, y0 + y, barW, 1, viridis(1.0 - double(y) / (barH - 1)));
+  for (int y = 0; y < barH; ++y)
+    img.fillRect(x0, y0 + y, barW, 1, viridis(1.0 - double(y) / (barH - 1)));
   for (int k = 0; k <= 2; ++k) {
     const double u = k / 2.0;
     const double v = view.logScale ? lo * std::pow(hi / lo, u) : lo + u * (hi - lo);
@@ -96,12 +98,14 @@ std::vector<char> unoccluded(const std::vector<Vec3>& projected, const std::vect
   std::vector<float> nearest(std::size_t(width) * height, std::numeric_limits<float>::infinity());
   // Pixel rows [y0, y1] and, per row, columns [x0, x1] whose centres lie in the disc.
   auto forPixels = [&](const Vec3& p, double r, auto&& f) {
-    const int y0 = std::max(0, int(std::ceil(p.y - r - 0.5))), y1 = std::min(height - 1, int(std::floor(p.y + r - 0.5)));
+    const int y0 = std::max(0, int(std::ceil(p.y - r - 0.5))),
+              y1 = std::min(height - 1, int(std::floor(p.y + r - 0.5)));
     for (int y = y0; y <= y1; ++y) {
       const double dy = y + 0.5 - p.y, h2 = r * r - dy * dy;
       if (h2 < 0) continue;
       const double h = std::sqrt(h2);
-      const int x0 = std::max(0, int(std::ceil(p.x - h - 0.5))), x1 = std::min(width - 1, int(std::floor(p.x + h - 0.5)));
+      const int x0 = std::max(0, int(std::ceil(p.x - h - 0.5))),
+                x1 = std::min(width - 1, int(std::floor(p.x + h - 0.5)));
       if (!f(y, x0, x1)) return false;
     }
     return true;
@@ -110,14 +114,16 @@ std::vector<char> unoccluded(const std::vector<Vec3>& projected, const std::vect
     const float z = float(projected[i].z);
     forPixels(projected[i], radiusPx[i], [&](int y, int x0, int x1) {
       float* row = nearest.data() + std::size_t(y) * width;
-      for (int x = x0; x <= x1; ++x) row[x] = std::min(row[x], z);
+      for (int x = x0; x <= x1; ++x)
+        row[x] = std::min(row[x], z);
       return true;
     });
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (radiusPx[i] < 1.0) continue;  // too small to be sure of its pixels: draw it
     // In float, rounded down: never hide what might show.
-    const float front = std::nextafter(float(projected[i].z - radius[i]), -std::numeric_limits<float>::infinity());
+    const float front =
+        std::nextafter(float(projected[i].z - radius[i]), -std::numeric_limits<float>::infinity());
     const bool hidden = forPixels(projected[i], radiusPx[i], [&](int y, int x0, int x1) {
       const float* row = nearest.data() + std::size_t(y) * width;
       for (int x = x0; x <= x1; ++x)
@@ -141,12 +147,13 @@ Snapshot Snapshot::of(const Grains& g, double time) {
   return s;
 }
 
-std::vector<Rgba> grainColors(const RenderDesc& view, const Snapshot& s, const GrainObservables& o, double& lo,
-                              double& hi) {
+std::vector<Rgba> grainColors(const RenderDesc& view, const Snapshot& s, const GrainObservables& o,
+                              double& lo, double& hi) {
   const std::size_t n = s.position.size();
   std::vector<Rgba> colors(n);
   if (view.color == ColorMode::ContactNumber) {
-    for (std::size_t i = 0; i < n; ++i) colors[i] = contactNumberColor(o.contactNumber[i]);
+    for (std::size_t i = 0; i < n; ++i)
+      colors[i] = contactNumberColor(o.contactNumber[i]);
     lo = 0, hi = 6;
     return colors;
   }
@@ -154,7 +161,8 @@ std::vector<Rgba> grainColors(const RenderDesc& view, const Snapshot& s, const G
     for (std::size_t i = 0; i < n; ++i) {
       std::uint64_t h = s.id[i] * 0x9E3779B97F4A7C15ull;
       h ^= h >> 29;
-      colors[i] = {std::uint8_t(80 + (h & 0x7F)), std::uint8_t(80 + ((h >> 8) & 0x7F)), std::uint8_t(80 + ((h >> 16) & 0x7F)), 255};
+      colors[i] = {std::uint8_t(80 + (h & 0x7F)), std::uint8_t(80 + ((h >> 8) & 0x7F)),
+                   std::uint8_t(80 + ((h >> 16) & 0x7F)), 255};
     }
     lo = hi = 0;
     return colors;
@@ -192,7 +200,9 @@ RenderView::~RenderView() {
   }
 }
 
-double RenderView::pngSeconds() const { return png_.encodeSeconds(); }
+double RenderView::pngSeconds() const {
+  return png_.encodeSeconds();
+}
 
 Camera RenderView::cameraAt(double t, double apertureOpened) const {
   Camera c = desc_.camera;
@@ -208,18 +218,23 @@ Image RenderView::compose(const Snapshot& s, double apertureOpened) {
   const Camera cam = cameraAt(s.time, apertureOpened);
   // Grains in view, with a margin of a few diameters so that contact numbers at the edges are right.
   double rmax = 0.0;
-  for (double r : s.radius) rmax = std::max(rmax, r);
+  for (double r : s.radius)
+    rmax = std::max(rmax, r);
   const double margin = 4.0 * rmax;
   const double ppm = renderer_->pixelsPerMetre(cam);
   Snapshot view;
   view.time = s.time;
   std::vector<Vec3> screen;  // pixel x, y and depth of the grains in view
   const std::vector<Vec3> projected = renderer_->project(s.position, cam);
-  auto pixelsPerMetreAt = [&](double depth) { return cam.perspective ? ppm * cam.distance / std::max(depth, 1e-12) : ppm; };
+  auto pixelsPerMetreAt = [&](double depth) {
+    return cam.perspective ? ppm * cam.distance / std::max(depth, 1e-12) : ppm;
+  };
   for (std::size_t i = 0; i < s.position.size(); ++i) {
     const Vec3& p = projected[i];
     const double m = margin * pixelsPerMetreAt(p.z);
-    if (p.x < -m || p.y < -m || p.x > desc_.width + m || p.y > desc_.height + m || (cam.perspective && p.z <= 0)) continue;
+    if (p.x < -m || p.y < -m || p.x > desc_.width + m || p.y > desc_.height + m ||
+        (cam.perspective && p.z <= 0))
+      continue;
     view.position.push_back(s.position[i]);
     view.velocity.push_back(s.velocity[i]);
     view.radius.push_back(s.radius[i]);
@@ -233,9 +248,11 @@ Image RenderView::compose(const Snapshot& s, double apertureOpened) {
   const std::vector<Rgba> colors = grainColors(desc_, view, o, lo, hi);
   // Draw only what can show.
   std::vector<double> radiusPx(screen.size());
-  for (std::size_t i = 0; i < screen.size(); ++i) radiusPx[i] = view.radius[i] * pixelsPerMetreAt(screen[i].z);
-  const std::vector<char> keep = desc_.cull ? unoccluded(screen, radiusPx, view.radius, desc_.width, desc_.height)
-                                            : std::vector<char>(screen.size(), 1);
+  for (std::size_t i = 0; i < screen.size(); ++i)
+    radiusPx[i] = view.radius[i] * pixelsPerMetreAt(screen[i].z);
+  const std::vector<char> keep = desc_.cull
+                                     ? unoccluded(screen, radiusPx, view.radius, desc_.width, desc_.height)
+                                     : std::vector<char>(screen.size(), 1);
   std::vector<Vec3> drawPosition;
   std::vector<double> drawRadius;
   std::vector<Rgba> drawColor;
@@ -249,7 +266,8 @@ Image RenderView::compose(const Snapshot& s, double apertureOpened) {
   Image img = renderer_->draw(drawPosition, drawRadius, drawColor, cam);
   if (desc_.colorbar) drawColorbar(img, desc_, lo, hi);
   if (desc_.scalebar) drawScalebar(img, ppm);
-  drawText(img, 16, 16, "t = " + formatNumber(s.time * 1e3) + " ms", {255, 255, 255, 255}, desc_.height >= 512 ? 2 : 1);
+  drawText(img, 16, 16, "t = " + formatNumber(s.time * 1e3) + " ms", {255, 255, 255, 255},
+           desc_.height >= 512 ? 2 : 1);
   drawSeconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return img;
 }
@@ -294,15 +312,25 @@ void encodeMovie(const std::string& directory, const std::string& output, double
       }
   }
   if (program.empty())
-    throw std::runtime_error("cannot encode " + output + ": the ffmpeg program is not installed (Debian package ffmpeg)");
+    throw std::runtime_error("cannot encode " + output +
+                             ": the ffmpeg program is not installed (Debian package ffmpeg)");
   if (!std::filesystem::exists(directory + "/frame_000000.png"))
-    throw std::runtime_error("cannot encode " + output + ": no frames (frame_000000.png ...) in " + directory);
-  const std::string tmp = output + ".tmp.mp4", rate = formatNumber(fps), pattern = directory + "/frame_%06d.png";
-  std::vector<std::string> args = {program, "-y", "-loglevel", "error", "-framerate", rate, "-i", pattern,
-                                   "-c:v", "libx264", "-pix_fmt", "yuv420p", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-                                   "-movflags", "+faststart", tmp};
+    throw std::runtime_error("cannot encode " + output + ": no frames (frame_000000.png ...) in " +
+                             directory);
+  const std::string tmp = output + ".tmp.mp4", rate = formatNumber(fps),
+                    pattern = directory + "/frame_%06d.png";
+  std::vector<std::string> args = {program,      "-y",
+                                   "-loglevel",  "error",
+                                   "-framerate", rate,
+                                   "-i",         pattern,
+                                   "-c:v",       "libx264",
+                                   "-pix_fmt",   "yuv420p",
+                                   "-vf",        "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+                                   "-movflags",  "+faststart",
+                                   tmp};
   std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
+  for (auto& a : args)
+    argv.push_back(a.data());
   argv.push_back(nullptr);
   pid_t pid;
   if (posix_spawn(&pid, program.c_str(), nullptr, nullptr, argv.data(), environ) != 0)

@@ -1,6 +1,7 @@
 // Views of a run: the [[render]] sections of a scene. Each view colours grains by an observable (contact
-// number, local velocity deviation, speed or id), frames them with a fixed or co-moving camera, draws a colour
-// bar and a scale bar, and writes PNG frames (renders/<scene>/<view>/frame_NNNNNN.png) on a background thread.
+// number, local velocity deviation, speed or id), frames them with a fixed or co-moving camera, draws a
+// colour bar and a scale bar, and writes PNG frames (renders/<scene>/<view>/frame_NNNNNN.png) on a background
+// thread.
 #pragma once
 
 #include <cmath>
@@ -22,17 +23,17 @@ struct RenderDesc {
   std::string name = "view";
   ColorMode color = ColorMode::ContactNumber;
   int width = 1024, height = 1024;
-  double every = 0.0;               // s between frames; 0: first and last only
-  Camera camera;                    // the window at t = 0 (co-moving views then follow the slab)
-  bool comoving = false;            // follow a slab leaving the aperture at vz0 and falling freely
-  double comovingVz0 = 0.1;         // m/s, downward speed of the slab at the aperture
+  double every = 0.0;        // s between frames; 0: first and last only
+  Camera camera;             // the window at t = 0 (co-moving views then follow the slab)
+  bool comoving = false;     // follow a slab leaving the aperture at vz0 and falling freely
+  double comovingVz0 = 0.1;  // m/s, downward speed of the slab at the aperture
   double comovingStart = std::numeric_limits<double>::quiet_NaN();  // s; NaN: when the hopper opens
-  std::vector<double> depths;       // co-moving: only frames when the slab is at these depths (m)
+  std::vector<double> depths;             // co-moving: only frames when the slab is at these depths (m)
   double rangeMin = 0.0, rangeMax = 0.0;  // colour range; max <= min: automatic
   bool logScale = false;
   bool colorbar = true, scalebar = true;
-  bool movie = false;               // encode the frames to MP4 at the end of the run
-  bool cull = true;                 // skip grains that cannot show (the image is the same)
+  bool movie = false;  // encode the frames to MP4 at the end of the run
+  bool cull = true;    // skip grains that cannot show (the image is the same)
   double fps = 25.0;
   long line = 0;
 };
@@ -58,8 +59,8 @@ inline double comovingTime(double depth, double t0, double vz0, double g) {
 }
 
 // Per-grain colours of a snapshot for a view (also used by tests). `o` must hold the observables.
-std::vector<Rgba> grainColors(const RenderDesc& view, const Snapshot& s, const GrainObservables& o, double& lo,
-                              double& hi);
+std::vector<Rgba> grainColors(const RenderDesc& view, const Snapshot& s, const GrainObservables& o,
+                              double& lo, double& hi);
 
 class RenderView {
  public:

@@ -23,8 +23,10 @@ std::unique_ptr<World> buildWorld(const SceneDesc& scene, int threads) {
 std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings, bool withGrains) {
   auto world = std::make_unique<World>(settings);
   if (withGrains)
-    for (const GrainDesc& g : scene.grains) world->addGrain(g.position, 0.5 * g.diameter, g.velocity, g.angularVelocity);
-  for (const WallDesc& w : scene.walls) world->addWall(w.geometry, w.motion);
+    for (const GrainDesc& g : scene.grains)
+      world->addGrain(g.position, 0.5 * g.diameter, g.velocity, g.angularVelocity);
+  for (const WallDesc& w : scene.walls)
+    world->addWall(w.geometry, w.motion);
   return world;
 }
 

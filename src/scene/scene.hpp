@@ -10,10 +10,10 @@
 #include <vector>
 
 #include "collision/wall_geometry.hpp"
-#include "render/views.hpp"
-#include "scene/hopper.hpp"
 #include "contact/laws.hpp"
 #include "core/vec3.hpp"
+#include "render/views.hpp"
+#include "scene/hopper.hpp"
 #include "solver/integrator.hpp"
 #include "solver/world.hpp"
 
@@ -38,13 +38,13 @@ struct GrainDesc {
 
 struct FillDesc {
   enum class Kind { Lattice, Random } kind = Kind::Lattice;
-  Vec3 min, max;             // region, m
-  double spacing = 0.0;      // lattice spacing, m (0: one diameter)
-  std::size_t count = 0;     // random fill: grains to place
-  double diameter = 0.0;     // m; 0: the material's
-  Vec3 velocity;             // m/s
-  double jitter = 0.0;       // lattice: random displacement amplitude, m
-  bool allowOverlap = false; // lattice spacing below the diameter (a pre-compressed packing)
+  Vec3 min, max;              // region, m
+  double spacing = 0.0;       // lattice spacing, m (0: one diameter)
+  std::size_t count = 0;      // random fill: grains to place
+  double diameter = 0.0;      // m; 0: the material's
+  Vec3 velocity;              // m/s
+  double jitter = 0.0;        // lattice: random displacement amplitude, m
+  bool allowOverlap = false;  // lattice spacing below the diameter (a pre-compressed packing)
   long line = 0;
 };
 
@@ -56,9 +56,9 @@ struct WallDesc {
 };
 
 struct OutputDesc {
-  double every = 0.0;       // s between outputs; 0: only at the end
-  bool trajectory = false;  // trajectory.csv
-  std::string directory;    // empty: renders/<scene name>
+  double every = 0.0;            // s between outputs; 0: only at the end
+  bool trajectory = false;       // trajectory.csv
+  std::string directory;         // empty: renders/<scene name>
   double checkpointEvery = 0.0;  // s between checkpoints (also written at the end and on Ctrl-C); 0: none
   bool snapshots = false;        // snapshots.h5 (H5MD): positions, velocities, ids, radii
   double snapshotEvery = 2e-4;   // s: the paper samples every 0.2 ms
@@ -66,25 +66,25 @@ struct OutputDesc {
 
 struct SceneDesc {
   std::string path, name;
-  double duration = 0.0;                 // s
-  double dt = 0.0;                       // s, resolved (from dt or dt_over_tc)
-  double dtOverTc = 0.0;                 // as resolved
-  double maxDtOverTc = 0.1;              // the refusal limit (raised only for time-step studies)
-  Vec3 gravity{0, 0, -9.81};             // m/s^2
+  double duration = 0.0;      // s
+  double dt = 0.0;            // s, resolved (from dt or dt_over_tc)
+  double dtOverTc = 0.0;      // as resolved
+  double maxDtOverTc = 0.1;   // the refusal limit (raised only for time-step studies)
+  Vec3 gravity{0, 0, -9.81};  // m/s^2
   Integrator integrator = Integrator::Verlet;
   std::uint64_t seed = 1;
-  double skin = 0.0;                     // m; 0: engine default (0.1 d)
-  double density = 2500.0;               // kg/m^3
-  double diameter = 0.0;                 // m
+  double skin = 0.0;        // m; 0: engine default (0.1 d)
+  double density = 2500.0;  // kg/m^3
+  double diameter = 0.0;    // m
   InteractionParameters grainContacts, wallContacts;
-  std::vector<GrainDesc> grains;         // explicit and filled, in order
+  std::vector<GrainDesc> grains;  // explicit and filled, in order
   std::vector<FillDesc> fills;
   std::vector<WallDesc> walls;
   HopperDesc hopper;
-  std::vector<RenderDesc> renders;       // [[render]] views
-  std::string startFrom;                 // checkpoint to resume from (its grains replace the scene's)
+  std::vector<RenderDesc> renders;  // [[render]] views
+  std::string startFrom;            // checkpoint to resume from (its grains replace the scene's)
   OutputDesc output;
-  std::uint64_t steps() const;           // integer number of steps the run adds
+  std::uint64_t steps() const;  // integer number of steps the run adds
 };
 
 struct Override {
@@ -103,6 +103,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
 WorldSettings worldSettings(const SceneDesc& scene, int threads);
 std::unique_ptr<World> buildWorld(const SceneDesc& scene, int threads);
 // The scene's walls, and its grains unless `withGrains` is false (a run resumed from a checkpoint).
-std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings, bool withGrains = true);
+std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings,
+                                  bool withGrains = true);
 
 }  // namespace gd
