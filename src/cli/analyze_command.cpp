@@ -13,6 +13,7 @@
 
 #include "analysis/stream.hpp"
 #include "contact/laws.hpp"
+#include "core/data_directory.hpp"
 #include "io/h5md.hpp"
 #include "io/output.hpp"
 
@@ -58,20 +59,13 @@ double stalledFraction(const std::string& path, double after) {
 }
 
 std::string findPlotScript() {
-  std::vector<std::filesystem::path> candidates;
-  if (const char* env = std::getenv("GRAINDROP_SCRIPTS")) candidates.emplace_back(env);
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    candidates.push_back(exe.parent_path() / "scripts");
-    candidates.push_back(exe.parent_path() / ".." / "share" / "graindrop" / "scripts");
-  }
 #ifdef GRAINDROP_SOURCE_SCRIPTS
-  candidates.emplace_back(GRAINDROP_SOURCE_SCRIPTS);
+  const char* source = GRAINDROP_SOURCE_SCRIPTS;
+#else
+  const char* source = nullptr;
 #endif
-  for (const auto& c : candidates)
-    if (std::filesystem::exists(c / "plot_analysis.py")) return (c / "plot_analysis.py").string();
-  return {};
+  const std::string d = findDataDirectory("GRAINDROP_SCRIPTS", "scripts", source, {"plot_analysis.py"});
+  return d.empty() ? d : d + "/plot_analysis.py";
 }
 
 bool plot(const std::string& directory) {

@@ -1,5 +1,7 @@
 #include "render/renderer.hpp"
 
+#include "core/data_directory.hpp"
+
 #define GL_GLEXT_PROTOTYPES 1
 #include <GL/gl.h>
 #include <GL/glext.h>
@@ -96,21 +98,16 @@ GLuint compile(GLenum type, const std::string& source, const std::string& name) 
 }  // namespace
 
 std::string findShaderDirectory() {
-  std::vector<std::filesystem::path> candidates;
-  if (const char* env = std::getenv("GRAINDROP_SHADERS")) candidates.emplace_back(env);
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    candidates.push_back(exe.parent_path() / "shaders");
-    candidates.push_back(exe.parent_path() / ".." / "share" / "graindrop" / "shaders");
-  }
 #ifdef GRAINDROP_SOURCE_SHADERS
-  candidates.emplace_back(GRAINDROP_SOURCE_SHADERS);
+  const char* source = GRAINDROP_SOURCE_SHADERS;
+#else
+  const char* source = nullptr;
 #endif
-  for (const auto& c : candidates)
-    if (std::filesystem::exists(c / "spheres.vert") && std::filesystem::exists(c / "spheres.frag"))
-      return c.string();
-  throw std::runtime_error("cannot find the shaders (spheres.vert, spheres.frag): set GRAINDROP_SHADERS");
+  const std::string d =
+      findDataDirectory("GRAINDROP_SHADERS", "shaders", source, {"spheres.vert", "spheres.frag"});
+  if (d.empty())
+    throw std::runtime_error("cannot find the shaders (spheres.vert, spheres.frag): set GRAINDROP_SHADERS");
+  return d;
 }
 
 struct SphereRenderer::Impl {
