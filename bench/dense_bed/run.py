@@ -13,6 +13,8 @@ import argparse, datetime, json, math, os, platform, re, shutil, statistics, sub
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+import provenance  # noqa: E402
 SCENE = os.path.join(HERE, "dense_bed.toml")
 BINARY = os.path.join(ROOT, "build", "graindrop")
 
@@ -28,13 +30,7 @@ def ensure_lammps():
     subprocess.run(sudo + ["apt-get", "install", "-y", "-qq", "--no-install-recommends", "lammps"], check=True, env=env)
 
 def machine():
-    model = "unknown CPU"
-    with open("/proc/cpuinfo") as f:
-        for line in f:
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    return f"{model}, {os.cpu_count()} hardware threads, {platform.system()} {platform.release()}"
+    return f"{provenance.cpu_model()}, {os.cpu_count()} hardware threads, {platform.system()} {platform.release()}"
 
 def constants():
     # The scene's constants, and the LAMMPS damping rates that give the same restitution: gamma in 1/s,
@@ -121,8 +117,7 @@ def main():
         "mean height, graindrop verlet vs LAMMPS (relative)": one["mean_height_m"] / L["mean_height_m"] - 1,
         "kinetic energy, graindrop verlet vs LAMMPS (relative)": one["kinetic_energy_J"] / L["kinetic_energy_J"] - 1,
     }
-    commit = subprocess.run(["git", "-C", ROOT, "describe", "--always", "--dirty"], capture_output=True,
-                            text=True).stdout.strip()
+    commit = provenance.commit()
     doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=machine(), commit=commit,
                command="bench/dense_bed/run.py " + " ".join(sys.argv[1:]), steps=a.steps, dt=dt, skin=skin,
                grains=one["grains"], repeat=a.repeat, runs=result, ratios=ratios, physics_check=check,

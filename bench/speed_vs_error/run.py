@@ -21,6 +21,8 @@ import argparse, csv, datetime, json, math, os, platform, re, shutil, subprocess
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+import provenance  # noqa: E402
 BIN = os.path.join(ROOT, "build", "graindrop")
 D, RHO, K = 200e-6, 2500.0, 500.0
 M = RHO * math.pi / 6 * D ** 3
@@ -376,9 +378,8 @@ def main():
     if a.quick:
         ratios = [1 / 5, 1 / 10, 1 / 20, 1 / 50, 1 / 100, 1 / 200]
     es = [0.04, 0.61, 1.0]
-    model = open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].split(":", 1)[1].strip()
-    commit = subprocess.run(["git", "-C", ROOT, "describe", "--always", "--dirty"], capture_output=True,
-                            text=True).stdout.strip()
+    model = provenance.cpu_model()
+    commit = provenance.commit()
     results = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), commit=commit,
                    machine=f"{model}, {os.cpu_count()} cores",
                    command="bench/speed_vs_error/run.py " + " ".join(sys.argv[1:]), pairs=a.pairs, e=es, points=[],

@@ -23,14 +23,11 @@ import argparse, datetime, json, os, subprocess, sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+import provenance  # noqa: E402
 BIN = os.path.join(ROOT, "build", "graindrop")
 SCENE = os.path.join(ROOT, "scenes", "stream_200um.toml")
 WORK = os.path.join(HERE, "work")
-
-
-def machine():
-    model = open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].split(":", 1)[1].strip()
-    return f"{model}, {os.cpu_count()} cores"
 
 
 D = 200e-6  # m, the scene's grain diameter
@@ -103,9 +100,8 @@ def main():
         projection.update(fill_simulated_s=fill["hopper"]["opened_at_s"], fill_threads=fill["threads"],
                           fill_wall_s=fill["wall_time_s"] * fill["hopper"]["opened_at_s"] / fill["simulated_time"]
                           / (speedup if fill["threads"] == 1 else 1.0))
-    commit = subprocess.run(["git", "-C", ROOT, "describe", "--always", "--dirty"], capture_output=True,
-                            text=True).stdout.strip()
-    doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=machine(), commit=commit,
+    commit = provenance.commit()
+    doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=provenance.machine(), commit=commit,
                command="bench/stream/run.py " + " ".join(sys.argv[1:]), checkpoint=os.path.relpath(a.checkpoint, ROOT),
                window_s=a.window, skin_m=SKIN, runs=rows, cost=costs, projection=projection, skin_sweep=sweep,
                sweep_window_s=a.sweep_window)

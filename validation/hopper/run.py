@@ -19,6 +19,8 @@ import argparse, csv, datetime, json, math, os, subprocess, sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+import provenance  # noqa: E402
 BIN = os.path.join(ROOT, "build", "graindrop")
 SCENE = os.path.join(HERE, "beverloo.toml")
 WORK = os.path.join(ROOT, "renders", "validation_hopper")
@@ -78,12 +80,10 @@ def main():
     for r in rows:
         r["beverloo_fit_kg_per_s"] = C * rho_b * math.sqrt(G) * (r["aperture_m"] - k * D) ** 2.5
         r["beverloo_literature_kg_per_s"] = 0.58 * rho_b * math.sqrt(G) * (r["aperture_m"] - 1.5 * D) ** 2.5
-    commit = subprocess.run(["git", "-C", ROOT, "describe", "--always", "--dirty"], capture_output=True,
-                            text=True).stdout.strip()
+    commit = provenance.commit()
     result = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), command="validation/hopper/run.py",
                   commit=commit,
-                  machine=open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].split(":", 1)[1].strip()
-                  + f", {os.cpu_count()} cores, --threads {a.threads}",
+                  machine=provenance.machine() + f", --threads {a.threads}",
                   scene="validation/hopper/beverloo.toml", bulk_density_kg_m3=rho_b, settled_grains=n_bed,
                   bed_height_m=height, flow_s=a.flow, apertures=rows, beverloo_C=C, beverloo_k=k)
     # Free fall below the aperture, from the long stream_200um run if present.
