@@ -469,6 +469,33 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
   // grains; the wall hits are resolved serially after (Bullet's dispatcher is not thread-safe). Whatever the
   // thread count, the candidates are the same set, and mergePairs and mergeWalls sort them.
   const double reachPairs = settings_.grainShell + settings_.skin;
+  // One moved grain's query: its grain neighbours into `found`, the walls it may touch into `walls`.
+  auto queryGrain = [&](std::uint32_t r, ProxyHits& query, std::vector<PairCandidate>& found,
+                        std::vector<std::array<std::uint32_t, 2>>& walls) {
+    const double h = grains.radius[r] + 0.5 * reachPairs;
+    const Vec3 e{h, h, h}, centre = grains.skinReference[r];
+    query.query(impl_->broadphase, toBt(centre - e), toBt(centre + e));
+    for (const btBroadphaseProxy* p : query.hits) {
+      if (p->m_collisionFilterGroup != kGrainGroup) {
+        const std::uint32_t w =
+            std::uint32_t(static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex());
+        if (walls_[w].active) walls.push_back({r, w});
+        continue;
+      }
+      // Filter on the proxy's own AABB (centre: the skin reference; half extent: r + reach/2) before
+      // touching anything else: the hits are scattered in memory.
+      const Vec3 lo = fromBt(p->m_aabbMin), hi = fromBt(p->m_aabbMax);
+      const double reach = grains.radius[r] + 0.5 * (hi.x - lo.x) + 0.5 * reachPairs;
+      if (norm2(centre - (lo + hi) * 0.5) >= reach * reach) continue;
+      std::uint32_t k = grainOfProxy_[std::size_t(p->m_uniqueId)];
+      if (k == r || (refreshed[k] && k < r))
+        continue;  // a pair of moved grains is found from its higher index
+      std::uint32_t i = r;
+      if (grains.id[i] > grains.id[k]) std::swap(i, k);  // oriented by id (contact/contact_table.hpp)
+      found.push_back({i, k});
+    }
+    return query.hits.size();
+  };
   constexpr std::size_t kChunk = 256;
   const std::size_t chunks = (moved.size() + kChunk - 1) / kChunk;
   std::vector<std::vector<PairCandidate>> found(chunks);
@@ -479,36 +506,9 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
   {
     ProxyHits query;
 #pragma omp for schedule(dynamic, 1)
-    for (std::size_t c = 0; c < chunks; ++c) {
-      for (std::size_t m = c * kChunk; m < std::min(moved.size(), (c + 1) * kChunk); ++m) {
-        const std::uint32_t r = moved[m];
-        const double h = grains.radius[r] + 0.5 * reachPairs;
-        const Vec3 e{h, h, h};
-        query.query(impl_->broadphase, toBt(grains.skinReference[r] - e), toBt(grains.skinReference[r] + e));
-        hits += query.hits.size();
-        const Vec3 centre = grains.skinReference[r];
-        for (const btBroadphaseProxy* p : query.hits) {
-          if (p->m_collisionFilterGroup == kGrainGroup) {
-            // Filter on the proxy's own AABB (centre: the skin reference; half extent: r + reach/2) before
-            // touching anything else: the hits are scattered in memory.
-            const Vec3 lo = fromBt(p->m_aabbMin), hi = fromBt(p->m_aabbMax);
-            const Vec3 other = (lo + hi) * 0.5;
-            const double reach = grains.radius[r] + 0.5 * (hi.x - lo.x) + 0.5 * reachPairs;
-            if (norm2(centre - other) >= reach * reach) continue;
-            std::uint32_t k = grainOfProxy_[std::size_t(p->m_uniqueId)];
-            if (k == r || (refreshed[k] && k < r))
-              continue;  // a pair of moved grains is found from its higher index
-            std::uint32_t i = r;
-            if (grains.id[i] > grains.id[k]) std::swap(i, k);  // oriented by id (contact/contact_table.hpp)
-            found[c].push_back({i, k});
-          } else {
-            const std::uint32_t w =
-                std::uint32_t(static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex());
-            if (walls_[w].active) wallHits[c].push_back({r, w});
-          }
-        }
-      }
-    }
+    for (std::size_t c = 0; c < chunks; ++c)
+      for (std::size_t m = c * kChunk; m < std::min(moved.size(), (c + 1) * kChunk); ++m)
+        hits += queryGrain(moved[m], query, found[c], wallHits[c]);
   }
   stats_.broadphaseHits += hits;
   for (std::size_t c = 0; c < chunks; ++c) {

@@ -250,7 +250,8 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       if constexpr (Law::kCohesion) b |= fl[q] & ContactState::kTouched;
       busy += b;
     }
-    if (4 * busy <= n) {
+    const bool light = 4 * busy <= n;
+    if (light) {
       // Light pass: the gaps, vectorised; the idle contacts record theirs, as the full pass would; any other
       // (in touch now or at the last step, or cohesive) goes through the scalar path. fx holds the overlaps
       // until then.
@@ -389,7 +390,6 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
         fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
       }
     }
-    const bool light = 4 * busy <= n;
     double maxRatio = tally.maxOverlapRatio;
     std::uint64_t active = 0;
 #pragma omp simd reduction(max : maxRatio) reduction(+ : active)
