@@ -91,47 +91,113 @@ TEST_CASE("Bullet's pipeline reports exact nanometre overlaps against every wall
   }
 }
 
-TEST_CASE("broadphase candidates contain every pair within reach, found by brute force",
-          "[geometry][broadphase]") {
-  // 3,000 grains of two sizes in a 3 mm box, then moved by less than half the skin: every pair closer than
-  // r_i + r_j + shell must still be a candidate.
+namespace {
+
+struct CandidateCheck {
+  std::size_t within = 0;      // pairs closer than r_i + r_j + shell after the moves
+  std::size_t candidates = 0;  // pairs the broadphase found before them
+  std::size_t missing = 0;     // pairs within reach that are not candidates
+  std::size_t widened = 0;     // grains whose skin grew beyond `skin`
+};
+
+// 3,000 grains of two sizes in a 3 mm box at tenths of a metre, with velocities up to `speed`; candidates
+// found, then every grain moved by just under half its own skin in a random direction.
+CandidateCheck checkCandidates(const PairFinderSettings& settings, double speed) {
   std::uint64_t s = 99;
   auto uniform = [&] {
     s = s * 6364136223846793005ull + 1442695040888963407ull;
     return double(s >> 11) / 9007199254740992.0;
   };
-  const double skin = 20e-6, shell = 100e-9;
   std::vector<Vec3> p;
   for (int k = 0; k < 3000; ++k)
     p.push_back(Vec3{uniform(), uniform(), uniform()} * 3e-3 + Vec3{0, 0, -0.2});
   Grains g = someGrains(p, 100e-6);
-  for (std::size_t i = 0; i < g.size(); i += 2)
-    g.radius[i] = 60e-6;
-  BulletWorld bw(PairFinderSettings{skin, shell, 0.0});
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    if (i % 2 == 0) g.radius[i] = 60e-6;
+    g.velocity[i] = Vec3{0, 0, -speed * uniform() * uniform()};
+  }
+  BulletWorld bw(settings);
   bw.addGrains(g, 0);
   std::vector<PairCandidate> pairs;
   std::vector<WallCandidate> walls;
   bw.findCandidates(g, true, {}, PairContacts{}, WallContacts{}, pairs, walls);
+  CandidateCheck c;
   for (std::size_t i = 0; i < g.size(); ++i) {
     const Vec3 d{uniform() - 0.5, uniform() - 0.5, uniform() - 0.5};
-    g.position[i] += d * (0.99 * skin / norm(d) * 0.5 * uniform());  // less than skin/2
+    g.position[i] += d * (0.99 * bw.skins()[i] / norm(d) * 0.5 * uniform());  // less than s_i/2
+    if (bw.skins()[i] > settings.skin) ++c.widened;
   }
   std::set<std::pair<std::uint32_t, std::uint32_t>> found;
-  for (const auto& c : pairs)
-    found.insert(std::minmax(c.i, c.j));
-  std::size_t within = 0, missing = 0;
+  for (const auto& pc : pairs)
+    found.insert(std::minmax(pc.i, pc.j));
+  c.candidates = pairs.size();
   for (std::uint32_t i = 0; i < g.size(); ++i)
     for (std::uint32_t j = i + 1; j < g.size(); ++j) {
-      const double reach = g.radius[i] + g.radius[j] + shell;
+      const double reach = g.radius[i] + g.radius[j] + settings.grainShell;
       if (norm2(g.position[i] - g.position[j]) >= reach * reach) continue;
-      ++within;
-      if (!found.count({i, j})) ++missing;
+      ++c.within;
+      if (!found.count({i, j})) ++c.missing;
     }
-  INFO(within << " pairs within reach, " << pairs.size() << " candidates, " << missing << " missing");
-  CHECK(within > 1000);
-  CHECK(missing == 0);
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("broadphase candidates contain every pair within reach, found by brute force",
+          "[geometry][broadphase]") {
+  // Every pair closer than r_i + r_j + shell after moves of less than half the skin must be a candidate.
+  const double skin = 20e-6, shell = 100e-9;
+  const CandidateCheck c = checkCandidates(PairFinderSettings{skin, shell, 0.0}, 1.0);
+  INFO(c.within << " pairs within reach, " << c.candidates << " candidates, " << c.missing << " missing");
+  CHECK(c.within > 1000);
+  CHECK(c.missing == 0);
+  CHECK(c.widened == 0);
   // The filter keeps only pairs within reach + skin of the reference positions: no AABB-only pairs.
-  CHECK(pairs.size() < 2 * within);
+  CHECK(c.candidates < 2 * c.within);
+}
+
+TEST_CASE("speed-dependent skins: fast grains get wider boxes and no pair within reach is missed",
+          "[geometry][broadphase]") {
+  // s_i = |v_i| skinTime within [skin, skinMax]: up to 1 m/s x 1e-4 s = 100 um, capped at 60 um.
+  const double skin = 20e-6, shell = 100e-9;
+  PairFinderSettings settings{skin, shell, 0.0};
+  settings.skinMax = 60e-6;
+  settings.skinTime = 1e-4;
+  const CandidateCheck c = checkCandidates(settings, 1.0);
+  INFO(c.within << " pairs within reach, " << c.candidates << " candidates, " << c.missing << " missing, "
+                << c.widened << " grains with a wider skin");
+  CHECK(c.widened > 1000);  // |v| > 0.2 m/s: about half the grains
+  CHECK(c.within > 1000);
+  CHECK(c.missing == 0);
+  CHECK(c.candidates < 3 * c.within);
+}
+
+TEST_CASE("a grain and a wall closing in on each other are found before they touch", "[geometry][broadphase]") {
+  // Both move at 0.1 m/s toward each other from a gap of 0.6 skin, each less than skin/2 before an update is
+  // due: the pair must be a candidate from the start (the wall's box is fattened by skin/2), so the collision
+  // is resolved from first touch and its peak overlap is that of the analytic contact, about
+  // v_rel sqrt(m/k_n) (below it with damping), never the skin-sized overlap of a late discovery.
+  WorldSettings s = collisionSettings(0.9);
+  const double r = 100e-6, v = 0.1, skin = 40e-6;
+  s.skin = skin;
+  s.skinMax = 0.0;  // the base skin for every grain
+  s.dt = s.grainContacts.contactTime(grainMass()) / 50.0;
+  World w(s);
+  WallMotion up;
+  up.velocity = {0, 0, v};
+  w.addWall(planeWall({0, 0, -0.2}, {0, 0, 1}), up);
+  w.addGrain({0, 0, -0.2 + r + 0.6 * skin}, r, {0, 0, -v});
+  double deepest = 0.0;
+  for (int k = 0; k < 4000; ++k) {
+    w.step();
+    const double wallZ = -0.2 + v * double(k + 1) * s.dt;
+    deepest = std::max(deepest, wallZ + r - w.grains().position[0].z);
+  }
+  const double bound = 2.0 * v * std::sqrt(grainMass() / s.grainContacts.normalStiffness);
+  INFO("peak overlap " << deepest << " m, undamped analytic " << bound << " m, skin " << skin << " m");
+  CHECK(deepest > 0.3 * bound);
+  CHECK(deepest < bound);
+  CHECK(w.grains().velocity[0].z > v);  // it rebounded off the rising wall
 }
 
 TEST_CASE("a hard impact on a thin plate is held back and reported, never tunnelled",

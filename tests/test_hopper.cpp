@@ -166,7 +166,9 @@ std::string lastFrame(const std::string& csv) {
 }  // namespace
 
 TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][checkpoint][cli]") {
-  std::ofstream("ckpt.toml") << kTiny;
+  // skin_time 1 ms: grains faster than skin/skin_time = 4 cm/s have skins of their own, which must resume.
+  std::ofstream("ckpt.toml") << std::string(kTiny).replace(std::string(kTiny).find("seed = 5"), 8,
+                                                           "seed = 5\nskin_time = 1e-3");
   // Straight through 30 ms, against 16 ms + checkpoint, then 14 ms from it (the stream is flowing then).
   REQUIRE(run("ckpt.toml --out ckpt_full") == 0);
   REQUIRE(
@@ -177,10 +179,21 @@ TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][c
   const std::string a = lastFrame("ckpt_full/trajectory.csv"), b = lastFrame("ckpt_resumed/trajectory.csv");
   CHECK(a.size() > 10000);
   CHECK(a == b);
-  std::ifstream sa("ckpt_full/summary.json"), sb("ckpt_resumed/summary.json");
-  std::stringstream ja, jb;
-  ja << sa.rdbuf();
-  jb << sb.rdbuf();
+  const auto read = [](const char* path) {
+    std::ifstream in(path);
+    std::stringstream j;
+    j << in.rdbuf();
+    return j.str();
+  };
+  const std::string ja = read("ckpt_full/summary.json"), jh = read("ckpt_half/summary.json"),
+                    jb = read("ckpt_resumed/summary.json");
   const auto crossings = [](const std::string& j) { return j.substr(j.find("\"aperture_crossings\""), 40); };
-  CHECK(crossings(ja.str()) == crossings(jb.str()));
+  CHECK(crossings(ja) == crossings(jb));
+  // The pair finder resumes too (skin references and each grain's skin): the broadphase is consulted at the
+  // same steps, so the two halves' pair updates add up to the straight run's.
+  const auto updates = [](const std::string& j) {
+    return std::stol(j.substr(j.find(':', j.find("\"pair_updates\"")) + 1));
+  };
+  INFO("pair updates: straight " << updates(ja) << ", halves " << updates(jh) << " + " << updates(jb));
+  CHECK(updates(ja) == updates(jh) + updates(jb));
 }

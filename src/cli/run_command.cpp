@@ -110,7 +110,9 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.key("model").begin();
   j.field("friction", world.modelsFriction()).field("cohesion", world.modelsCohesion());
   j.field("wall_cohesion", world.modelsWallCohesion());
-  j.field("skin_m", world.skin()).field("neighbour_cutoff_beyond_contact_m", world.neighbourReach());
+  j.field("skin_m", world.skin()).field("skin_max_m", world.settings().skinMax);
+  j.field("skin_time_s", world.settings().skinTime);
+  j.field("neighbour_cutoff_beyond_contact_m", world.neighbourReach());
   j.end();
   j.key("profile").begin();
   j.field("pairs_s", p.pairs).field("forces_s", p.forces).field("integration_s", p.integration);

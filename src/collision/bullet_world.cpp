@@ -291,6 +291,8 @@ btSphereShape* BulletWorld::sphereShape(double radius) {
 
 void BulletWorld::setGrainAabb(Grains& grains, std::uint32_t i) {
   grains.skinReference[i] = grains.position[i];
+  if (settings_.skinMax > settings_.skin)
+    skins_[i] = std::clamp(norm(grains.velocity[i]) * settings_.skinTime, settings_.skin, settings_.skinMax);
   placeAabb(grains, i);
   ++stats_.aabbUpdates;
 }
@@ -302,7 +304,7 @@ void BulletWorld::placeAabb(const Grains& grains, std::uint32_t i) {
   t.setIdentity();
   t.setOrigin(toBt(c));
   o->setWorldTransform(t);
-  const double h = grains.radius[i] + 0.5 * (settings_.grainShell + settings_.skin);
+  const double h = grains.radius[i] + 0.5 * (settings_.grainShell + skins_[i]);
   const Vec3 e{h, h, h};
   impl_->broadphase.setAabb(o->getBroadphaseHandle(), toBt(c - e), toBt(c + e), &impl_->dispatcher);
 }
@@ -310,6 +312,7 @@ void BulletWorld::placeAabb(const Grains& grains, std::uint32_t i) {
 void BulletWorld::addGrains(const Grains& grains, std::size_t first) {
   grainObjects_.resize(grains.size());
   fresh_.resize(grains.size(), 1);
+  skins_.resize(grains.size(), settings_.skin);
   for (std::size_t i = first; i < grains.size(); ++i) {
     auto o = std::make_unique<btCollisionObject>();
     o->setCollisionShape(sphereShape(grains.radius[i]));
@@ -330,6 +333,7 @@ void BulletWorld::addGrains(const Grains& grains, std::size_t first) {
 void BulletWorld::compactGrains(const std::vector<std::uint32_t>& newIndex) {
   std::vector<std::unique_ptr<btCollisionObject>> kept;
   std::vector<char> fresh;
+  std::vector<double> skins;
   for (std::size_t old = 0; old < grainObjects_.size(); ++old) {
     if (newIndex[old] == UINT32_MAX) {
       impl_->world.removeCollisionObject(grainObjects_[old].get());  // O(1): no pair cache to clean
@@ -339,22 +343,36 @@ void BulletWorld::compactGrains(const std::vector<std::uint32_t>& newIndex) {
     grainOfProxy_[std::size_t(grainObjects_[old]->getBroadphaseHandle()->m_uniqueId)] = newIndex[old];
     kept.push_back(std::move(grainObjects_[old]));
     fresh.push_back(fresh_[old]);
+    skins.push_back(skins_[old]);
   }
   grainObjects_ = std::move(kept);
   fresh_ = std::move(fresh);
+  skins_ = std::move(skins);
 }
 
 void BulletWorld::permuteGrains(const std::vector<std::uint32_t>& order) {
   std::vector<std::unique_ptr<btCollisionObject>> moved(order.size());
   std::vector<char> fresh(order.size());
+  std::vector<double> skins(order.size());
   for (std::size_t k = 0; k < order.size(); ++k) {
     moved[k] = std::move(grainObjects_[order[k]]);
     moved[k]->setUserIndex(int(k));
     grainOfProxy_[std::size_t(moved[k]->getBroadphaseHandle()->m_uniqueId)] = std::uint32_t(k);
     fresh[k] = fresh_[order[k]];
+    skins[k] = skins_[order[k]];
   }
   grainObjects_ = std::move(moved);
   fresh_ = std::move(fresh);
+  skins_ = std::move(skins);
+}
+
+void BulletWorld::setSkins(const Grains& grains, const std::vector<double>& s) {
+  if (s.size() != skins_.size()) throw std::invalid_argument("BulletWorld::setSkins: one skin per grain");
+  for (std::uint32_t i = 0; i < s.size(); ++i)
+    if (s[i] != skins_[i]) {
+      skins_[i] = s[i];
+      placeAabb(grains, i);
+    }
 }
 
 std::uint32_t BulletWorld::addWall(const WallGeometry* geometry) {
@@ -384,7 +402,19 @@ std::uint32_t BulletWorld::addWall(const WallGeometry* geometry) {
   impl_->world.addCollisionObject(w.object.get(), kWallGroup, kGrainGroup);
   w.active = true;
   walls_.push_back(std::move(w));
+  fattenWallAabb(std::uint32_t(walls_.size() - 1));
   return std::uint32_t(walls_.size() - 1);
+}
+
+void BulletWorld::fattenWallAabb(std::uint32_t wall) {
+  // A grain is a wall's candidate when its reference is within wallShell + (s_i + skin)/2 of the wall; its
+  // own box reaches (grainShell + s_i)/2 beyond its sphere, the wall's box the rest.
+  Wall& w = walls_[wall];
+  btVector3 lo, hi;
+  w.shape->getAabb(w.object->getWorldTransform(), lo, hi);
+  const double f = settings_.wallShell + 0.5 * settings_.skin;
+  impl_->broadphase.setAabb(w.object->getBroadphaseHandle(), lo - btVector3(f, f, f), hi + btVector3(f, f, f),
+                            &impl_->dispatcher);
 }
 
 void BulletWorld::removeWall(std::uint32_t wall) {
@@ -406,9 +436,7 @@ void BulletWorld::moveWall(std::uint32_t wall) {
   t.setIdentity();
   t.setOrigin(toBt(w.geometry->offset));
   w.object->setWorldTransform(t);
-  btVector3 lo, hi;
-  w.shape->getAabb(t, lo, hi);
-  impl_->broadphase.setAabb(w.object->getBroadphaseHandle(), lo, hi, &impl_->dispatcher);
+  fattenWallAabb(wall);
 }
 
 void BulletWorld::wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vector<WallCandidate>& out) {
@@ -421,7 +449,7 @@ void BulletWorld::wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vec
     w.algorithm = impl_->dispatcher.findAlgorithm(&gw, &ww, nullptr, BT_CONTACT_POINT_ALGORITHMS);
   if (!w.algorithm) return;
   thread_local FeatureCollector collector(0.0);
-  collector.m_closestPointDistanceThreshold = settings_.wallShell + settings_.skin;
+  collector.m_closestPointDistanceThreshold = settings_.wallShell + 0.5 * (skins_[grain] + settings_.skin);
   collector.features.clear();
   btDispatcherInfo info;
   w.algorithm->processCollision(&gw, &ww, info, &collector);
@@ -440,11 +468,11 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
   // reference and AABB: the next update is then at least half a skin-crossing time away, where refreshing
   // only those beyond skin/2 would trigger again as soon as the next grain got there (the per-update cost
   // of merging the contact tables is O(contacts)).
-  const double half2 = 0.0625 * settings_.skin * settings_.skin;
+  skins_.resize(n, settings_.skin);
   std::vector<char> refreshed(n, 0);
   std::vector<std::uint32_t> moved;
   for (std::uint32_t i = 0; i < n; ++i)
-    if (all || fresh_[i] || norm2(grains.position[i] - grains.skinReference[i]) > half2) {
+    if (all || fresh_[i] || norm2(grains.position[i] - grains.skinReference[i]) > 0.0625 * skins_[i] * skins_[i]) {
       refreshed[i] = 1;
       moved.push_back(i);
       setGrainAabb(grains, i);
@@ -468,10 +496,10 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
   // Ask the Dbvt about each moved grain: read-only queries, in parallel over fixed chunks of the moved
   // grains; the wall hits are resolved serially after (Bullet's dispatcher is not thread-safe). Whatever the
   // thread count, the candidates are the same set, and mergePairs and mergeWalls sort them.
-  const double reachPairs = settings_.grainShell + settings_.skin;
   // One moved grain's query: its grain neighbours into `found`, the walls it may touch into `walls`.
   auto queryGrain = [&](std::uint32_t r, ProxyHits& query, std::vector<PairCandidate>& found,
                         std::vector<std::array<std::uint32_t, 2>>& walls) {
+    const double reachPairs = settings_.grainShell + skins_[r];
     const double h = grains.radius[r] + 0.5 * reachPairs;
     const Vec3 e{h, h, h}, centre = grains.skinReference[r];
     query.query(impl_->broadphase, toBt(centre - e), toBt(centre + e));
@@ -482,8 +510,8 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
         if (walls_[w].active) walls.push_back({r, w});
         continue;
       }
-      // Filter on the proxy's own AABB (centre: the skin reference; half extent: r + reach/2) before
-      // touching anything else: the hits are scattered in memory.
+      // Filter on the proxy's own AABB (centre: the skin reference; half extent: r_k + (shell + s_k)/2)
+      // before touching anything else: the hits are scattered in memory.
       const Vec3 lo = fromBt(p->m_aabbMin), hi = fromBt(p->m_aabbMax);
       const double reach = grains.radius[r] + 0.5 * (hi.x - lo.x) + 0.5 * reachPairs;
       if (norm2(centre - (lo + hi) * 0.5) >= reach * reach) continue;
@@ -520,9 +548,8 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
   // Walls that moved: all grains near them, except the moved grains just handled.
   for (std::uint32_t w = 0; w < walls_.size(); ++w) {
     if (!walls_[w].active || w >= wallMoved.size() || !wallMoved[w]) continue;
-    btVector3 lo, hi;
-    walls_[w].shape->getAabb(walls_[w].object->getWorldTransform(), lo, hi);
-    query.query(impl_->broadphase, lo, hi);
+    const btBroadphaseProxy* box = walls_[w].object->getBroadphaseHandle();  // fattened (fattenWallAabb)
+    query.query(impl_->broadphase, box->m_aabbMin, box->m_aabbMax);
     for (const btBroadphaseProxy* p : query.hits) {
       if (p->m_collisionFilterGroup != kGrainGroup) continue;
       const std::uint32_t g = grainOfProxy_[std::size_t(p->m_uniqueId)];

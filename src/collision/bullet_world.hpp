@@ -4,12 +4,15 @@
 // flat tables the kernels walk every step (measured: ~43 ms per step for 50,000 grains through Bullet's
 // narrowphase against ~2 ms for the flat loop, shared/reference/bullet-at-grain-scale.md).
 //
-// Skin. A grain's AABB is its sphere fattened by (shell + skin)/2, centred on its skin reference (its
-// centre when the AABB was last set). The broadphase is consulted only when some grain has moved more than
-// skin/2 from its reference, and only for grains that moved (more than skin/4, see findCandidates) or were
-// just added: their AABBs are updated in Bullet's Dbvt and the tree is queried with them; pairs of grains
-// that did not move keep their candidacy. Every pair closer than
-// r_i + r_j + shell is then a candidate until the next update. Bullet's own pair cache is replaced by a
+// Skin. Grain i's AABB is its sphere fattened by (shell + s_i)/2, centred on its skin reference (its centre
+// when the AABB was last set). Its skin s_i grows with its speed, s_i = clamp(|v_i| skinTime, skin, skinMax),
+// set when the AABB is: a fast grain gets a wider box and needs a new one as seldom as a slow one. The
+// broadphase is consulted only when some grain has moved more than s_i/2 from its reference, and only for
+// grains that moved (more than s_i/4, see findCandidates) or were just added: their AABBs are updated in
+// Bullet's Dbvt and the tree is queried with them; pairs of grains that did not move keep their candidacy.
+// A pair is a candidate when its references are closer than r_i + r_j + shell + (s_i + s_j)/2, so every
+// pair closer than r_i + r_j + shell is one until the next update. Wall AABBs are fattened by
+// wallShell + skin/2 (a wall moves at most skin/2 between updates). Bullet's own pair cache is replaced by a
 // btNullPairCache: the Dbvt answers queries and never maintains pairs we do not read (measured: the
 // hashed pair cache cost ~10 us per updated grain on the dense-bed benchmark).
 #pragma once
@@ -32,9 +35,11 @@ class btCollisionAlgorithm;
 namespace gd {
 
 struct PairFinderSettings {
-  double skin = 0.0;        // m
+  double skin = 0.0;        // m, the smallest skin (of grains at rest)
   double grainShell = 0.0;  // m, cohesion range between grains (0 without cohesion)
   double wallShell = 0.0;   // m, cohesion range against walls
+  double skinMax = 0.0;     // m, the largest skin (<= skin: every grain has `skin`)
+  double skinTime = 0.0;    // s, a grain's skin is |v| skinTime within [skin, skinMax]
   int threads = 1;          // for the broadphase queries of moved grains (the results do not depend on it)
 };
 
@@ -66,8 +71,8 @@ class BulletWorld {
 
   // Refreshes the AABBs of grains that left their skin or are new (all if `all`), queries the broadphase with
   // them and with the walls in `wallMoved`, and fills the candidates: grain pairs (oriented by id) closer
-  // than r_i + r_j + grainShell + skin (reference positions), and grain-wall features closer than
-  // wallShell + skin, from the registered exact algorithms. Candidates of `previousPairs` and
+  // than r_i + r_j + grainShell + (s_i + s_j)/2 (reference positions), and grain-wall features closer than
+  // wallShell + (s_i + skin)/2, from the registered exact algorithms. Candidates of `previousPairs` and
   // `previousWalls` whose grains and walls did not move are kept as they are.
   void findCandidates(Grains& grains, bool all, const std::vector<char>& wallMoved,
                       const PairContacts& previousPairs, const WallContacts& previousWalls,
@@ -77,6 +82,9 @@ class BulletWorld {
   // Grains added since the last update (checkpoints save and restore them).
   const std::vector<char>& freshFlags() const { return fresh_; }
   void setFreshFlags(const std::vector<char>& f) { fresh_ = f; }
+  // Each grain's skin (N, m), set with its AABB; checkpoints save and restore them.
+  const std::vector<double>& skins() const { return skins_; }
+  void setSkins(const Grains& grains, const std::vector<double>& s);  // and re-places the AABBs
   double skin() const { return settings_.skin; }
 
   // Direct access for queries through Bullet's own pipeline (tests, tools).
@@ -94,7 +102,8 @@ class BulletWorld {
     btCollisionAlgorithm* algorithm = nullptr;  // the dispatcher's sphere-versus-this-wall algorithm
     bool active = false;
   };
-  void setGrainAabb(Grains& grains, std::uint32_t i);  // reference := position, then placeAabb
+  void setGrainAabb(Grains& grains, std::uint32_t i);  // reference := position, skin from speed, placeAabb
+  void fattenWallAabb(std::uint32_t wall);
   void placeAabb(const Grains& grains, std::uint32_t i);
   void wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vector<WallCandidate>& out);
   btSphereShape* sphereShape(double radius);
@@ -103,6 +112,7 @@ class BulletWorld {
   std::unique_ptr<Impl> impl_;
   std::vector<std::unique_ptr<btCollisionObject>> grainObjects_;
   std::vector<char> fresh_;                  // (N) added since the last update: pairs not yet found
+  std::vector<double> skins_;                // (N) m, each grain's skin s_i
   std::vector<std::uint32_t> grainOfProxy_;  // grain index by Bullet proxy id (UINT32_MAX: not a grain)
   std::vector<std::pair<double, std::unique_ptr<btSphereShape>>> sphereShapes_;
   std::vector<Wall> walls_;

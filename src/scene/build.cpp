@@ -11,6 +11,8 @@ WorldSettings worldSettings(const SceneDesc& scene, int threads) {
   s.dt = scene.dt;
   s.integrator = scene.integrator;
   s.skin = scene.skin;
+  s.skinMax = scene.skinMax;
+  s.skinTime = scene.skinTime;
   s.maxDtOverTc = scene.maxDtOverTc;
   s.threads = threads;
   return s;

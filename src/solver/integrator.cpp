@@ -60,7 +60,7 @@ void kickDrift(bool ahead, double* v, double* vp, double* x, const double* f, co
 
 }  // namespace
 
-bool predict(Integrator s, Grains& g, double dt, double halfSkin, bool rotation, int threads) {
+bool predict(Integrator s, Grains& g, double dt, const double* skin, bool rotation, int threads) {
   const long n = long(g.size());
   if (n == 0) return false;
   const double h = 0.5 * dt;
@@ -72,16 +72,17 @@ bool predict(Integrator s, Grains& g, double dt, double halfSkin, bool rotation,
                      g.inverseInertia.data(), n, h, dt, threads);
   else
     g.predictedAngularVelocity = g.angularVelocity;
-  // Has any grain left half its skin?
+  // Has any grain left half its skin (|x - x_ref|^2 > s^2/4)?
   const double* __restrict x = &g.position[0].x;
   const double* __restrict ref = &g.skinReference[0].x;
-  double worst = 0.0;
+  const double* __restrict s2 = skin;
+  double worst = -1.0;
 #pragma omp parallel for simd schedule(static) num_threads(threads) reduction(max : worst) if (n > kParallelGrains)
   for (long i = 0; i < n; ++i) {
     const double dx = x[3 * i] - ref[3 * i], dy = x[3 * i + 1] - ref[3 * i + 1], dz = x[3 * i + 2] - ref[3 * i + 2];
-    worst = std::max(worst, dx * dx + dy * dy + dz * dz);
+    worst = std::max(worst, dx * dx + dy * dy + dz * dz - 0.25 * s2[i] * s2[i]);
   }
-  return worst > halfSkin * halfSkin;
+  return worst > 0.0;
 }
 
 void correct(Integrator, Grains& g, double dt, bool rotation, int threads) {

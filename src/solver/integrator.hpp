@@ -29,9 +29,10 @@ std::vector<std::string> integratorNames();
 // Whether the contact kernels apply event corrections for this scheme.
 inline bool correctsEvents(Integrator s) { return s == Integrator::Verlet; }
 
-// Drift: positions to t + dt and the predicted velocities. Returns whether some grain has moved more than
-// half the skin from its skin reference. `rotation`: whether angular velocities evolve (torques exist).
-bool predict(Integrator s, Grains& g, double dt, double halfSkin, bool rotation, int threads);
+// Drift: positions to t + dt and the predicted velocities. Returns whether some grain i has moved more than
+// half its skin skin[i] (m, N of them) from its skin reference. `rotation`: whether angular velocities
+// evolve (torques exist).
+bool predict(Integrator s, Grains& g, double dt, const double* skin, bool rotation, int threads);
 
 // Kick: velocities to t + dt from the forces just computed.
 void correct(Integrator s, Grains& g, double dt, bool rotation, int threads);

@@ -229,8 +229,11 @@ void World::createBullet() {
       << " t_c = " << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc << " s)";
     throw std::invalid_argument(m.str());
   }
-  bullet_ = std::make_unique<BulletWorld>(
-      PairFinderSettings{settings_.skin, grainShell(), wallShell(), settings_.threads});
+  if (settings_.skinMax < 0.0) settings_.skinMax = 5.0 * settings_.skin;
+  if (settings_.skinTime < 0.0) settings_.skinTime = 10.0 * tc;
+  bullet_ = std::make_unique<BulletWorld>(PairFinderSettings{settings_.skin, grainShell(), wallShell(),
+                                                             settings_.skinMax, settings_.skinTime,
+                                                             settings_.threads});
   for (auto& w : walls_)
     if (w.active) w.bulletIndex = bullet_->addWall(w.geometry.get());
   bullet_->addGrains(grains_, 0);
@@ -457,7 +460,7 @@ void World::step() {
   bool moved;
   {
     StageTimer t(profile_.integration);
-    moved = predict(settings_.integrator, grains_, settings_.dt, 0.5 * settings_.skin, rotation_,
+    moved = predict(settings_.integrator, grains_, settings_.dt, bullet_->skins().data(), rotation_,
                     settings_.threads);
   }
   {
@@ -547,6 +550,8 @@ void World::save(BinaryWriter& out) const {
   out.putVector(wallContacts_.perBlock);
   out.tag("layout");
   out.put(minimumBlock_);
+  out.tag("skins");
+  out.putVector(bullet_->skins());
   out.tag("end of world");
 }
 
@@ -598,14 +603,20 @@ void World::load(BinaryReader& in) {
   in.getVector(wallContacts_.key);
   getHistory(in, wallContacts_.history);
   in.getVector(wallContacts_.perBlock);
+  // Sections later versions added; older checkpoints end before them (every grain then has the one skin).
   minimumBlock_ = 256;
-  const std::string tag = in.getString();
-  if (tag == "layout") {  // (checkpoints from before it have none)
+  std::vector<double> skins;
+  std::string tag = in.getString();
+  if (tag == "layout") {
     minimumBlock_ = in.get<std::uint32_t>();
-    in.expect("end of world");
-  } else if (tag != "end of world") {
-    in.fail("expected section 'layout' or 'end of world', found '" + tag + "'");
+    tag = in.getString();
   }
+  if (tag == "skins") {
+    in.getVector(skins);
+    if (skins.size() != grains_.size()) in.fail("the checkpoint has another number of skins than grains");
+    tag = in.getString();
+  }
+  if (tag != "end of world") in.fail("expected section 'layout', 'skins' or 'end of world', found '" + tag + "'");
 
   layout_ = BlockLayout::forGrains(grains_.size(), minimumBlock_);
   // A different dt continues the clock from the checkpoint's time.
@@ -618,6 +629,7 @@ void World::load(BinaryReader& in) {
   if (settings_.skin <= 0.0) settings_.skin = skin;
   createBullet();
   bullet_->setFreshFlags(fresh);
+  if (!skins.empty() && sameCutoff) bullet_->setSkins(grains_, skins);
   if (!sameCutoff) forceAllAabbs_ = true;
 }
 
