@@ -172,7 +172,8 @@ TEST_CASE("speed-dependent skins: fast grains get wider boxes and no pair within
   CHECK(c.candidates < 3 * c.within);
 }
 
-TEST_CASE("a grain and a wall closing in on each other are found before they touch", "[geometry][broadphase]") {
+TEST_CASE("a grain and a wall closing in on each other are found before they touch",
+          "[geometry][broadphase]") {
   // Both move at 0.1 m/s toward each other from a gap of 0.6 skin, each less than skin/2 before an update is
   // due: the pair must be a candidate from the start (the wall's box is fattened by skin/2), so the collision
   // is resolved from first touch and its peak overlap is that of the analytic contact, about

@@ -472,7 +472,8 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
   std::vector<char> refreshed(n, 0);
   std::vector<std::uint32_t> moved;
   for (std::uint32_t i = 0; i < n; ++i)
-    if (all || fresh_[i] || norm2(grains.position[i] - grains.skinReference[i]) > 0.0625 * skins_[i] * skins_[i]) {
+    if (all || fresh_[i] ||
+        norm2(grains.position[i] - grains.skinReference[i]) > 0.0625 * skins_[i] * skins_[i]) {
       refreshed[i] = 1;
       moved.push_back(i);
       setGrainAabb(grains, i);

@@ -48,9 +48,9 @@ inline void layoutPairs(PairContacts& t, const std::vector<PairCandidate>& sorte
                         std::vector<ContactState>& state, std::vector<Vec3>& spring, const BlockLayout& L) {
   const std::uint32_t B = L.blocks, nEven = B / 2, nOdd = (B - 1) / 2;
   const std::uint32_t nSeg = B + nEven + nOdd + 1;
-  // Within each segment, the contacts in touch at the last step (or cohesive) first, the idle ones after,
-  // each part in key order: the kernel's chunks then are mostly one kind or the other (pairForces' light
-  // pass).
+  // Within each segment, the contacts in touch at the last step (or cohesive: the touched flag, which only
+  // cohesive runs set) first, the idle ones after, each part in key order: the kernel's chunks then are
+  // mostly one kind or the other (pairForces' light pass, which tests the same).
   std::vector<std::uint32_t> bucket(sorted.size());
   for (std::size_t k = 0; k < sorted.size(); ++k) {
     const bool idle = !(state[k].overlapPrev > 0.0) && !(state[k].flags & ContactState::kTouched);

@@ -254,7 +254,9 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
     if (light) {
       // Light pass: the gaps, vectorised; the idle contacts record theirs, as the full pass would; any other
       // (in touch now or at the last step, or cohesive) goes through the scalar path. fx holds the overlaps
-      // until then.
+      // until then. An idle contact's normal force and spring are zero already (every path that leaves a
+      // contact with overlapPrev <= 0 zeroes them, and new candidates start so): they are not written, which
+      // halves the memory traffic of the idle majority.
 #pragma omp simd
       for (std::size_t q = 0; q < n; ++q) {
         const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
@@ -268,12 +270,6 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
         fx[q] = overlap;
         ov[q] = overlap / radii;
         op[q] = need ? op[q] : overlap;
-        fp[q] = need ? fp[q] : 0.0;
-        if constexpr (Law::kFriction) {
-          ex0[q] = need ? ex0[q] : 0.0;
-          ey0[q] = need ? ey0[q] : 0.0;
-          ez0[q] = need ? ez0[q] : 0.0;
-        }
       }
       for (std::size_t q = 0; q < n; ++q) {
         if (!special[q]) continue;

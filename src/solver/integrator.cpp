@@ -14,7 +14,9 @@ const char* integratorName(Integrator s) {
   return "?";
 }
 
-std::vector<std::string> integratorNames() { return {"verlet", "verlet_halfstep"}; }
+std::vector<std::string> integratorNames() {
+  return {"verlet", "verlet_halfstep"};
+}
 
 bool parseIntegrator(const std::string& name, Integrator& out) {
   for (Integrator s : {Integrator::Verlet, Integrator::VerletHalfStep})
@@ -50,8 +52,8 @@ void kickDrift(double* __restrict v, double* __restrict vp, double* __restrict x
 }
 
 template <bool Drift>
-void kickDrift(bool ahead, double* v, double* vp, double* x, const double* f, const double* inverse, long n, double h,
-               double dt, int threads) {
+void kickDrift(bool ahead, double* v, double* vp, double* x, const double* f, const double* inverse, long n,
+               double h, double dt, int threads) {
   if (ahead)
     kickDrift<Drift, true>(v, vp, x, f, inverse, n, h, dt, threads);
   else
@@ -68,8 +70,8 @@ bool predict(Integrator s, Grains& g, double dt, const double* skin, bool rotati
   kickDrift<true>(ahead, &g.velocity[0].x, &g.predictedVelocity[0].x, &g.position[0].x, &g.force[0].x,
                   g.inverseMass.data(), n, h, dt, threads);
   if (rotation)
-    kickDrift<false>(ahead, &g.angularVelocity[0].x, &g.predictedAngularVelocity[0].x, nullptr, &g.torque[0].x,
-                     g.inverseInertia.data(), n, h, dt, threads);
+    kickDrift<false>(ahead, &g.angularVelocity[0].x, &g.predictedAngularVelocity[0].x, nullptr,
+                     &g.torque[0].x, g.inverseInertia.data(), n, h, dt, threads);
   else
     g.predictedAngularVelocity = g.angularVelocity;
   // Has any grain left half its skin (|x - x_ref|^2 > s^2/4)?
@@ -77,9 +79,12 @@ bool predict(Integrator s, Grains& g, double dt, const double* skin, bool rotati
   const double* __restrict ref = &g.skinReference[0].x;
   const double* __restrict s2 = skin;
   double worst = -1.0;
-#pragma omp parallel for simd schedule(static) num_threads(threads) reduction(max : worst) if (n > kParallelGrains)
+#pragma omp parallel for simd schedule(static) num_threads(threads) \
+    reduction(max                                                   \
+              : worst) if (n > kParallelGrains)
   for (long i = 0; i < n; ++i) {
-    const double dx = x[3 * i] - ref[3 * i], dy = x[3 * i + 1] - ref[3 * i + 1], dz = x[3 * i + 2] - ref[3 * i + 2];
+    const double dx = x[3 * i] - ref[3 * i], dy = x[3 * i + 1] - ref[3 * i + 1],
+                 dz = x[3 * i + 2] - ref[3 * i + 2];
     worst = std::max(worst, dx * dx + dy * dy + dz * dz - 0.25 * s2[i] * s2[i]);
   }
   return worst > 0.0;

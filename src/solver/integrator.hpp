@@ -27,7 +27,9 @@ const char* integratorName(Integrator s);
 bool parseIntegrator(const std::string& name, Integrator& out);
 std::vector<std::string> integratorNames();
 // Whether the contact kernels apply event corrections for this scheme.
-inline bool correctsEvents(Integrator s) { return s == Integrator::Verlet; }
+inline bool correctsEvents(Integrator s) {
+  return s == Integrator::Verlet;
+}
 
 // Drift: positions to t + dt and the predicted velocities. Returns whether some grain i has moved more than
 // half its skin skin[i] (m, N of them) from its skin reference. `rotation`: whether angular velocities

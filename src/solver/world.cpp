@@ -231,9 +231,8 @@ void World::createBullet() {
   }
   if (settings_.skinMax < 0.0) settings_.skinMax = 5.0 * settings_.skin;
   if (settings_.skinTime < 0.0) settings_.skinTime = 10.0 * tc;
-  bullet_ = std::make_unique<BulletWorld>(PairFinderSettings{settings_.skin, grainShell(), wallShell(),
-                                                             settings_.skinMax, settings_.skinTime,
-                                                             settings_.threads});
+  bullet_ = std::make_unique<BulletWorld>(PairFinderSettings{
+      settings_.skin, grainShell(), wallShell(), settings_.skinMax, settings_.skinTime, settings_.threads});
   for (auto& w : walls_)
     if (w.active) w.bulletIndex = bullet_->addWall(w.geometry.get());
   bullet_->addGrains(grains_, 0);
@@ -290,22 +289,26 @@ void World::updatePairs(bool all) {
                                                     0.25 * settings_.skin * settings_.skin);
   bullet_->findCandidates(grains_, all, wallMoved, pairs_, wallContacts_, pairCandidates, wallCandidates);
   const double kn = settings_.grainContacts.normalStiffness, knWall = settings_.wallContacts.normalStiffness;
-  auto start = [](ContactState& st, double overlap, double stiffness) {
-    // A pair found already overlapping (an initial packing) counts as touching since the last step.
+  // A pair found already overlapping (an initial packing) counts as touching since the last step. The touched
+  // flag only means something to a cohesive law (the others never read or clear it); without cohesion it
+  // stays clear, so that the layout's busy contacts are the kernel's (table_detail::layoutPairs).
+  const bool cohesivePairs = modelsCohesion();
+  auto start = [](ContactState& st, double overlap, double stiffness, bool touches) {
     st.overlapPrev = overlap;
     st.forcePrev = overlap > 0.0 ? stiffness * overlap : 0.0;
-    st.flags = overlap > 0.0 ? ContactState::kTouched : 0u;
+    st.flags = overlap > 0.0 && touches ? ContactState::kTouched : 0u;
   };
   mergePairs(pairs_, pairCandidates, layout_, [&](const PairCandidate& c, ContactState& st) {
     const double overlap =
         grains_.radius[c.i] + grains_.radius[c.j] - norm(grains_.position[c.i] - grains_.position[c.j]);
-    start(st, overlap, kn);
+    start(st, overlap, kn, cohesivePairs);
   });
   mergeWalls(wallContacts_, wallCandidates, layout_, [&](const WallCandidate& c, ContactState& st) {
     const WallGeometry& g = *walls_[c.key.wall].geometry;
     const Vec3& x = grains_.position[c.key.grain];
     st.side = sideOf(g, x, c.key.feature);
-    start(st, grains_.radius[c.key.grain] - closestPoint(g, x, c.key.feature, st.side).distance, knWall);
+    start(st, grains_.radius[c.key.grain] - closestPoint(g, x, c.key.feature, st.side).distance, knWall,
+          true);
   });
   for (std::size_t w = 0; w < walls_.size(); ++w)
     if (wallMoved[w] || walls_[w].fresh) {
@@ -599,6 +602,9 @@ void World::load(BinaryReader& in) {
   in.getVector(pairs_.evenCross);
   in.getVector(pairs_.oddCross);
   pairs_.farCross = in.get<Segment>();
+  if (!modelsCohesion())  // a checkpoint of a cohesive run, resumed without cohesion (see updatePairs)
+    for (auto& f : pairs_.history.flags)
+      f &= ~ContactState::kTouched;
   in.expect("wall contacts");
   in.getVector(wallContacts_.key);
   getHistory(in, wallContacts_.history);
@@ -616,7 +622,8 @@ void World::load(BinaryReader& in) {
     if (skins.size() != grains_.size()) in.fail("the checkpoint has another number of skins than grains");
     tag = in.getString();
   }
-  if (tag != "end of world") in.fail("expected section 'layout', 'skins' or 'end of world', found '" + tag + "'");
+  if (tag != "end of world")
+    in.fail("expected section 'layout', 'skins' or 'end of world', found '" + tag + "'");
 
   layout_ = BlockLayout::forGrains(grains_.size(), minimumBlock_);
   // A different dt continues the clock from the checkpoint's time.

@@ -31,11 +31,11 @@ struct WorldSettings {
   Vec3 gravity{0.0, 0.0, -9.81};        // m/s^2
   double dt = 0.0;                      // s
   Integrator integrator = Integrator::Verlet;
-  double skin = 0.0;         // m, skin of grains at rest; <= 0: 0.2 times the largest grain diameter
+  double skin = 0.0;  // m, skin of grains at rest; <= 0: 0.2 times the largest grain diameter
   // A moving grain's skin is |v| skinTime within [skin, skinMax] (collision/bullet_world.hpp), so that fast
   // grains (a falling stream) need new AABBs as seldom as slow ones.
-  double skinMax = -1.0;   // m; < 0: 5 skin (1 d); <= skin: every grain has `skin`
-  double skinTime = -1.0;  // s; < 0: 10 t_c
+  double skinMax = -1.0;     // m; < 0: 5 skin (1 d); <= skin: every grain has `skin`
+  double skinTime = -1.0;    // s; < 0: 10 t_c
   double maxDtOverTc = 0.1;  // dt above this fraction of t_c is refused (raise only for dt studies)
   int threads = 1;
   // Below this many contacts a step runs its force pass on one thread (fork and join would cost more);
