@@ -33,31 +33,42 @@ namespace {
 // on it: every grain is updated by itself).
 constexpr long kParallelGrains = 8192;
 
-// v += a h (half kick), vp = v + a h (or v), x += v dt, with a = f / m per grain.
+// v += a h (half kick), vp = v + a h (or v), x += v dt, with a = f / m per grain. With the drift, also
+// returns max_i (|x_i - ref_i|^2 - skin_i^2 / 4): positive when some grain has left half its skin (read while
+// x is in registers, rather than in a pass of its own).
 template <bool Drift, bool Ahead>
-void kickDrift(double* __restrict v, double* __restrict vp, double* __restrict x, const double* __restrict f,
-               const double* __restrict inverse, long n, double h, double dt, int threads) {
-#pragma omp parallel for simd schedule(static) num_threads(threads) if (n > kParallelGrains)
+double kickDrift(double* __restrict v, double* __restrict vp, double* __restrict x,
+                 const double* __restrict f, const double* __restrict inverse, const double* __restrict ref,
+                 const double* __restrict skin, long n, double h, double dt, int threads) {
+  double worst = -1.0;
+#pragma omp parallel for simd schedule(static) num_threads(threads) \
+    reduction(max                                                   \
+              : worst) if (n > kParallelGrains)
   for (long i = 0; i < n; ++i) {
     const double s = h * inverse[i];
+    double moved2 = 0.0;
     for (int c = 0; c < 3; ++c) {
       const long k = 3 * i + c;
       const double a = f[k] * s;
       const double half = v[k] + a;
       v[k] = half;
       vp[k] = Ahead ? half + a : half;
-      if constexpr (Drift) x[k] += half * dt;
+      if constexpr (Drift) {
+        x[k] += half * dt;
+        const double e = x[k] - ref[k];
+        moved2 += e * e;
+      }
     }
+    if constexpr (Drift) worst = std::max(worst, moved2 - 0.25 * skin[i] * skin[i]);
   }
+  return worst;
 }
 
 template <bool Drift>
-void kickDrift(bool ahead, double* v, double* vp, double* x, const double* f, const double* inverse, long n,
-               double h, double dt, int threads) {
-  if (ahead)
-    kickDrift<Drift, true>(v, vp, x, f, inverse, n, h, dt, threads);
-  else
-    kickDrift<Drift, false>(v, vp, x, f, inverse, n, h, dt, threads);
+double kickDrift(bool ahead, double* v, double* vp, double* x, const double* f, const double* inverse,
+                 const double* ref, const double* skin, long n, double h, double dt, int threads) {
+  if (ahead) return kickDrift<Drift, true>(v, vp, x, f, inverse, ref, skin, n, h, dt, threads);
+  return kickDrift<Drift, false>(v, vp, x, f, inverse, ref, skin, n, h, dt, threads);
 }
 
 }  // namespace
@@ -67,26 +78,14 @@ bool predict(Integrator s, Grains& g, double dt, const double* skin, bool rotati
   if (n == 0) return false;
   const double h = 0.5 * dt;
   const bool ahead = s == Integrator::Verlet;
-  kickDrift<true>(ahead, &g.velocity[0].x, &g.predictedVelocity[0].x, &g.position[0].x, &g.force[0].x,
-                  g.inverseMass.data(), n, h, dt, threads);
+  const double worst =
+      kickDrift<true>(ahead, &g.velocity[0].x, &g.predictedVelocity[0].x, &g.position[0].x, &g.force[0].x,
+                      g.inverseMass.data(), &g.skinReference[0].x, skin, n, h, dt, threads);
   if (rotation)
     kickDrift<false>(ahead, &g.angularVelocity[0].x, &g.predictedAngularVelocity[0].x, nullptr,
-                     &g.torque[0].x, g.inverseInertia.data(), n, h, dt, threads);
+                     &g.torque[0].x, g.inverseInertia.data(), nullptr, nullptr, n, h, dt, threads);
   else
     g.predictedAngularVelocity = g.angularVelocity;
-  // Has any grain left half its skin (|x - x_ref|^2 > s^2/4)?
-  const double* __restrict x = &g.position[0].x;
-  const double* __restrict ref = &g.skinReference[0].x;
-  const double* __restrict s2 = skin;
-  double worst = -1.0;
-#pragma omp parallel for simd schedule(static) num_threads(threads) \
-    reduction(max                                                   \
-              : worst) if (n > kParallelGrains)
-  for (long i = 0; i < n; ++i) {
-    const double dx = x[3 * i] - ref[3 * i], dy = x[3 * i + 1] - ref[3 * i + 1],
-                 dz = x[3 * i + 2] - ref[3 * i + 2];
-    worst = std::max(worst, dx * dx + dy * dy + dz * dz - 0.25 * s2[i] * s2[i]);
-  }
   return worst > 0.0;
 }
 
