@@ -125,6 +125,12 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     expectError(run("negative_k", replace(kGood, "kn = 500.0", "kn = -5.0")), "negative_k.toml", 10,
                 "material.kn", "must be positive");
   }
+  SECTION("negative skins") {
+    expectError(run("skin_time", replace(kGood, "seed = 1", "seed = 1\nskin_time = -1e-4")), "skin_time.toml",
+                7, "simulation.skin_time", "must not be negative");
+    expectError(run("skin_max", replace(kGood, "seed = 1", "seed = 1\nskin_max = \"-40 um\"")),
+                "skin_max.toml", 7, "simulation.skin_max", "must not be negative");
+  }
   SECTION("a hopper batch of no grains") {
     expectError(run("batch", std::string(kGood) +
                                  "[hopper]\ndiameter = 4e-3\naperture = 1.8e-3\ngrains = 100\nbatch = 0\n"),

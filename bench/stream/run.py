@@ -1,16 +1,20 @@
 #!/usr/bin/env python3
 """Cost of the paper's stream_200um run (issue "The hopper stream": performance).
 
-    bench/stream/run.py [--checkpoint FILE] [--window 0.005]
+    bench/stream/run.py [--checkpoint FILE] [--fill-summary FILE] [--window 0.002] [--repeat 3]
 
 From a checkpoint of a developed stream (the stream reaching the sink 20 cm below the aperture), runs the same
-window of simulated time three ways, each on one thread and on two:
+window of simulated time two ways, each on one thread and on two, repeated and interleaved (medians reported:
+timings on a shared VM swing by more than the differences measured here):
   full      the hopper and the whole stream;
   hopper    the same state with the sink raised to 1 mm below the aperture: the stream is deleted at once
             and only the dense hopper (and a 1 mm stub of stream) remains;
-and derives the cost of a grain-step in the dense hopper and, from the difference, in the dilute stream.
+and derives the cost of a grain-step in the dense hopper and, from the difference, in the stream, per stage
+(pair finding, forces, integration). The same on 2 threads with F_coh = 0 from the same checkpoint: without
+cohesion the stream's clusters come apart within the window, so this is the cost of a dilute spray.
 Then projects the wall time of the paper's full run on 2 cores: filling and settling (from the fill run's
 summary, when given), the 0.2 s the first grains need to fall 20 cm, and each further second of stream.
+Last, a sweep of the skins (one skin for all grains against speed-dependent skins) on the full stream.
 
 Without --checkpoint it makes one (about two hours on one core):
     build/graindrop run scenes/stream_200um.toml --threads 2 --set simulation.duration=0.3 \
@@ -19,7 +23,7 @@ and uses bench/stream/work/develop/checkpoint.bin.
 
 Writes results.json and results.md here.
 """
-import argparse, datetime, json, os, subprocess, sys
+import argparse, datetime, json, os, statistics, subprocess, sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
@@ -32,6 +36,12 @@ WORK = os.path.join(HERE, "work")
 
 D = 200e-6  # m, the scene's grain diameter
 SKIN = 0.2 * D  # the engine's default skin; given explicitly, as a checkpoint carries the skin it was made with
+STAGES = ("pairs_s", "forces_s", "integration_s")
+# (label, skin / d, skin_max / d or None for the default 5 skin, skin_time / t_c or None for the default 10)
+SWEEP = (("one skin, 0.2 d", 0.2, 0.0, None), ("one skin, 0.3 d", 0.3, 0.0, None),
+         ("default: 0.2 d to 1 d, 10 t_c", 0.2, None, None), ("0.2 d to 0.5 d, 10 t_c", 0.2, 0.5, None),
+         ("0.2 d to 2 d, 10 t_c", 0.2, 2.0, None), ("0.2 d to 1 d, 5 t_c", 0.2, None, 5.0),
+         ("0.2 d to 1 d, 20 t_c", 0.2, None, 20.0))
 
 
 def run(out, checkpoint, window, threads, extra=(), skin=SKIN):
@@ -44,16 +54,48 @@ def run(out, checkpoint, window, threads, extra=(), skin=SKIN):
     return json.load(open(os.path.join(out, "summary.json")))
 
 
-def stage_seconds(s):
-    p = s["profile"]
-    return p["pairs_s"] + p["forces_s"] + p["integration_s"]
+def row(case, threads, s):
+    h, p, f = s["hopper"], s["profile"], s["final"]
+    return dict(case=case, threads=threads, steps=s["steps"], wall_s=s["wall_time_s"],
+                stage_s={k: p[k] for k in STAGES}, grains_end=s["grains"], grains_in_hopper=h["grains_in_hopper"],
+                grains_in_stream=h["grains_in_stream"], particle_steps_per_s=s["particle_steps_per_s"],
+                pair_updates=p["pair_updates"], active_contacts=f["active_contacts"],
+                candidate_pairs=f["candidate_pairs"], flow_rate_kg_per_s=h["mass_flow_rate_kg_per_s"],
+                vz0_m_per_s=h["aperture_velocity_vz0_m_per_s"],
+                slab_velocity_m_per_s=h.get("aperture_slab_velocity_m_per_s"))
+
+
+def median_row(rows):
+    """The repetitions of one run: medians of the times, the rest from the first (the physics is deterministic)."""
+    m = dict(rows[0])
+    m["wall_s"] = statistics.median(r["wall_s"] for r in rows)
+    m["wall_s_range"] = [min(r["wall_s"] for r in rows), max(r["wall_s"] for r in rows)]
+    m["stage_s"] = {k: statistics.median(r["stage_s"][k] for r in rows) for k in STAGES}
+    m["particle_steps_per_s"] = statistics.median(r["particle_steps_per_s"] for r in rows)
+    return m
+
+
+def per_grain_step(full, hopper):
+    """ns per grain-step: the hopper's from the hopper-only run, the stream's from the difference."""
+    n_h, n_s, steps = hopper["grains_end"], full["grains_end"] - hopper["grains_end"], full["steps"]
+    hop = {k: hopper["stage_s"][k] / (n_h * steps) * 1e9 for k in STAGES}
+    stream = {k: (full["stage_s"][k] - hopper["stage_s"][k]) / (n_s * steps) * 1e9 for k in STAGES}
+    hop["total"], stream["total"] = sum(hop.values()), sum(stream.values())
+    contacts = dict(hopper_active=hopper["active_contacts"] / n_h, hopper_candidates=hopper["candidate_pairs"] / n_h,
+                    stream_active=(full["active_contacts"] - hopper["active_contacts"]) / n_s,
+                    stream_candidates=(full["candidate_pairs"] - hopper["candidate_pairs"]) / n_s)
+    return dict(hopper_ns=hop, stream_ns=stream, stream_over_hopper=stream["total"] / hop["total"], hopper_grains=n_h,
+                stream_grains=n_s, per_grain=contacts,
+                # the steps' time (the three stages), without loading the checkpoint
+                wall_s_per_simulated_s=sum(full["stage_s"].values()) / (steps * full["dt"]))
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--checkpoint", default=os.path.join(WORK, "develop", "checkpoint.bin"))
     ap.add_argument("--fill-summary", default=None, help="summary.json of the fill-and-settle run, for the projection")
-    ap.add_argument("--window", type=float, default=0.005, help="s of simulated time per measurement")
+    ap.add_argument("--window", type=float, default=0.002, help="s of simulated time per measurement")
+    ap.add_argument("--repeat", type=int, default=3, help="interleaved repetitions of the cost runs")
     ap.add_argument("--sweep-window", type=float, default=0.002, help="s of simulated time per skin of the sweep")
     a = ap.parse_args()
     os.makedirs(WORK, exist_ok=True)
@@ -61,72 +103,79 @@ def main():
         out = os.path.dirname(a.checkpoint)
         subprocess.run([BIN, "run", SCENE, "--threads", "2", "--set", "simulation.duration=0.3", "--out", out], check=True)
         a.fill_summary = a.fill_summary or os.path.join(out, "summary.json")
-    rows = {}
-    for threads in (1, 2):
-        for case, extra in (("full", ()), ("hopper", ("--set", "hopper.sink_depth=0.001"))):
-            s = run(os.path.join(WORK, f"{case}_{threads}"), a.checkpoint, a.window, threads, extra)
-            h = s["hopper"]
-            rows[f"{case}_{threads}"] = dict(
-                case=case, threads=threads, steps=s["steps"], wall_s=s["wall_time_s"], stage_s=stage_seconds(s),
-                grains_end=s["grains"], grains_in_hopper=h["grains_in_hopper"], grains_in_stream=h["grains_in_stream"],
-                particle_steps_per_s=s["particle_steps_per_s"], profile=s["profile"],
-                flow_rate_kg_per_s=h["mass_flow_rate_kg_per_s"], vz0_m_per_s=h["aperture_velocity_vz0_m_per_s"],
-                slab_velocity_m_per_s=h.get("aperture_slab_velocity_m_per_s"))
-    # The skin's trade-off on the full stream, 2 threads: fewer pair updates against more candidate pairs.
+    sink = ("--set", "hopper.sink_depth=0.001")
+    dry = ("--set", "material.cohesion_force=0.0")
+    cases = {"full_1": ("full", 1, ()), "hopper_1": ("hopper", 1, sink), "full_2": ("full", 2, ()),
+             "hopper_2": ("hopper", 2, sink), "dry_full_2": ("full, F_coh = 0", 2, dry),
+             "dry_hopper_2": ("hopper, F_coh = 0", 2, dry + sink)}
+    reps = {k: [] for k in cases}
+    dt = tc = None
+    for _ in range(a.repeat):
+        for k, (case, threads, extra) in cases.items():
+            s = run(os.path.join(WORK, k), a.checkpoint, a.window, threads, extra)
+            reps[k].append(row(case, threads, s))
+            dt, tc = s["dt"], s["contact_time_s"]
+    rows = {k: dict(median_row(v), dt=dt) for k, v in reps.items()}
+    costs = {"1": per_grain_step(rows["full_1"], rows["hopper_1"]), "2": per_grain_step(rows["full_2"], rows["hopper_2"]),
+             "2, F_coh = 0": per_grain_step(rows["dry_full_2"], rows["dry_hopper_2"])}
     sweep = []
-    for f in (0.1, 0.2, 0.3, 0.5):
-        s = run(os.path.join(WORK, f"skin_{f}"), a.checkpoint, a.sweep_window, 2, skin=f * D)
-        p = s["profile"]
-        sweep.append(dict(skin_over_d=f, wall_s=s["wall_time_s"], steps=s["steps"], pairs_s=p["pairs_s"],
-                          forces_s=p["forces_s"], integration_s=p["integration_s"], pair_updates=p["pair_updates"]))
-    # Per grain-step: the hopper's from the hopper-only run, the stream's from the difference.
-    costs = {}
-    for threads in (1, 2):
-        f, hp = rows[f"full_{threads}"], rows[f"hopper_{threads}"]
-        per_step_full, per_step_hopper = f["wall_s"] / f["steps"], hp["wall_s"] / hp["steps"]
-        n_hopper = hp["grains_end"]
-        n_stream = f["grains_end"] - hp["grains_end"]
-        hopper_ns = per_step_hopper / n_hopper * 1e9
-        stream_ns = (per_step_full - per_step_hopper) / n_stream * 1e9 if n_stream > 0 else float("nan")
-        costs[threads] = dict(hopper_ns_per_grain_step=hopper_ns, stream_ns_per_grain_step=stream_ns,
-                              stream_over_hopper=stream_ns / hopper_ns, stream_grains=n_stream, hopper_grains=n_hopper,
-                              wall_s_per_simulated_s=f["wall_s"] / a.window)
+    for label, skin, skin_max, skin_time in SWEEP:
+        extra = []
+        if skin_max is not None:
+            extra += ["--set", f"simulation.skin_max={skin_max * D!r}"]
+        if skin_time is not None:
+            extra += ["--set", f"simulation.skin_time={skin_time * tc!r}"]
+        s0 = run(os.path.join(WORK, "sweep"), a.checkpoint, a.sweep_window, 2, extra, skin=skin * D)
+        p = s0["profile"]
+        sweep.append(dict(label=label, skin_over_d=skin, skin_max_m=s0["model"]["skin_max_m"],
+                          skin_time_s=s0["model"]["skin_time_s"], wall_s=s0["wall_time_s"], steps=s0["steps"],
+                          pairs_s=p["pairs_s"], forces_s=p["forces_s"], integration_s=p["integration_s"],
+                          pair_updates=p["pair_updates"], candidate_pairs=s0["final"]["candidate_pairs"]))
     fill = json.load(open(a.fill_summary)) if a.fill_summary and os.path.exists(a.fill_summary) else None
-    two = costs[2]
+    two = costs["2"]
     projection = dict(develop_s=0.2 * two["wall_s_per_simulated_s"], per_stream_second_s=two["wall_s_per_simulated_s"])
     if fill:
         # The fill ran at its own thread count; scale it to 2 threads by the full stream's own 1 -> 2 speed-up.
-        speedup = costs[1]["wall_s_per_simulated_s"] / two["wall_s_per_simulated_s"]
+        speedup = costs["1"]["wall_s_per_simulated_s"] / two["wall_s_per_simulated_s"]
         projection.update(fill_simulated_s=fill["hopper"]["opened_at_s"], fill_threads=fill["threads"],
                           fill_wall_s=fill["wall_time_s"] * fill["hopper"]["opened_at_s"] / fill["simulated_time"]
                           / (speedup if fill["threads"] == 1 else 1.0))
-    commit = provenance.commit()
-    doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=provenance.machine(), commit=commit,
-               command="bench/stream/run.py " + " ".join(sys.argv[1:]), checkpoint=os.path.relpath(a.checkpoint, ROOT),
-               window_s=a.window, skin_m=SKIN, runs=rows, cost=costs, projection=projection, skin_sweep=sweep,
-               sweep_window_s=a.sweep_window)
+    doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=provenance.machine(),
+               commit=provenance.commit(), command="bench/stream/run.py " + " ".join(sys.argv[1:]),
+               checkpoint=os.path.relpath(a.checkpoint, ROOT), window_s=a.window, repeat=a.repeat, skin_m=SKIN,
+               runs=rows, cost=costs, projection=projection, skin_sweep=sweep, sweep_window_s=a.sweep_window)
     json.dump(doc, open(os.path.join(HERE, "results.json"), "w"), indent=2)
-    f1, f2 = rows["full_1"], rows["full_2"]
+    f1 = rows["full_1"]
     L = ["# Cost of the stream_200um run", "",
-         f"Measured {doc['date']} on {doc['machine']} at commit {doc['commit']} by `{doc['command']}`: {a.window * 1e3:.0f} ms of simulated time "
-         f"(dt = t_c/50, {f1['steps']} steps) from a developed stream (`{doc['checkpoint']}`), e = 0.61, F_coh = 300 nN, "
-         f"skin {SKIN / D:.1f} d (the default).",
-         "", "| run | threads | grains (hopper + stream) | particle-steps/s | wall time (s) |", "|---|---:|---:|---:|---:|"]
-    for k in ("full_1", "hopper_1", "full_2", "hopper_2"):
-        r = rows[k]
+         f"Measured {doc['date']} on {doc['machine']} at commit {doc['commit']} by `{doc['command']}`: "
+         f"{a.window * 1e3:g} ms of simulated time (dt = t_c/50, {f1['steps']} steps) from a developed stream "
+         f"(`{doc['checkpoint']}`), e = 0.61, F_coh = 300 nN, the default skins (0.2 d at rest, up to 1 d for fast "
+         f"grains); medians of {a.repeat} interleaved repetitions.",
+         "", "| run | threads | grains (hopper + stream) | particle-steps/s | wall time (s), median (range) |",
+         "|---|---:|---:|---:|---:|"]
+    for r in rows.values():
         L.append(f"| {r['case']} | {r['threads']} | {r['grains_in_hopper']} + {r['grains_in_stream']} | "
-                 f"{r['particle_steps_per_s'] / 1e6:.2f} M | {r['wall_s']:.1f} |")
-    L += ["", "Cost per grain-step (the stream's from the difference of the two runs):", "",
-          "| threads | dense hopper (ns) | dilute stream (ns) | stream / hopper |", "|---:|---:|---:|---:|"]
-    for t in (1, 2):
-        c = costs[t]
-        L.append(f"| {t} | {c['hopper_ns_per_grain_step']:.1f} | {c['stream_ns_per_grain_step']:.1f} | "
-                 f"{c['stream_over_hopper']:.2f} |")
+                 f"{r['particle_steps_per_s'] / 1e6:.2f} M | {r['wall_s']:.1f} ({r['wall_s_range'][0]:.1f} - "
+                 f"{r['wall_s_range'][1]:.1f}) |")
+    L += ["", "Cost per grain-step in ns, by stage (the stream's from the difference of the full and hopper-only "
+          "runs), and contacts per grain at the end of the window (active: in touch or inside the cohesive shell):", "",
+          "| threads | hopper: pairs + forces + integration | stream: pairs + forces + integration | stream / hopper "
+          "| active contacts per grain, hopper / stream | candidates per grain, hopper / stream |",
+          "|---|---:|---:|---:|---:|---:|"]
+    for t, c in costs.items():
+        h, s_ = c["hopper_ns"], c["stream_ns"]
+        g = c["per_grain"]
+        L.append(f"| {t} | {h['pairs_s']:.1f} + {h['forces_s']:.1f} + {h['integration_s']:.1f} = {h['total']:.1f} | "
+                 f"{s_['pairs_s']:.1f} + {s_['forces_s']:.1f} + {s_['integration_s']:.1f} = {s_['total']:.1f} | "
+                 f"{c['stream_over_hopper']:.2f} | {g['hopper_active']:.2f} / {g['stream_active']:.2f} | "
+                 f"{g['hopper_candidates']:.2f} / {g['stream_candidates']:.2f} |")
     L += ["", f"At the aperture: v_z,0 = {-f1['vz0_m_per_s']:.3f} m/s over the grains as they cross (flux-weighted), "
           + (f"{-f1['slab_velocity_m_per_s']:.3f} m/s over the grains in the aperture's slab (number-weighted); "
              if f1.get("slab_velocity_m_per_s") is not None else "")
           + f"the paper: v_z,0 ~ 0.10 m/s. Mass flow rate {f1['flow_rate_kg_per_s'] * 1e3:.3f} g/s.", "",
           "## Projected wall time of the paper's full run, on 2 cores", "",
+          "From the full stream's time per step on 2 threads (its three stages; output adds little at the paper's "
+          "0.2 ms sampling).", "",
           "| part | simulated (s) | wall time |", "|---|---:|---:|"]
     p = projection
     if "fill_wall_s" in p:
@@ -134,12 +183,13 @@ def main():
                  f"{p['fill_simulated_s']:.3f} | {p['fill_wall_s'] / 60:.0f} min |")
     L += [f"| first grains fall to 20 cm | 0.2 | {p['develop_s'] / 60:.0f} min |",
           f"| each further second of steady stream | 1.0 | {p['per_stream_second_s'] / 3600:.1f} h |", "",
-          "## Skin", "", f"The full stream on 2 threads, {a.sweep_window * 1e3:.0f} ms of simulated time per skin:", "",
-          "| skin / d | pair updates | pairs (s) | forces (s) | integration (s) | wall time (s) |",
-          "|---:|---:|---:|---:|---:|---:|"]
+          "## Skins", "", f"The full stream on 2 threads, {a.sweep_window * 1e3:.0f} ms of simulated time each, one run "
+          "per setting (single runs: differences below ~10 % are within this VM's noise):", "",
+          "| skins | pair updates | candidate pairs | pairs (s) | forces (s) | integration (s) | wall time (s) |",
+          "|---|---:|---:|---:|---:|---:|---:|"]
     for r in sweep:
-        L.append(f"| {r['skin_over_d']:.1f} | {r['pair_updates']} | {r['pairs_s']:.1f} | {r['forces_s']:.1f} | "
-                 f"{r['integration_s']:.1f} | {r['wall_s']:.1f} |")
+        L.append(f"| {r['label']} | {r['pair_updates']} | {r['candidate_pairs']} | {r['pairs_s']:.1f} | "
+                 f"{r['forces_s']:.1f} | {r['integration_s']:.1f} | {r['wall_s']:.1f} |")
     L.append("")
     open(os.path.join(HERE, "results.md"), "w").write("\n".join(L))
     print("\n".join(L))
