@@ -94,15 +94,19 @@ TEST_CASE("Bullet's pipeline reports exact nanometre overlaps against every wall
 namespace {
 
 struct CandidateCheck {
-  std::size_t within = 0;      // pairs closer than r_i + r_j + shell after the moves
-  std::size_t candidates = 0;  // pairs the broadphase found before them
+  std::size_t within = 0;      // pairs closer than r_i + r_j + shell at the checked times
+  std::size_t candidates = 0;  // pairs the broadphase found before
   std::size_t missing = 0;     // pairs within reach that are not candidates
   std::size_t widened = 0;     // grains whose skin grew beyond `skin`
+  std::size_t flying = 0;      // grains whose reference is a free-fall path
 };
 
-// 3,000 grains of two sizes in a 3 mm box at tenths of a metre, with velocities up to `speed`; candidates
-// found, then every grain moved by just under half its own skin in a random direction.
-CandidateCheck checkCandidates(const PairFinderSettings& settings, double speed) {
+// 3,000 grains of two sizes in a 3 mm box at tenths of a metre, with velocities up to `speed` (downwards, or
+// in any direction with `anyDirection`) and the force of gravity; candidates found at t = 0, then at each
+// of `times` every grain put within just under half its own skin of its expected position (its reference,
+// or its free-fall path), in a random direction, and the pairs within reach counted by brute force.
+CandidateCheck checkCandidates(const PairFinderSettings& settings, double speed, bool anyDirection = false,
+                               std::vector<double> times = {0.0}) {
   std::uint64_t s = 99;
   auto uniform = [&] {
     s = s * 6364136223846793005ull + 1442695040888963407ull;
@@ -114,30 +118,41 @@ CandidateCheck checkCandidates(const PairFinderSettings& settings, double speed)
   Grains g = someGrains(p, 100e-6);
   for (std::size_t i = 0; i < g.size(); ++i) {
     if (i % 2 == 0) g.radius[i] = 60e-6;
-    g.velocity[i] = Vec3{0, 0, -speed * uniform() * uniform()};
+    const Vec3 dir = anyDirection ? Vec3{uniform() - 0.5, uniform() - 0.5, uniform() - 0.5} : Vec3{0, 0, -1};
+    g.velocity[i] = dir * (speed * uniform() * uniform() / norm(dir));
+    g.inverseMass[i] = 1.0 / (2500.0 * 4.0 / 3.0 * kPi * std::pow(g.radius[i], 3));
+    g.force[i] = settings.gravity * (1.0 / g.inverseMass[i]);
   }
   BulletWorld bw(settings);
   bw.addGrains(g, 0);
   std::vector<PairCandidate> pairs;
   std::vector<WallCandidate> walls;
-  bw.findCandidates(g, true, {}, PairContacts{}, WallContacts{}, pairs, walls);
+  bw.findCandidates(g, true, 0.0, {}, PairContacts{}, WallContacts{}, pairs, walls);
   CandidateCheck c;
+  const SkinPaths& paths = bw.paths();
   for (std::size_t i = 0; i < g.size(); ++i) {
-    const Vec3 d{uniform() - 0.5, uniform() - 0.5, uniform() - 0.5};
-    g.position[i] += d * (0.99 * bw.skins()[i] / norm(d) * 0.5 * uniform());  // less than s_i/2
-    if (bw.skins()[i] > settings.skin) ++c.widened;
+    if (paths.skin[i] > settings.skin) ++c.widened;
+    if (paths.flying[i]) ++c.flying;
   }
   std::set<std::pair<std::uint32_t, std::uint32_t>> found;
   for (const auto& pc : pairs)
     found.insert(std::minmax(pc.i, pc.j));
   c.candidates = pairs.size();
-  for (std::uint32_t i = 0; i < g.size(); ++i)
-    for (std::uint32_t j = i + 1; j < g.size(); ++j) {
-      const double reach = g.radius[i] + g.radius[j] + settings.grainShell;
-      if (norm2(g.position[i] - g.position[j]) >= reach * reach) continue;
-      ++c.within;
-      if (!found.count({i, j})) ++c.missing;
+  const std::vector<Vec3> reference = g.position;
+  for (const double t : times) {
+    for (std::uint32_t i = 0; i < g.size(); ++i) {
+      const Vec3 d{uniform() - 0.5, uniform() - 0.5, uniform() - 0.5};
+      g.position[i] = paths.expected(i, reference[i], settings.gravity, t) +
+                      d * (0.99 * paths.skin[i] / norm(d) * 0.5 * uniform());  // less than s_i/2 off
     }
+    for (std::uint32_t i = 0; i < g.size(); ++i)
+      for (std::uint32_t j = i + 1; j < g.size(); ++j) {
+        const double reach = g.radius[i] + g.radius[j] + settings.grainShell;
+        if (norm2(g.position[i] - g.position[j]) >= reach * reach) continue;
+        ++c.within;
+        if (!found.count({i, j})) ++c.missing;
+      }
+  }
   return c;
 }
 
@@ -170,6 +185,24 @@ TEST_CASE("speed-dependent skins: fast grains get wider boxes and no pair within
   CHECK(c.within > 1000);
   CHECK(c.missing == 0);
   CHECK(c.candidates < 3 * c.within);
+}
+
+TEST_CASE("free-fall paths: grains in flight keep every pair within reach over their whole window",
+          "[geometry][broadphase]") {
+  // Velocities up to 2 m/s in all directions under gravity, free-fall paths of 1e-4 s: the grains cross up
+  // to 10 skins during the window, and at each checked time every pair within reach must be a candidate.
+  const double skin = 20e-6, shell = 100e-9;
+  PairFinderSettings settings{skin, shell, 0.0};
+  settings.skinMax = 60e-6;
+  settings.skinTime = 1e-4;
+  settings.flightTime = 1e-4;
+  settings.gravity = {0, 0, -9.81};
+  const CandidateCheck c = checkCandidates(settings, 2.0, true, {0.0, 2.5e-5, 5e-5, 9.9e-5});
+  INFO(c.within << " pairs within reach over 4 times, " << c.candidates << " candidates, " << c.missing
+                << " missing, " << c.flying << " grains in flight");
+  CHECK(c.flying > 1000);  // faster than skin/skinTime = 0.2 m/s
+  CHECK(c.within > 4000);
+  CHECK(c.missing == 0);
 }
 
 TEST_CASE("a grain and a wall closing in on each other are found before they touch",

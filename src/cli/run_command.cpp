@@ -111,7 +111,7 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.field("friction", world.modelsFriction()).field("cohesion", world.modelsCohesion());
   j.field("wall_cohesion", world.modelsWallCohesion());
   j.field("skin_m", world.skin()).field("skin_max_m", world.settings().skinMax);
-  j.field("skin_time_s", world.settings().skinTime);
+  j.field("skin_time_s", world.settings().skinTime).field("flight_time_s", world.settings().flightTime);
   j.field("neighbour_cutoff_beyond_contact_m", world.neighbourReach());
   j.end();
   j.key("profile").begin();
@@ -126,6 +126,7 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.field("active_contacts", world.tally().activeContacts);
   j.field("candidate_pairs", std::uint64_t(world.pairContacts().size()));
   j.field("candidate_wall_contacts", std::uint64_t(world.wallContacts().size()));
+  j.field("grains_in_flight", std::uint64_t(world.grainsInFlight()));
   j.field("wall_crossings", world.tally().wallCrossings);
   j.field("event_contact_steps", world.tally().eventContacts);
   j.end();

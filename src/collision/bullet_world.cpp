@@ -289,30 +289,43 @@ btSphereShape* BulletWorld::sphereShape(double radius) {
   return sphereShapes_.back().second.get();
 }
 
-void BulletWorld::setGrainAabb(Grains& grains, std::uint32_t i) {
+void BulletWorld::setGrainAabb(Grains& grains, std::uint32_t i, double time) {
   grains.skinReference[i] = grains.position[i];
-  if (settings_.skinMax > settings_.skin)
-    skins_[i] = std::clamp(norm(grains.velocity[i]) * settings_.skinTime, settings_.skin, settings_.skinMax);
+  const Vec3& v = grains.velocity[i];
+  const double speed = norm(v), s0 = settings_.skin;
+  // In free fall: fast, and accelerated by gravity alone within what would move it s0/4 off its path over
+  // the window (a contact's push is orders of magnitude more).
+  const double T = settings_.flightTime;
+  const Vec3 pushed = grains.force[i] * grains.inverseMass[i] - settings_.gravity;
+  if (T > 0.0 && speed * settings_.skinTime > s0 && norm(pushed) * T * T < 0.5 * s0)
+    paths_.setFlying(i, s0, v, time, time + T);
+  else if (settings_.skinMax > s0)
+    paths_.setFixed(i, std::clamp(speed * settings_.skinTime, s0, settings_.skinMax));
+  else
+    paths_.setFixed(i, s0);
   placeAabb(grains, i);
   ++stats_.aabbUpdates;
 }
 
 void BulletWorld::placeAabb(const Grains& grains, std::uint32_t i) {
+  // The box of the reference's path (a point when fixed), fattened by r + (shell + s_i)/2; the object sits
+  // at its centre (wallFeatures).
   btCollisionObject* o = grainObjects_[i].get();
-  const Vec3& c = grains.skinReference[i];
+  Vec3 lo, hi;
+  paths_.pathBox(i, grains.skinReference[i], settings_.gravity, lo, hi);
   btTransform t;
   t.setIdentity();
-  t.setOrigin(toBt(c));
+  t.setOrigin(toBt((lo + hi) * 0.5));
   o->setWorldTransform(t);
-  const double h = grains.radius[i] + 0.5 * (settings_.grainShell + skins_[i]);
+  const double h = grains.radius[i] + 0.5 * (settings_.grainShell + paths_.skin[i]);
   const Vec3 e{h, h, h};
-  impl_->broadphase.setAabb(o->getBroadphaseHandle(), toBt(c - e), toBt(c + e), &impl_->dispatcher);
+  impl_->broadphase.setAabb(o->getBroadphaseHandle(), toBt(lo - e), toBt(hi + e), &impl_->dispatcher);
 }
 
 void BulletWorld::addGrains(const Grains& grains, std::size_t first) {
   grainObjects_.resize(grains.size());
   fresh_.resize(grains.size(), 1);
-  skins_.resize(grains.size(), settings_.skin);
+  paths_.resize(grains.size(), settings_.skin);
   for (std::size_t i = first; i < grains.size(); ++i) {
     auto o = std::make_unique<btCollisionObject>();
     o->setCollisionShape(sphereShape(grains.radius[i]));
@@ -333,7 +346,7 @@ void BulletWorld::addGrains(const Grains& grains, std::size_t first) {
 void BulletWorld::compactGrains(const std::vector<std::uint32_t>& newIndex) {
   std::vector<std::unique_ptr<btCollisionObject>> kept;
   std::vector<char> fresh;
-  std::vector<double> skins;
+  std::vector<std::uint32_t> keptOld;
   for (std::size_t old = 0; old < grainObjects_.size(); ++old) {
     if (newIndex[old] == UINT32_MAX) {
       impl_->world.removeCollisionObject(grainObjects_[old].get());  // O(1): no pair cache to clean
@@ -343,36 +356,51 @@ void BulletWorld::compactGrains(const std::vector<std::uint32_t>& newIndex) {
     grainOfProxy_[std::size_t(grainObjects_[old]->getBroadphaseHandle()->m_uniqueId)] = newIndex[old];
     kept.push_back(std::move(grainObjects_[old]));
     fresh.push_back(fresh_[old]);
-    skins.push_back(skins_[old]);
+    keptOld.push_back(std::uint32_t(old));
   }
   grainObjects_ = std::move(kept);
   fresh_ = std::move(fresh);
-  skins_ = std::move(skins);
+  permutePaths(keptOld);
 }
 
 void BulletWorld::permuteGrains(const std::vector<std::uint32_t>& order) {
   std::vector<std::unique_ptr<btCollisionObject>> moved(order.size());
   std::vector<char> fresh(order.size());
-  std::vector<double> skins(order.size());
   for (std::size_t k = 0; k < order.size(); ++k) {
     moved[k] = std::move(grainObjects_[order[k]]);
     moved[k]->setUserIndex(int(k));
     grainOfProxy_[std::size_t(moved[k]->getBroadphaseHandle()->m_uniqueId)] = std::uint32_t(k);
     fresh[k] = fresh_[order[k]];
-    skins[k] = skins_[order[k]];
   }
   grainObjects_ = std::move(moved);
   fresh_ = std::move(fresh);
-  skins_ = std::move(skins);
+  permutePaths(order);
 }
 
-void BulletWorld::setSkins(const Grains& grains, const std::vector<double>& s) {
-  if (s.size() != skins_.size()) throw std::invalid_argument("BulletWorld::setSkins: one skin per grain");
-  for (std::uint32_t i = 0; i < s.size(); ++i)
-    if (s[i] != skins_[i]) {
-      skins_[i] = s[i];
-      placeAabb(grains, i);
-    }
+void BulletWorld::permutePaths(const std::vector<std::uint32_t>& order) {
+  paths_.forEachArray([&order](auto& a) {
+    auto b = a;
+    b.resize(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k)
+      b[k] = a[order[k]];
+    a = std::move(b);
+  });
+}
+
+void BulletWorld::setPaths(const Grains& grains, const SkinPaths& p) {
+  if (p.size() != paths_.size()) throw std::invalid_argument("BulletWorld::setPaths: one path per grain");
+  paths_ = p;
+  for (std::uint32_t i = 0; i < p.size(); ++i)
+    placeAabb(grains, i);
+}
+
+bool BulletWorld::leftFlightPaths(const Grains& grains, double time) const {
+  const std::uint32_t n = std::uint32_t(paths_.size());
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (paths_.flying[i] &&
+        paths_.leftPath(i, grains.position[i], grains.skinReference[i], settings_.gravity, time))
+      return true;
+  return false;
 }
 
 std::uint32_t BulletWorld::addWall(const WallGeometry* geometry) {
@@ -439,7 +467,8 @@ void BulletWorld::moveWall(std::uint32_t wall) {
   fattenWallAabb(wall);
 }
 
-void BulletWorld::wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vector<WallCandidate>& out) {
+void BulletWorld::wallFeatures(const Grains& grains, std::uint32_t grain, std::uint32_t wall,
+                               std::vector<WallCandidate>& out) {
   // Bullet's dispatcher runs the registered exact algorithm at the grain's reference position.
   Wall& w = walls_[wall];
   btCollisionObject* g = grainObjects_[grain].get();
@@ -449,7 +478,14 @@ void BulletWorld::wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vec
     w.algorithm = impl_->dispatcher.findAlgorithm(&gw, &ww, nullptr, BT_CONTACT_POINT_ALGORITHMS);
   if (!w.algorithm) return;
   thread_local FeatureCollector collector(0.0);
-  collector.m_closestPointDistanceThreshold = settings_.wallShell + 0.5 * (skins_[grain] + settings_.skin);
+  // From the centre of the grain's path box: the path lies within its half-diagonal.
+  double reach = settings_.wallShell + 0.5 * (paths_.skin[grain] + settings_.skin);
+  if (paths_.flying[grain]) {
+    Vec3 lo, hi;
+    paths_.pathBox(grain, grains.skinReference[grain], settings_.gravity, lo, hi);
+    reach += 0.5 * norm(hi - lo);
+  }
+  collector.m_closestPointDistanceThreshold = reach;
   collector.features.clear();
   btDispatcherInfo info;
   w.algorithm->processCollision(&gw, &ww, info, &collector);
@@ -457,26 +493,33 @@ void BulletWorld::wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vec
     out.push_back({{grain, wall, f}});
 }
 
-void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<char>& wallMoved,
+void BulletWorld::findCandidates(Grains& grains, bool all, double time, const std::vector<char>& wallMoved,
                                  const PairContacts& previousPairs, const WallContacts& previousWalls,
                                  std::vector<PairCandidate>& pairs,
                                  std::vector<WallCandidate>& wallCandidates) {
   ++stats_.updates;
   const std::size_t n = grains.size();
   fresh_.resize(n, 1);
-  // An update happens when some grain has moved beyond skin/2. Every grain beyond skin/4 (or new) gets a new
-  // reference and AABB: the next update is then at least half a skin-crossing time away, where refreshing
-  // only those beyond skin/2 would trigger again as soon as the next grain got there (the per-update cost
-  // of merging the contact tables is O(contacts)).
-  skins_.resize(n, settings_.skin);
+  // An update happens when some grain has moved beyond s_i/2 from its reference (or its flight window is
+  // over). Every grain beyond s_i/4 (or past half its window, or new) gets a new reference and AABB: the
+  // next update is then at least half a skin-crossing time away, where refreshing only those beyond s_i/2
+  // would trigger again as soon as the next grain got there (the per-update cost of merging the contact
+  // tables is O(contacts)).
+  paths_.resize(n, settings_.skin);
+  const Vec3 g = settings_.gravity;
+  auto due = [&](std::uint32_t i) {
+    const double s = paths_.skin[i];
+    const bool late = paths_.flying[i] && time > 0.5 * (paths_.start[i] + paths_.end[i]);
+    return late ||
+           norm2(grains.position[i] - paths_.expected(i, grains.skinReference[i], g, time)) > 0.0625 * s * s;
+  };
   std::vector<char> refreshed(n, 0);
   std::vector<std::uint32_t> moved;
   for (std::uint32_t i = 0; i < n; ++i)
-    if (all || fresh_[i] ||
-        norm2(grains.position[i] - grains.skinReference[i]) > 0.0625 * skins_[i] * skins_[i]) {
+    if (all || fresh_[i] || due(i)) {
       refreshed[i] = 1;
       moved.push_back(i);
-      setGrainAabb(grains, i);
+      setGrainAabb(grains, i, time);
       fresh_[i] = 0;
     }
   auto wallGone = [&](std::uint32_t w) {
@@ -500,10 +543,12 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
   // One moved grain's query: its grain neighbours into `found`, the walls it may touch into `walls`.
   auto queryGrain = [&](std::uint32_t r, ProxyHits& query, std::vector<PairCandidate>& found,
                         std::vector<std::array<std::uint32_t, 2>>& walls) {
-    const double reachPairs = settings_.grainShell + skins_[r];
-    const double h = grains.radius[r] + 0.5 * reachPairs;
-    const Vec3 e{h, h, h}, centre = grains.skinReference[r];
-    query.query(impl_->broadphase, toBt(centre - e), toBt(centre + e));
+    const double reachPairs = settings_.grainShell + paths_.skin[r];
+    const btBroadphaseProxy* own = grainObjects_[r]->getBroadphaseHandle();
+    const Vec3 ownLo = fromBt(own->m_aabbMin), ownHi = fromBt(own->m_aabbMax);
+    const Vec3 centre = grains.skinReference[r];
+    const bool flying = paths_.flying[r];
+    query.query(impl_->broadphase, own->m_aabbMin, own->m_aabbMax);
     for (const btBroadphaseProxy* p : query.hits) {
       if (p->m_collisionFilterGroup != kGrainGroup) {
         const std::uint32_t w =
@@ -511,14 +556,28 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
         if (walls_[w].active) walls.push_back({r, w});
         continue;
       }
-      // Filter on the proxy's own AABB (centre: the skin reference; half extent: r_k + (shell + s_k)/2)
-      // before touching anything else: the hits are scattered in memory.
-      const Vec3 lo = fromBt(p->m_aabbMin), hi = fromBt(p->m_aabbMax);
-      const double reach = grains.radius[r] + 0.5 * (hi.x - lo.x) + 0.5 * reachPairs;
-      if (norm2(centre - (lo + hi) * 0.5) >= reach * reach) continue;
       std::uint32_t k = grainOfProxy_[std::size_t(p->m_uniqueId)];
       if (k == r || (refreshed[k] && k < r))
         continue;  // a pair of moved grains is found from its higher index
+      const Vec3 lo = fromBt(p->m_aabbMin), hi = fromBt(p->m_aabbMax);
+      if (!flying && !paths_.flying[k]) {
+        // Two fixed references, the boxes' centres (half extent of k's: r_k + (shell + s_k)/2).
+        const double reach = grains.radius[r] + 0.5 * (hi.x - lo.x) + 0.5 * reachPairs;
+        if (norm2(centre - (lo + hi) * 0.5) >= reach * reach) continue;
+      } else if (flying && paths_.flying[k]) {
+        // Both in flight: their relative motion is a straight line over the common window.
+        const double reach = grains.radius[r] + grains.radius[k] + settings_.grainShell +
+                             0.5 * (paths_.skin[r] + paths_.skin[k]);
+        const Vec3 d =
+            paths_.expected(r, centre, g, time) - paths_.expected(k, grains.skinReference[k], g, time);
+        const Vec3 w = paths_.expectedVelocity(r, g, time) - paths_.expectedVelocity(k, g, time);
+        if (closestApproach(d, w, std::min(paths_.end[r], paths_.end[k]) - time) >= reach) continue;
+      } else {
+        // One in flight: the boxes (each holds its grain's path fattened by r + (shell + s)/2).
+        const bool apart = hi.x < ownLo.x || ownHi.x < lo.x || hi.y < ownLo.y || ownHi.y < lo.y ||
+                           hi.z < ownLo.z || ownHi.z < lo.z;
+        if (apart) continue;
+      }
       std::uint32_t i = r;
       if (grains.id[i] > grains.id[k]) std::swap(i, k);  // oriented by id (contact/contact_table.hpp)
       found.push_back({i, k});
@@ -543,7 +602,7 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
   for (std::size_t c = 0; c < chunks; ++c) {
     pairs.insert(pairs.end(), found[c].begin(), found[c].end());
     for (const auto& [r, w] : wallHits[c])
-      wallFeatures(r, w, wallCandidates);
+      wallFeatures(grains, r, w, wallCandidates);
   }
   ProxyHits query;
   // Walls that moved: all grains near them, except the moved grains just handled.
@@ -553,8 +612,8 @@ void BulletWorld::findCandidates(Grains& grains, bool all, const std::vector<cha
     query.query(impl_->broadphase, box->m_aabbMin, box->m_aabbMax);
     for (const btBroadphaseProxy* p : query.hits) {
       if (p->m_collisionFilterGroup != kGrainGroup) continue;
-      const std::uint32_t g = grainOfProxy_[std::size_t(p->m_uniqueId)];
-      if (!refreshed[g]) wallFeatures(g, w, wallCandidates);
+      const std::uint32_t k = grainOfProxy_[std::size_t(p->m_uniqueId)];
+      if (!refreshed[k]) wallFeatures(grains, k, w, wallCandidates);
     }
   }
 }

@@ -12,7 +12,14 @@
 // Bullet's Dbvt and the tree is queried with them; pairs of grains that did not move keep their candidacy.
 // A pair is a candidate when its references are closer than r_i + r_j + shell + (s_i + s_j)/2, so every
 // pair closer than r_i + r_j + shell is one until the next update. Wall AABBs are fattened by
-// wallShell + skin/2 (a wall moves at most skin/2 between updates). Bullet's own pair cache is replaced by a
+// wallShell + skin/2 (a wall moves at most skin/2 between updates).
+//
+// Flight. A grain faster than skin/skinTime whose acceleration is that of free fall (no contact force worth
+// speaking of) gets a moving reference instead, its free-fall path over the next flightTime
+// (collision/skin_paths.hpp), with the smallest skin; its AABB holds the whole path. It needs a new AABB
+// only when it leaves its path by s_i/2 (contacts) or the path's window ends. Candidates: two grains in
+// flight whose relative motion brings them within r_i + r_j + shell + (s_i + s_j)/2 during their common
+// window; a grain in flight and a fixed one whose boxes overlap. Bullet's own pair cache is replaced by a
 // btNullPairCache: the Dbvt answers queries and never maintains pairs we do not read (measured: the
 // hashed pair cache cost ~10 us per updated grain on the dense-bed benchmark).
 #pragma once
@@ -21,6 +28,7 @@
 #include <memory>
 #include <vector>
 
+#include "collision/skin_paths.hpp"
 #include "collision/wall_geometry.hpp"
 #include "contact/contact_table.hpp"
 #include "core/grains.hpp"
@@ -40,6 +48,8 @@ struct PairFinderSettings {
   double wallShell = 0.0;   // m, cohesion range against walls
   double skinMax = 0.0;     // m, the largest skin (<= skin: every grain has `skin`)
   double skinTime = 0.0;    // s, a grain's skin is |v| skinTime within [skin, skinMax]
+  double flightTime = 0.0;  // s, window of a free-fall path (0: no grain flies)
+  Vec3 gravity{};           // m/s^2, of the free-fall paths
   int threads = 1;          // for the broadphase queries of moved grains (the results do not depend on it)
 };
 
@@ -74,7 +84,8 @@ class BulletWorld {
   // than r_i + r_j + grainShell + (s_i + s_j)/2 (reference positions), and grain-wall features closer than
   // wallShell + (s_i + skin)/2, from the registered exact algorithms. Candidates of `previousPairs` and
   // `previousWalls` whose grains and walls did not move are kept as they are.
-  void findCandidates(Grains& grains, bool all, const std::vector<char>& wallMoved,
+  // `time`: of the grains' positions (s).
+  void findCandidates(Grains& grains, bool all, double time, const std::vector<char>& wallMoved,
                       const PairContacts& previousPairs, const WallContacts& previousWalls,
                       std::vector<PairCandidate>& pairs, std::vector<WallCandidate>& walls);
 
@@ -82,9 +93,12 @@ class BulletWorld {
   // Grains added since the last update (checkpoints save and restore them).
   const std::vector<char>& freshFlags() const { return fresh_; }
   void setFreshFlags(const std::vector<char>& f) { fresh_ = f; }
-  // Each grain's skin (N, m), set with its AABB; checkpoints save and restore them.
-  const std::vector<double>& skins() const { return skins_; }
-  void setSkins(const Grains& grains, const std::vector<double>& s);  // and re-places the AABBs
+  // Each grain's skin and reference path, set with its AABB; checkpoints save and restore them.
+  const SkinPaths& paths() const { return paths_; }
+  void setPaths(const Grains& grains, const SkinPaths& p);  // and re-places the AABBs
+  // Whether some grain in flight has left its path (or its window is over) at `time`; the fixed ones are
+  // checked against paths().trigger2 while they drift (predict).
+  bool leftFlightPaths(const Grains& grains, double time) const;  // and re-places the AABBs
   double skin() const { return settings_.skin; }
 
   // Direct access for queries through Bullet's own pipeline (tests, tools).
@@ -102,17 +116,20 @@ class BulletWorld {
     btCollisionAlgorithm* algorithm = nullptr;  // the dispatcher's sphere-versus-this-wall algorithm
     bool active = false;
   };
-  void setGrainAabb(Grains& grains, std::uint32_t i);  // reference := position, skin from speed, placeAabb
+  // reference := position, skin from speed, in flight or not, then placeAabb
+  void setGrainAabb(Grains& grains, std::uint32_t i, double time);
   void fattenWallAabb(std::uint32_t wall);
   void placeAabb(const Grains& grains, std::uint32_t i);
-  void wallFeatures(std::uint32_t grain, std::uint32_t wall, std::vector<WallCandidate>& out);
+  void wallFeatures(const Grains& grains, std::uint32_t grain, std::uint32_t wall,
+                    std::vector<WallCandidate>& out);
+  void permutePaths(const std::vector<std::uint32_t>& order);  // new k takes old order[k]
   btSphereShape* sphereShape(double radius);
 
   PairFinderSettings settings_;
   std::unique_ptr<Impl> impl_;
   std::vector<std::unique_ptr<btCollisionObject>> grainObjects_;
   std::vector<char> fresh_;                  // (N) added since the last update: pairs not yet found
-  std::vector<double> skins_;                // (N) m, each grain's skin s_i
+  SkinPaths paths_;                          // (N) each grain's skin and reference path
   std::vector<std::uint32_t> grainOfProxy_;  // grain index by Bullet proxy id (UINT32_MAX: not a grain)
   std::vector<std::pair<double, std::unique_ptr<btSphereShape>>> sphereShapes_;
   std::vector<Wall> walls_;

@@ -13,6 +13,7 @@ WorldSettings worldSettings(const SceneDesc& scene, int threads) {
   s.skin = scene.skin;
   s.skinMax = scene.skinMax;
   s.skinTime = scene.skinTime;
+  s.flightTime = scene.flightTime;
   s.maxDtOverTc = scene.maxDtOverTc;
   s.threads = threads;
   return s;

@@ -410,6 +410,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   if (sim.has("skin_max")) sim.nonNegative("skin_max", scene.skinMax);
   scene.skinTime = sim.number("skin_time", Quantity::Time, -1.0);
   if (sim.has("skin_time")) sim.nonNegative("skin_time", scene.skinTime);
+  scene.flightTime = sim.number("flight_time", Quantity::Time, -1.0);
+  if (sim.has("flight_time")) sim.nonNegative("flight_time", scene.flightTime);
   scene.startFrom = sim.text("start_from", std::string());
   if (!scene.startFrom.empty()) {
     std::filesystem::path p(scene.startFrom);

@@ -73,11 +73,12 @@ struct SceneDesc {
   Vec3 gravity{0, 0, -9.81};  // m/s^2
   Integrator integrator = Integrator::Verlet;
   std::uint64_t seed = 1;
-  double skin = 0.0;        // m; 0: engine default (0.2 d)
-  double skinMax = -1.0;    // m; < 0: engine default (5 skin); <= skin: no speed-dependent skin
-  double skinTime = -1.0;   // s; < 0: engine default (10 t_c)
-  double density = 2500.0;  // kg/m^3
-  double diameter = 0.0;    // m
+  double skin = 0.0;         // m; 0: engine default (0.2 d)
+  double skinMax = -1.0;     // m; < 0: engine default (5 skin); <= skin: no speed-dependent skin
+  double skinTime = -1.0;    // s; < 0: engine default (10 t_c)
+  double flightTime = -1.0;  // s; < 0: engine default (100 t_c); 0: no free-fall paths
+  double density = 2500.0;   // kg/m^3
+  double diameter = 0.0;     // m
   InteractionParameters grainContacts, wallContacts;
   std::vector<GrainDesc> grains;  // explicit and filled, in order
   std::vector<FillDesc> fills;

@@ -34,12 +34,12 @@ namespace {
 constexpr long kParallelGrains = 8192;
 
 // v += a h (half kick), vp = v + a h (or v), x += v dt, with a = f / m per grain. With the drift, also
-// returns max_i (|x_i - ref_i|^2 - skin_i^2 / 4): positive when some grain has left half its skin (read while
+// returns max_i (|x_i - ref_i|^2 - trigger2_i): positive when some grain has left half its skin (read while
 // x is in registers, rather than in a pass of its own).
 template <bool Drift, bool Ahead>
 double kickDrift(double* __restrict v, double* __restrict vp, double* __restrict x,
                  const double* __restrict f, const double* __restrict inverse, const double* __restrict ref,
-                 const double* __restrict skin, long n, double h, double dt, int threads) {
+                 const double* __restrict trigger2, long n, double h, double dt, int threads) {
   double worst = -1.0;
 #pragma omp parallel for simd schedule(static) num_threads(threads) \
     reduction(max                                                   \
@@ -59,28 +59,28 @@ double kickDrift(double* __restrict v, double* __restrict vp, double* __restrict
         moved2 += e * e;
       }
     }
-    if constexpr (Drift) worst = std::max(worst, moved2 - 0.25 * skin[i] * skin[i]);
+    if constexpr (Drift) worst = std::max(worst, moved2 - trigger2[i]);
   }
   return worst;
 }
 
 template <bool Drift>
 double kickDrift(bool ahead, double* v, double* vp, double* x, const double* f, const double* inverse,
-                 const double* ref, const double* skin, long n, double h, double dt, int threads) {
-  if (ahead) return kickDrift<Drift, true>(v, vp, x, f, inverse, ref, skin, n, h, dt, threads);
-  return kickDrift<Drift, false>(v, vp, x, f, inverse, ref, skin, n, h, dt, threads);
+                 const double* ref, const double* trigger2, long n, double h, double dt, int threads) {
+  if (ahead) return kickDrift<Drift, true>(v, vp, x, f, inverse, ref, trigger2, n, h, dt, threads);
+  return kickDrift<Drift, false>(v, vp, x, f, inverse, ref, trigger2, n, h, dt, threads);
 }
 
 }  // namespace
 
-bool predict(Integrator s, Grains& g, double dt, const double* skin, bool rotation, int threads) {
+bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads) {
   const long n = long(g.size());
   if (n == 0) return false;
   const double h = 0.5 * dt;
   const bool ahead = s == Integrator::Verlet;
   const double worst =
       kickDrift<true>(ahead, &g.velocity[0].x, &g.predictedVelocity[0].x, &g.position[0].x, &g.force[0].x,
-                      g.inverseMass.data(), &g.skinReference[0].x, skin, n, h, dt, threads);
+                      g.inverseMass.data(), &g.skinReference[0].x, trigger2, n, h, dt, threads);
   if (rotation)
     kickDrift<false>(ahead, &g.angularVelocity[0].x, &g.predictedAngularVelocity[0].x, nullptr,
                      &g.torque[0].x, g.inverseInertia.data(), nullptr, nullptr, n, h, dt, threads);

@@ -31,10 +31,10 @@ inline bool correctsEvents(Integrator s) {
   return s == Integrator::Verlet;
 }
 
-// Drift: positions to t + dt and the predicted velocities. Returns whether some grain i has moved more than
-// half its skin skin[i] (m, N of them) from its skin reference. `rotation`: whether angular velocities
-// evolve (torques exist).
-bool predict(Integrator s, Grains& g, double dt, const double* skin, bool rotation, int threads);
+// Drift: positions to t + dt and the predicted velocities. Returns whether some grain i has moved farther
+// than sqrt(trigger2[i]) (m^2, N of them: s_i^2/4, or +inf for grains checked otherwise) from its skin
+// reference. `rotation`: whether angular velocities evolve (torques exist).
+bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads);
 
 // Kick: velocities to t + dt from the forces just computed.
 void correct(Integrator s, Grains& g, double dt, bool rotation, int threads);

@@ -231,8 +231,10 @@ void World::createBullet() {
   }
   if (settings_.skinMax < 0.0) settings_.skinMax = 5.0 * settings_.skin;
   if (settings_.skinTime < 0.0) settings_.skinTime = 10.0 * tc;
-  bullet_ = std::make_unique<BulletWorld>(PairFinderSettings{
-      settings_.skin, grainShell(), wallShell(), settings_.skinMax, settings_.skinTime, settings_.threads});
+  if (settings_.flightTime < 0.0) settings_.flightTime = 100.0 * tc;
+  bullet_ = std::make_unique<BulletWorld>(
+      PairFinderSettings{settings_.skin, grainShell(), wallShell(), settings_.skinMax, settings_.skinTime,
+                         settings_.flightTime, settings_.gravity, settings_.threads});
   for (auto& w : walls_)
     if (w.active) w.bulletIndex = bullet_->addWall(w.geometry.get());
   bullet_->addGrains(grains_, 0);
@@ -244,7 +246,7 @@ void World::createBullet() {
 void World::initialise() {
   createBullet();
   updateWalls(0.0);
-  updatePairs(true);
+  updatePairs(true, time());
   grains_.predictedVelocity = grains_.velocity;
   grains_.predictedAngularVelocity = grains_.angularVelocity;
   computeForces();
@@ -273,7 +275,7 @@ void World::updateWalls(double t) {
   }
 }
 
-void World::updatePairs(bool all) {
+void World::updatePairs(bool all, double t) {
   ++profile_.pairUpdates;
   if (settings_.sortInterval > 0 && (updatesSinceSort_ == 0 || updatesSinceSort_ >= settings_.sortInterval)) {
     sortGrainsSpatially();
@@ -287,7 +289,7 @@ void World::updatePairs(bool all) {
     wallMoved[w] =
         walls_[w].active && (walls_[w].fresh || norm2(walls_[w].geometry->offset - walls_[w].offsetAtUpdate) >
                                                     0.25 * settings_.skin * settings_.skin);
-  bullet_->findCandidates(grains_, all, wallMoved, pairs_, wallContacts_, pairCandidates, wallCandidates);
+  bullet_->findCandidates(grains_, all, t, wallMoved, pairs_, wallContacts_, pairCandidates, wallCandidates);
   const double kn = settings_.grainContacts.normalStiffness, knWall = settings_.wallContacts.normalStiffness;
   // A pair found already overlapping (an initial packing) counts as touching since the last step. The touched
   // flag only means something to a cohesive law (the others never read or clear it); without cohesion it
@@ -463,13 +465,14 @@ void World::step() {
   bool moved;
   {
     StageTimer t(profile_.integration);
-    moved = predict(settings_.integrator, grains_, settings_.dt, bullet_->skins().data(), rotation_,
+    moved = predict(settings_.integrator, grains_, settings_.dt, bullet_->paths().trigger2.data(), rotation_,
                     settings_.threads);
   }
   {
     StageTimer t(profile_.pairs);
     updateWalls(tNext);
-    if (moved || needsPairUpdate_ || forceAllAabbs_) updatePairs(forceAllAabbs_);
+    if (moved || needsPairUpdate_ || forceAllAabbs_ || bullet_->leftFlightPaths(grains_, tNext))
+      updatePairs(forceAllAabbs_, tNext);
   }
   {
     StageTimer t(profile_.forces);
@@ -553,8 +556,9 @@ void World::save(BinaryWriter& out) const {
   out.putVector(wallContacts_.perBlock);
   out.tag("layout");
   out.put(minimumBlock_);
-  out.tag("skins");
-  out.putVector(bullet_->skins());
+  out.tag("skin paths");
+  SkinPaths paths = bullet_->paths();
+  paths.forEachArray([&out](const auto& a) { out.putVector(a); });
   out.tag("end of world");
 }
 
@@ -611,19 +615,20 @@ void World::load(BinaryReader& in) {
   in.getVector(wallContacts_.perBlock);
   // Sections later versions added; older checkpoints end before them (every grain then has the one skin).
   minimumBlock_ = 256;
-  std::vector<double> skins;
+  SkinPaths paths;
   std::string tag = in.getString();
   if (tag == "layout") {
     minimumBlock_ = in.get<std::uint32_t>();
     tag = in.getString();
   }
-  if (tag == "skins") {
-    in.getVector(skins);
-    if (skins.size() != grains_.size()) in.fail("the checkpoint has another number of skins than grains");
+  if (tag == "skin paths") {
+    paths.forEachArray([&in](auto& a) { in.getVector(a); });
+    if (paths.size() != grains_.size())
+      in.fail("the checkpoint has another number of skin paths than grains");
     tag = in.getString();
   }
   if (tag != "end of world")
-    in.fail("expected section 'layout', 'skins' or 'end of world', found '" + tag + "'");
+    in.fail("expected section 'layout', 'skin paths' or 'end of world', found '" + tag + "'");
 
   layout_ = BlockLayout::forGrains(grains_.size(), minimumBlock_);
   // A different dt continues the clock from the checkpoint's time.
@@ -636,7 +641,7 @@ void World::load(BinaryReader& in) {
   if (settings_.skin <= 0.0) settings_.skin = skin;
   createBullet();
   bullet_->setFreshFlags(fresh);
-  if (!skins.empty() && sameCutoff) bullet_->setSkins(grains_, skins);
+  if (paths.size() != 0 && sameCutoff) bullet_->setPaths(grains_, paths);
   if (!sameCutoff) forceAllAabbs_ = true;
 }
 

@@ -7,6 +7,7 @@
 //   for (int k = 0; k < 1000; ++k) world.step();
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <deque>
 #include <limits>
@@ -34,8 +35,11 @@ struct WorldSettings {
   double skin = 0.0;  // m, skin of grains at rest; <= 0: 0.2 times the largest grain diameter
   // A moving grain's skin is |v| skinTime within [skin, skinMax] (collision/bullet_world.hpp), so that fast
   // grains (a falling stream) need new AABBs as seldom as slow ones.
-  double skinMax = -1.0;     // m; < 0: 5 skin (1 d); <= skin: every grain has `skin`
-  double skinTime = -1.0;    // s; < 0: 10 t_c
+  double skinMax = -1.0;   // m; < 0: 5 skin (1 d); <= skin: every grain has `skin`
+  double skinTime = -1.0;  // s; < 0: 10 t_c
+  // A grain in free fall faster than skin/skinTime follows a free-fall path of this duration as its skin
+  // reference (collision/skin_paths.hpp).
+  double flightTime = -1.0;  // s; < 0: 100 t_c; 0: no grain flies
   double maxDtOverTc = 0.1;  // dt above this fraction of t_c is refused (raise only for dt studies)
   int threads = 1;
   // Below this many contacts a step runs its force pass on one thread (fork and join would cost more);
@@ -112,6 +116,12 @@ class World {
   StageProfile& profile() { return profile_; }
   const RunTally& tally() const { return tally_; }
   const PairFinderStats& pairFinderStats() const { return bullet_->stats(); }
+  // Grains whose skin reference is a free-fall path now (collision/skin_paths.hpp).
+  std::size_t grainsInFlight() const {
+    return bullet_
+               ? std::size_t(std::count(bullet_->paths().flying.begin(), bullet_->paths().flying.end(), 1))
+               : 0;
+  }
   double skin() const { return settings_.skin; }
   // Smallest grain-grain contact time t_c over the grains present (s).
   double contactTime() const;
@@ -161,7 +171,7 @@ class World {
   void initialise();
   void createBullet();
   void updateWalls(double t);
-  void updatePairs(bool all);
+  void updatePairs(bool all, double t);  // t: time of the grains' positions, s
   void computeForces();
   void applyEvents();
   double grainShell() const {
