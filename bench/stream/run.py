@@ -14,7 +14,8 @@ and derives the cost of a grain-step in the dense hopper and, from the differenc
 cohesion the stream's clusters come apart within the window, so this is the cost of a dilute spray.
 Then projects the wall time of the paper's full run on 2 cores: filling and settling (from the fill run's
 summary, when given), the 0.2 s the first grains need to fall 20 cm, and each further second of stream.
-Last, a sweep of the skins (one skin for all grains against speed-dependent skins) on the full stream.
+Last, a sweep of the skin references (one skin for all, speed-dependent skins, free-fall paths of several
+windows) on the full stream.
 
 Without --checkpoint it makes one (about two hours on one core):
     build/graindrop run scenes/stream_200um.toml --threads 2 --set simulation.duration=0.3 \
@@ -37,11 +38,13 @@ WORK = os.path.join(HERE, "work")
 D = 200e-6  # m, the scene's grain diameter
 SKIN = 0.2 * D  # the engine's default skin; given explicitly, as a checkpoint carries the skin it was made with
 STAGES = ("pairs_s", "forces_s", "integration_s")
-# (label, skin / d, skin_max / d or None for the default 5 skin, skin_time / t_c or None for the default 10)
-SWEEP = (("one skin, 0.2 d", 0.2, 0.0, None), ("one skin, 0.3 d", 0.3, 0.0, None),
-         ("default: 0.2 d to 1 d, 10 t_c", 0.2, None, None), ("0.2 d to 0.5 d, 10 t_c", 0.2, 0.5, None),
-         ("0.2 d to 2 d, 10 t_c", 0.2, 2.0, None), ("0.2 d to 1 d, 5 t_c", 0.2, None, 5.0),
-         ("0.2 d to 1 d, 20 t_c", 0.2, None, 20.0))
+# (label, settings beyond the default: [simulation] key -> value, lengths in d, times in t_c)
+SWEEP = (("one skin 0.2 d, no flight", dict(skin_max=0.0, flight_time=0.0)),
+         ("speed skins 0.2 d to 1 d (10 t_c), no flight", dict(flight_time=0.0)),
+         ("default: speed skins and flight 100 t_c", dict()),
+         ("flight 50 t_c", dict(flight_time=50.0)),
+         ("flight 200 t_c", dict(flight_time=200.0)),
+         ("flight 100 t_c, one skin 0.2 d", dict(skin_max=0.0)))
 
 
 def run(out, checkpoint, window, threads, extra=(), skin=SKIN):
@@ -119,18 +122,18 @@ def main():
     costs = {"1": per_grain_step(rows["full_1"], rows["hopper_1"]), "2": per_grain_step(rows["full_2"], rows["hopper_2"]),
              "2, F_coh = 0": per_grain_step(rows["dry_full_2"], rows["dry_hopper_2"])}
     sweep = []
-    for label, skin, skin_max, skin_time in SWEEP:
+    for label, sets in SWEEP:
         extra = []
-        if skin_max is not None:
-            extra += ["--set", f"simulation.skin_max={skin_max * D!r}"]
-        if skin_time is not None:
-            extra += ["--set", f"simulation.skin_time={skin_time * tc!r}"]
-        s0 = run(os.path.join(WORK, "sweep"), a.checkpoint, a.sweep_window, 2, extra, skin=skin * D)
-        p = s0["profile"]
-        sweep.append(dict(label=label, skin_over_d=skin, skin_max_m=s0["model"]["skin_max_m"],
-                          skin_time_s=s0["model"]["skin_time_s"], wall_s=s0["wall_time_s"], steps=s0["steps"],
+        for key, value in sets.items():
+            extra += ["--set", f"simulation.{key}={value * (D if key.startswith('skin') else tc)!r}"]
+        s0 = run(os.path.join(WORK, "sweep"), a.checkpoint, a.sweep_window, 2, extra)
+        p, m = s0["profile"], s0["model"]
+        sweep.append(dict(label=label, skin_max_m=m["skin_max_m"], skin_time_s=m["skin_time_s"],
+                          flight_time_s=m.get("flight_time_s"), wall_s=s0["wall_time_s"], steps=s0["steps"],
                           pairs_s=p["pairs_s"], forces_s=p["forces_s"], integration_s=p["integration_s"],
-                          pair_updates=p["pair_updates"], candidate_pairs=s0["final"]["candidate_pairs"]))
+                          pair_updates=p["pair_updates"], aabb_updates=p["aabb_updates"],
+                          candidate_pairs=s0["final"]["candidate_pairs"],
+                          grains_in_flight=s0["final"].get("grains_in_flight")))
     fill = json.load(open(a.fill_summary)) if a.fill_summary and os.path.exists(a.fill_summary) else None
     two = costs["2"]
     projection = dict(develop_s=0.2 * two["wall_s_per_simulated_s"], per_stream_second_s=two["wall_s_per_simulated_s"])
@@ -149,8 +152,9 @@ def main():
     L = ["# Cost of the stream_200um run", "",
          f"Measured {doc['date']} on {doc['machine']} at commit {doc['commit']} by `{doc['command']}`: "
          f"{a.window * 1e3:g} ms of simulated time (dt = t_c/50, {f1['steps']} steps) from a developed stream "
-         f"(`{doc['checkpoint']}`), e = 0.61, F_coh = 300 nN, the default skins (0.2 d at rest, up to 1 d for fast "
-         f"grains); medians of {a.repeat} interleaved repetitions.",
+         f"(`{doc['checkpoint']}`), e = 0.61, F_coh = 300 nN, the default skin references (0.2 d at rest, up to 1 d "
+         f"for fast grains, free-fall paths of 100 t_c for falling ones); medians of {a.repeat} interleaved "
+         f"repetitions.",
          "", "| run | threads | grains (hopper + stream) | particle-steps/s | wall time (s), median (range) |",
          "|---|---:|---:|---:|---:|"]
     for r in rows.values():
@@ -185,11 +189,13 @@ def main():
           f"| each further second of steady stream | 1.0 | {p['per_stream_second_s'] / 3600:.1f} h |", "",
           "## Skins", "", f"The full stream on 2 threads, {a.sweep_window * 1e3:.0f} ms of simulated time each, one run "
           "per setting (single runs: differences below ~10 % are within this VM's noise):", "",
-          "| skins | pair updates | candidate pairs | pairs (s) | forces (s) | integration (s) | wall time (s) |",
-          "|---|---:|---:|---:|---:|---:|---:|"]
+          "| skin references | pair updates | AABBs set | candidate pairs | grains in flight | pairs (s) | forces (s) "
+          "| integration (s) | wall time (s) |",
+          "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in sweep:
-        L.append(f"| {r['label']} | {r['pair_updates']} | {r['candidate_pairs']} | {r['pairs_s']:.1f} | "
-                 f"{r['forces_s']:.1f} | {r['integration_s']:.1f} | {r['wall_s']:.1f} |")
+        L.append(f"| {r['label']} | {r['pair_updates']} | {r['aabb_updates']} | {r['candidate_pairs']} | "
+                 f"{r['grains_in_flight']} | {r['pairs_s']:.1f} | {r['forces_s']:.1f} | {r['integration_s']:.1f} | "
+                 f"{r['wall_s']:.1f} |")
     L.append("")
     open(os.path.join(HERE, "results.md"), "w").write("\n".join(L))
     print("\n".join(L))
