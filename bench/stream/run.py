@@ -187,7 +187,7 @@ def main():
                  f"{p['fill_simulated_s']:.3f} | {p['fill_wall_s'] / 60:.0f} min |")
     L += [f"| first grains fall to 20 cm | 0.2 | {p['develop_s'] / 60:.0f} min |",
           f"| each further second of steady stream | 1.0 | {p['per_stream_second_s'] / 3600:.1f} h |", "",
-          "## Skins", "", f"The full stream on 2 threads, {a.sweep_window * 1e3:.0f} ms of simulated time each, one run "
+          "## Skins", "", f"The full stream on 2 threads, {a.sweep_window * 1e3:g} ms of simulated time each, one run "
           "per setting (single runs: differences below ~10 % are within this VM's noise):", "",
           "| skin references | pair updates | AABBs set | candidate pairs | grains in flight | pairs (s) | forces (s) "
           "| integration (s) | wall time (s) |",
