@@ -156,6 +156,14 @@ CandidateCheck checkCandidates(const PairFinderSettings& settings, double speed,
   return c;
 }
 
+// Skins growing with speed: s_i = |v_i| 1e-4 s within [20 um, 60 um]; cohesion range 100 nm.
+PairFinderSettings speedSkins() {
+  PairFinderSettings settings{20e-6, 100e-9, 0.0};
+  settings.skinMax = 60e-6;
+  settings.skinTime = 1e-4;
+  return settings;
+}
+
 }  // namespace
 
 TEST_CASE("broadphase candidates contain every pair within reach, found by brute force",
@@ -174,11 +182,7 @@ TEST_CASE("broadphase candidates contain every pair within reach, found by brute
 TEST_CASE("speed-dependent skins: fast grains get wider boxes and no pair within reach is missed",
           "[geometry][broadphase]") {
   // s_i = |v_i| skinTime within [skin, skinMax]: up to 1 m/s x 1e-4 s = 100 um, capped at 60 um.
-  const double skin = 20e-6, shell = 100e-9;
-  PairFinderSettings settings{skin, shell, 0.0};
-  settings.skinMax = 60e-6;
-  settings.skinTime = 1e-4;
-  const CandidateCheck c = checkCandidates(settings, 1.0);
+  const CandidateCheck c = checkCandidates(speedSkins(), 1.0);
   INFO(c.within << " pairs within reach, " << c.candidates << " candidates, " << c.missing << " missing, "
                 << c.widened << " grains with a wider skin");
   CHECK(c.widened > 1000);  // |v| > 0.2 m/s: about half the grains
@@ -191,10 +195,7 @@ TEST_CASE("free-fall paths: grains in flight keep every pair within reach over t
           "[geometry][broadphase]") {
   // Velocities up to 2 m/s in all directions under gravity, free-fall paths of 1e-4 s: the grains cross up
   // to 10 skins during the window, and at each checked time every pair within reach must be a candidate.
-  const double skin = 20e-6, shell = 100e-9;
-  PairFinderSettings settings{skin, shell, 0.0};
-  settings.skinMax = 60e-6;
-  settings.skinTime = 1e-4;
+  PairFinderSettings settings = speedSkins();
   settings.flightTime = 1e-4;
   settings.gravity = {0, 0, -9.81};
   const CandidateCheck c = checkCandidates(settings, 2.0, true, {0.0, 2.5e-5, 5e-5, 9.9e-5});
