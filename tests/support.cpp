@@ -55,8 +55,8 @@ HeadOn headOn(const HeadOnSetup& in) {
   if (s.dt <= 0) s.dt = tc / 50.0;
   const Vec3 n = in.direction * (1.0 / norm(in.direction));
   World w(s);
-  // Start the gap so that the surfaces meet `phase` of a step after step 10.
-  const double gap = in.speed * s.dt * (10.0 + in.phase);
+  // Start the gap so that the surfaces meet `phase` of a step after step `approachSteps`.
+  const double gap = in.speed * s.dt * (in.approachSteps + in.phase);
   std::uint32_t a = 0, b = 1;
   if (in.againstWall) {
     w.addWall(planeWall(in.origin, n));
@@ -82,6 +82,7 @@ HeadOn headOn(const HeadOnSetup& in) {
   int contacts = 0;
   for (std::uint64_t k = 0; k < maxSteps; ++k) {
     w.step();
+    out.flying = std::max(out.flying, w.grainsInFlight());
     auto [gapNow, speedNow] = separation(w.grains());
     out.peakOverlap = std::max(out.peakOverlap, -gapNow);
     const double t = w.time();

@@ -26,16 +26,18 @@ struct HeadOn {
   bool separated = false;    // the grains left each other's cohesive shell for good
   bool captured = false;     // they came back into contact after the first rebound
   double finalSpeed = 0.0;   // m/s, relative normal speed at the end (positive: separating)
+  std::size_t flying = 0;    // most grains whose skin reference was a free-fall path, over the run
 };
 
 struct HeadOnSetup {
   WorldSettings settings;
-  double speed = 0.1;        // m/s, relative approach speed
-  bool againstWall = false;  // grain against a plane instead of two grains
-  Vec3 origin{0, 0, 0};      // where the collision happens
-  Vec3 direction{1, 0, 0};   // line of centres
-  double phase = 0.37;       // where within a step the contact begins (fraction)
-  double duration = 0.0;     // s; 0: until well separated (or 400 contact times)
+  double speed = 0.1;         // m/s, relative approach speed
+  bool againstWall = false;   // grain against a plane instead of two grains
+  Vec3 origin{0, 0, 0};       // where the collision happens
+  Vec3 direction{1, 0, 0};    // line of centres
+  double phase = 0.37;        // where within a step the contact begins (fraction)
+  double approachSteps = 10;  // steps from the start to the contact
+  double duration = 0.0;      // s; 0: until well separated (or 400 contact times)
 };
 
 // A head-on collision (two grains approaching along `direction`, or one grain onto a plane wall).

@@ -30,6 +30,30 @@ TEST_CASE("head-on restitution and contact time match the analytic spring-dashpo
   }
 }
 
+TEST_CASE("grains in flight meet at 2 m/s from ten skins apart: restitution and contact time analytic",
+          "[collision][analytic][broadphase]") {
+  // At 1 m/s each, faster than skin/skin_time, the grains take straight free-fall paths (no gravity here) as
+  // skin references: the pair, 400 um apart at the start, must be a candidate from their relative motion
+  // alone, and the contact resolved from its first step.
+  const bool wall = GENERATE(false, true);
+  const double e = GENERATE(0.61, 1.0);
+  HeadOnSetup setup;
+  setup.settings = collisionSettings(e);
+  setup.againstWall = wall;
+  setup.speed = 2.0;
+  const double meff = wall ? grainMass() : 0.5 * grainMass();
+  const double tc = setup.settings.grainContacts.contactTime(meff);
+  setup.settings.dt = tc / 50.0;
+  setup.approachSteps = 10.0 * 40e-6 / (setup.speed * setup.settings.dt);  // ten default skins (0.2 d)
+  const HeadOn h = headOn(setup);
+  INFO((wall ? "grain-wall" : "grain-grain")
+       << ", e = " << e << ": measured e = " << h.restitution << ", t_c = " << h.contactTime
+       << " s (analytic " << tc << " s), grains in flight " << h.flying);
+  CHECK(h.flying == (wall ? 1u : 2u));
+  CHECK(std::fabs(h.restitution / e - 1.0) < 0.005);
+  CHECK(std::fabs(h.contactTime / tc - 1.0) < 0.005);
+}
+
 namespace {
 
 double restitutionError(Integrator scheme, double e, double dtOverTc) {
