@@ -268,13 +268,20 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
         if constexpr (Law::kCohesion) need |= fl[q] & ContactState::kTouched;
         special[q] = need;
         fx[q] = overlap;
-        ov[q] = overlap / radii;
         op[q] = need ? op[q] : overlap;
       }
+      // The idle contacts overlap nothing: the tally (largest overlap, contacts in touch) is the special
+      // ones'.
+      double maxRatio = tally.maxOverlapRatio;
       for (std::size_t q = 0; q < n; ++q) {
         if (!special[q]) continue;
-        // The full pass's test for the scalar path (contact events, cohesion switching), for the tally.
         const double overlap = fx[q];
+        if (overlap > 0.0) {
+          const double radii = Uniform ? uniformRadii : rad[pr[2 * q]] + rad[pr[2 * q + 1]];
+          maxRatio = std::max(maxRatio, overlap / radii);
+          ++tally.activeContacts;
+        }
+        // The full pass's test for the scalar path (contact events, cohesion switching), for the tally.
         bool event = Events && ((op[q] > 0.0) != (overlap > 0.0));
         if constexpr (Law::kCohesion) {
           const bool touched = fl[q] & ContactState::kTouched;
@@ -286,6 +293,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
                                                         f, w);
         fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
       }
+      tally.maxOverlapRatio = maxRatio;
     } else {
 #pragma omp simd
       for (std::size_t q = 0; q < n; ++q) {
@@ -386,15 +394,17 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
         fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
       }
     }
-    double maxRatio = tally.maxOverlapRatio;
-    std::uint64_t active = 0;
+    if (!light) {
+      double maxRatio = tally.maxOverlapRatio;
+      std::uint64_t active = 0;
 #pragma omp simd reduction(max : maxRatio) reduction(+ : active)
-    for (std::size_t q = 0; q < n; ++q) {
-      maxRatio = std::max(maxRatio, ov[q]);
-      active += ov[q] > 0.0 ? 1 : 0;
+      for (std::size_t q = 0; q < n; ++q) {
+        maxRatio = std::max(maxRatio, ov[q]);
+        active += ov[q] > 0.0 ? 1 : 0;
+      }
+      tally.maxOverlapRatio = maxRatio;
+      tally.activeContacts += active;
     }
-    tally.maxOverlapRatio = maxRatio;
-    tally.activeContacts += active;
     for (std::size_t q = 0; q < n; ++q) {
       if (light && !special[q]) continue;  // an idle contact adds nothing
       const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
