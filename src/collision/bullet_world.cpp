@@ -540,14 +540,35 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
   // Ask the Dbvt about each moved grain: read-only queries, in parallel over fixed chunks of the moved
   // grains; the wall hits are resolved serially after (Bullet's dispatcher is not thread-safe). Whatever the
   // thread count, the candidates are the same set, and mergePairs and mergeWalls sort them.
+  // Whether moved grain r (box rLo..rHi) and grain k (box kLo..kHi) may come within reach before the next
+  // update.
+  auto mayMeet = [&](std::uint32_t r, std::uint32_t k, const Vec3& rLo, const Vec3& rHi, const Vec3& kLo,
+                     const Vec3& kHi) {
+    const bool rFlies = paths_.flying[r], kFlies = paths_.flying[k];
+    if (!rFlies && !kFlies) {
+      // Two fixed references, the boxes' centres (half extent of k's: r_k + (shell + s_k)/2).
+      const double reach =
+          grains.radius[r] + 0.5 * (kHi.x - kLo.x) + 0.5 * (settings_.grainShell + paths_.skin[r]);
+      return norm2(grains.skinReference[r] - (kLo + kHi) * 0.5) < reach * reach;
+    }
+    if (rFlies && kFlies) {
+      // Both in flight: their relative motion is a straight line over the common window.
+      const double reach = grains.radius[r] + grains.radius[k] + settings_.grainShell +
+                           0.5 * (paths_.skin[r] + paths_.skin[k]);
+      const Vec3 d = paths_.expected(r, grains.skinReference[r], g, time) -
+                     paths_.expected(k, grains.skinReference[k], g, time);
+      const Vec3 w = paths_.expectedVelocity(r, g, time) - paths_.expectedVelocity(k, g, time);
+      return closestApproach(d, w, std::min(paths_.end[r], paths_.end[k]) - time) < reach;
+    }
+    // One in flight: the boxes (each holds its grain's path fattened by r + (shell + s)/2).
+    return !(kHi.x < rLo.x || rHi.x < kLo.x || kHi.y < rLo.y || rHi.y < kLo.y || kHi.z < rLo.z ||
+             rHi.z < kLo.z);
+  };
   // One moved grain's query: its grain neighbours into `found`, the walls it may touch into `walls`.
   auto queryGrain = [&](std::uint32_t r, ProxyHits& query, std::vector<PairCandidate>& found,
                         std::vector<std::array<std::uint32_t, 2>>& walls) {
-    const double reachPairs = settings_.grainShell + paths_.skin[r];
     const btBroadphaseProxy* own = grainObjects_[r]->getBroadphaseHandle();
     const Vec3 ownLo = fromBt(own->m_aabbMin), ownHi = fromBt(own->m_aabbMax);
-    const Vec3 centre = grains.skinReference[r];
-    const bool flying = paths_.flying[r];
     query.query(impl_->broadphase, own->m_aabbMin, own->m_aabbMax);
     for (const btBroadphaseProxy* p : query.hits) {
       if (p->m_collisionFilterGroup != kGrainGroup) {
@@ -559,25 +580,7 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
       std::uint32_t k = grainOfProxy_[std::size_t(p->m_uniqueId)];
       if (k == r || (refreshed[k] && k < r))
         continue;  // a pair of moved grains is found from its higher index
-      const Vec3 lo = fromBt(p->m_aabbMin), hi = fromBt(p->m_aabbMax);
-      if (!flying && !paths_.flying[k]) {
-        // Two fixed references, the boxes' centres (half extent of k's: r_k + (shell + s_k)/2).
-        const double reach = grains.radius[r] + 0.5 * (hi.x - lo.x) + 0.5 * reachPairs;
-        if (norm2(centre - (lo + hi) * 0.5) >= reach * reach) continue;
-      } else if (flying && paths_.flying[k]) {
-        // Both in flight: their relative motion is a straight line over the common window.
-        const double reach = grains.radius[r] + grains.radius[k] + settings_.grainShell +
-                             0.5 * (paths_.skin[r] + paths_.skin[k]);
-        const Vec3 d =
-            paths_.expected(r, centre, g, time) - paths_.expected(k, grains.skinReference[k], g, time);
-        const Vec3 w = paths_.expectedVelocity(r, g, time) - paths_.expectedVelocity(k, g, time);
-        if (closestApproach(d, w, std::min(paths_.end[r], paths_.end[k]) - time) >= reach) continue;
-      } else {
-        // One in flight: the boxes (each holds its grain's path fattened by r + (shell + s)/2).
-        const bool apart = hi.x < ownLo.x || ownHi.x < lo.x || hi.y < ownLo.y || ownHi.y < lo.y ||
-                           hi.z < ownLo.z || ownHi.z < lo.z;
-        if (apart) continue;
-      }
+      if (!mayMeet(r, k, ownLo, ownHi, fromBt(p->m_aabbMin), fromBt(p->m_aabbMax))) continue;
       std::uint32_t i = r;
       if (grains.id[i] > grains.id[k]) std::swap(i, k);  // oriented by id (contact/contact_table.hpp)
       found.push_back({i, k});

@@ -98,7 +98,7 @@ class BulletWorld {
   void setPaths(const Grains& grains, const SkinPaths& p);  // and re-places the AABBs
   // Whether some grain in flight has left its path (or its window is over) at `time`; the fixed ones are
   // checked against paths().trigger2 while they drift (predict).
-  bool leftFlightPaths(const Grains& grains, double time) const;  // and re-places the AABBs
+  bool leftFlightPaths(const Grains& grains, double time) const;
   double skin() const { return settings_.skin; }
 
   // Direct access for queries through Bullet's own pipeline (tests, tools).

@@ -28,20 +28,41 @@ struct SkinPaths {
   std::vector<double> start;     // (N) s, t0 (flying only)
   std::vector<double> end;       // (N) s, t1 (flying only)
 
+  // The arrays that define the paths (checkpoints store these), and all of them (permutations).
+  template <class F>
+  void forEachDefining(F&& f) {
+    f(skin), f(flying), f(velocity), f(start), f(end);
+  }
+  template <class F>
+  void forEachDefining(F&& f) const {
+    const_cast<SkinPaths*>(this)->forEachDefining([&f](const auto& a) { f(a); });
+  }
   template <class F>
   void forEachArray(F&& f) {
-    f(skin), f(trigger2), f(flying), f(velocity), f(start), f(end);
+    forEachDefining(f);
+    f(trigger2);
+  }
+  // The drift check's threshold (m^2): half the skin, squared; a grain in flight is checked on its path.
+  static double triggerOf(bool inFlight, double s) {
+    return inFlight ? std::numeric_limits<double>::infinity() : 0.25 * s * s;
+  }
+  // trigger2 from skin and flying (after the defining arrays were read).
+  void deriveTriggers() {
+    trigger2.resize(skin.size());
+    for (std::size_t i = 0; i < skin.size(); ++i)
+      trigger2[i] = triggerOf(flying[i], skin[i]);
   }
   std::size_t size() const { return skin.size(); }
 
   // A fixed reference with skin s for grains [size(), n).
   void resize(std::size_t n, double s) {
-    skin.resize(n, s), trigger2.resize(n, 0.25 * s * s), flying.resize(n, 0), velocity.resize(n, Vec3{});
+    skin.resize(n, s), trigger2.resize(n, triggerOf(false, s)), flying.resize(n, 0),
+        velocity.resize(n, Vec3{});
     start.resize(n, 0.0), end.resize(n, 0.0);
   }
-  void setFixed(std::uint32_t i, double s) { skin[i] = s, trigger2[i] = 0.25 * s * s, flying[i] = 0; }
+  void setFixed(std::uint32_t i, double s) { skin[i] = s, trigger2[i] = triggerOf(false, s), flying[i] = 0; }
   void setFlying(std::uint32_t i, double s, const Vec3& u, double t0, double t1) {
-    skin[i] = s, trigger2[i] = std::numeric_limits<double>::infinity(), flying[i] = 1;
+    skin[i] = s, trigger2[i] = triggerOf(true, s), flying[i] = 1;
     velocity[i] = u, start[i] = t0, end[i] = t1;
   }
 

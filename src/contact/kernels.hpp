@@ -393,8 +393,6 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
                                                         f, w);
         fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
       }
-    }
-    if (!light) {
       double maxRatio = tally.maxOverlapRatio;
       std::uint64_t active = 0;
 #pragma omp simd reduction(max : maxRatio) reduction(+ : active)

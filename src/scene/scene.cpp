@@ -407,11 +407,11 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   scene.skin = sim.number("skin", Quantity::Length, 0.0);
   sim.nonNegative("skin", scene.skin);
   scene.skinMax = sim.number("skin_max", Quantity::Length, -1.0);
-  if (sim.has("skin_max")) sim.nonNegative("skin_max", scene.skinMax);
+  sim.nonNegative("skin_max", scene.skinMax);
   scene.skinTime = sim.number("skin_time", Quantity::Time, -1.0);
-  if (sim.has("skin_time")) sim.nonNegative("skin_time", scene.skinTime);
+  sim.nonNegative("skin_time", scene.skinTime);
   scene.flightTime = sim.number("flight_time", Quantity::Time, -1.0);
-  if (sim.has("flight_time")) sim.nonNegative("flight_time", scene.flightTime);
+  sim.nonNegative("flight_time", scene.flightTime);
   scene.startFrom = sim.text("start_from", std::string());
   if (!scene.startFrom.empty()) {
     std::filesystem::path p(scene.startFrom);

@@ -557,8 +557,7 @@ void World::save(BinaryWriter& out) const {
   out.tag("layout");
   out.put(minimumBlock_);
   out.tag("skin paths");
-  SkinPaths paths = bullet_->paths();
-  paths.forEachArray([&out](const auto& a) { out.putVector(a); });
+  bullet_->paths().forEachDefining([&out](const auto& a) { out.putVector(a); });
   out.tag("end of world");
 }
 
@@ -622,7 +621,8 @@ void World::load(BinaryReader& in) {
     tag = in.getString();
   }
   if (tag == "skin paths") {
-    paths.forEachArray([&in](auto& a) { in.getVector(a); });
+    paths.forEachDefining([&in](auto& a) { in.getVector(a); });
+    paths.deriveTriggers();
     if (paths.size() != grains_.size())
       in.fail("the checkpoint has another number of skin paths than grains");
     tag = in.getString();
