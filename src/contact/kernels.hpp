@@ -184,13 +184,42 @@ inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, s
   if (Events && out.impulse != 0.0) events.push_back({i, j, n * out.impulse});
 }
 
+// Rows of a chunk's gathered pair data: x_i - x_j (0-2, m), v_i - v_j (3-5, m/s), w_i r_i + w_j r_j (6-8,
+// m/s), r_i + r_j (9, m), 1/m_i + 1/m_j (10, 1/kg).
+constexpr int kGathered = 11;
+
+// Fills the rows for the n pairs `pr`. A scalar loop on purpose: each grain's x, y, z are contiguous, and
+// GCC's vectorisation of it assembles every lane from single loads (about three times the instructions).
+template <bool Friction, bool Uniform, std::size_t Chunk>
+[[gnu::optimize("no-tree-vectorize")]] void gatherPairs(const KernelGrains& g, const std::uint32_t* pr,
+                                                        std::size_t n, double uniformRadius,
+                                                        double (&rows)[kGathered][Chunk]) {
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
+    const Vec3 d = g.position[i] - g.position[j];
+    const Vec3 v = g.velocity[i] - g.velocity[j];
+    rows[0][q] = d.x, rows[1][q] = d.y, rows[2][q] = d.z;
+    rows[3][q] = v.x, rows[4][q] = v.y, rows[5][q] = v.z;
+    if constexpr (!Uniform) {
+      rows[9][q] = g.radius[i] + g.radius[j];
+      rows[10][q] = g.inverseMass[i] + g.inverseMass[j];
+    }
+    if constexpr (Friction) {
+      const Vec3 o = Uniform ? (g.angularVelocity[i] + g.angularVelocity[j]) * uniformRadius
+                             : g.angularVelocity[i] * g.radius[i] + g.angularVelocity[j] * g.radius[j];
+      rows[6][q] = o.x, rows[7][q] = o.y, rows[8][q] = o.z;
+    }
+  }
+}
+
 }  // namespace kernel_detail
 
 // Grain-grain contacts of one segment; scatters forces and torques (each grain belongs to one task).
 // `Uniform`: all grains alike, `uniform` holds their pair coefficients.
 //
-// In chunks of kChunk contacts: a branch-free pass the compiler vectorises computes the common case (a
-// contact that stays in or out of contact, cohesion neither switching on nor off) and marks the others,
+// In chunks of kChunk contacts: a scalar gather of the pairs' relative kinematics, then a branch-free pass
+// the compiler vectorises computes the common case (a contact that stays in or out of contact, cohesion
+// neither switching on nor off) and marks the others,
 // which the scalar path then computes from their untouched state; a last pass scatters the forces in contact
 // order, so the sums are the same whatever the path or the thread count.
 //
@@ -202,6 +231,11 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
   constexpr std::uint32_t kChunk = 128;
   alignas(64) double fx[kChunk], fy[kChunk], fz[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], ov[kChunk];
   alignas(64) std::uint32_t special[kChunk];
+  // The full pass's gathered relative kinematics (kernel_detail::gatherPairs).
+  alignas(64) double gathered[kernel_detail::kGathered][kChunk];
+  double *dx = gathered[0], *dy = gathered[1], *dz = gathered[2], *dvx = gathered[3], *dvy = gathered[4],
+         *dvz = gathered[5], *spx = gathered[6], *spy = gathered[7], *spz = gathered[8],
+         *radiiOf = gathered[9], *massSum = gathered[10];
   const double kn = law.normal.stiffness;
   double pullForce = 0.0, range = 0.0;
   if constexpr (Law::kCohesion) {
@@ -216,12 +250,9 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
   }
   const double invKt = kt > 0.0 ? 1.0 / kt : 0.0;
   const double uniformRadii = Uniform && seg.end > seg.begin ? g.radius[t.pair[seg.begin][0]] * 2.0 : 0.0;
-  // Grain vectors as flat (N x 3) doubles: the form the vectoriser turns into gathers.
+  // Positions as flat (N x 3) doubles, for the light pass: the form the vectoriser turns into gathers.
   const double* __restrict x = &g.position[0].x;
-  const double* __restrict vp = &g.velocity[0].x;
-  const double* __restrict wp = &g.angularVelocity[0].x;
   const double* __restrict rad = g.radius;
-  const double* __restrict im = g.inverseMass;
   const std::uint32_t* __restrict pair = t.pair.data()->data();  // (P x 2)
   double* __restrict overlapPrev = t.history.overlapPrev.data();
   double* __restrict forcePrev = t.history.forcePrev.data();
@@ -295,14 +326,15 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       }
       tally.maxOverlapRatio = maxRatio;
     } else {
+      // Gather: the pairs' relative kinematics into the chunk's own unit-stride arrays, so that the laws'
+      // pass below has no gathers and few base pointers.
+      kernel_detail::gatherPairs<Law::kFriction, Uniform>(g, pr, n, 0.5 * uniformRadii, gathered);
 #pragma omp simd
       for (std::size_t q = 0; q < n; ++q) {
-        const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
-        const std::size_t a = 3 * std::size_t(i), b = 3 * std::size_t(j);
-        const double dxx = x[a] - x[b], dxy = x[a + 1] - x[b + 1], dxz = x[a + 2] - x[b + 2];
+        const double dxx = dx[q], dxy = dy[q], dxz = dz[q];
         const double dist = std::sqrt(dxx * dxx + dxy * dxy + dxz * dxz);
         const double inv = 1.0 / dist;
-        const double radii = Uniform ? uniformRadii : rad[i] + rad[j];
+        const double radii = Uniform ? uniformRadii : radiiOf[q];
         const double overlap = radii - dist;
         const double nx = dxx * inv, ny = dxy * inv, nz = dxz * inv;
         const bool inContact = overlap > 0.0;
@@ -325,13 +357,13 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
           meff = uniform.effectiveMass, cn = uniform.normalDamping, ct = uniform.tangentialDamping;
           h = uniform.halfStepPerMass, scale = uniform.implicitScale;
         } else {
-          meff = 1.0 / (im[i] + im[j]);
+          meff = 1.0 / massSum[q];
           const double sm = std::sqrt(meff);
           cn = law.normal.dampingScale * sm, ct = ctScale * sm;
           h = 0.5 * dt / meff, scale = 1.0 / (1.0 + h * cn);
         }
         (void)meff;
-        const double vx = vp[a] - vp[b], vy = vp[a + 1] - vp[b + 1], vz = vp[a + 2] - vp[b + 2];
+        const double vx = dvx[q], vy = dvy[q], vz = dvz[q];
         const double u = vx * nx + vy * ny + vz * nz;
         const double pull = touchedNow ? pullForce : 0.0, pullPrev = touchedPrev ? pullForce : 0.0;
         const double spr = kn * overlap;
@@ -344,9 +376,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
         double tx = 0.0, ty = 0.0, tz = 0.0, sx = 0.0, sy = 0.0, sz = 0.0;
         if constexpr (Law::kFriction) {
           // Relative velocity of the surfaces at the contact, its tangential part.
-          const double ri = Uniform ? 0.5 * uniformRadii : rad[i], rj = Uniform ? 0.5 * uniformRadii : rad[j];
-          const double ox = wp[a] * ri + wp[b] * rj, oy = wp[a + 1] * ri + wp[b + 1] * rj,
-                       oz = wp[a + 2] * ri + wp[b + 2] * rj;
+          const double ox = spx[q], oy = spy[q], oz = spz[q];
           const double rx = vx - (oy * nz - oz * ny), ry = vy - (oz * nx - ox * nz),
                        rz = vz - (ox * ny - oy * nx);
           const double rn = rx * nx + ry * ny + rz * nz;
