@@ -410,7 +410,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
         const double total = normal - pull;
         fx[q] = nx * total + tx, fy[q] = ny * total + ty, fz[q] = nz * total + tz;
         wx[q] = ny * tz - nz * ty, wy[q] = nz * tx - nx * tz, wz[q] = nx * ty - ny * tx;
-        ov[q] = overlap / radii;
+        ov[q] = Uniform ? overlap : overlap / radii;  // uniform: divided once, after the max
         op[q] = isSpecial ? prevOverlap : overlap;
         fp[q] = isSpecial ? fp[q] : normal;
         if constexpr (Law::kCohesion) fl[q] = isSpecial ? fl[q] : tn;
@@ -423,14 +423,16 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
                                                         f, w);
         fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
       }
-      double maxRatio = tally.maxOverlapRatio;
+      double maxRatio = Uniform ? 0.0 : tally.maxOverlapRatio;
       std::uint64_t active = 0;
 #pragma omp simd reduction(max : maxRatio) reduction(+ : active)
       for (std::size_t q = 0; q < n; ++q) {
         maxRatio = std::max(maxRatio, ov[q]);
         active += ov[q] > 0.0 ? 1 : 0;
       }
-      tally.maxOverlapRatio = maxRatio;
+      // A division by the positive constant r_i + r_j is monotonic and correctly rounded: max(delta)/r is
+      // max(delta/r) to the bit.
+      tally.maxOverlapRatio = Uniform ? std::max(tally.maxOverlapRatio, maxRatio / uniformRadii) : maxRatio;
       tally.activeContacts += active;
     }
     for (std::size_t q = 0; q < n; ++q) {
