@@ -261,6 +261,17 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
   double* __restrict springY = t.history.springY.data();
   double* __restrict springZ = t.history.springZ.data();
 
+  // The scatter sums the forces on the lower-index grain of consecutive pairs in registers: pairs are in key
+  // order, so a grain's contacts with higher-index neighbours come in a run, and adding each to memory would
+  // chain every add of the run through a store and a load.
+  std::uint32_t held = kNoGrain;
+  Vec3 heldForce{}, heldTorque{};
+  auto flush = [&] {
+    if (held == kNoGrain) return;
+    g.force[held] += heldForce;
+    if constexpr (Law::kFriction) g.torque[held] += heldTorque;
+  };
+
   for (std::uint32_t c0 = seg.begin; c0 < seg.end; c0 += kChunk) {
     const std::size_t n = std::min(kChunk, seg.end - c0);
     // This chunk's rows (64-bit offsets: the vectoriser sees contiguous accesses).
@@ -438,22 +449,29 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
     for (std::size_t q = 0; q < n; ++q) {
       if (light && !special[q]) continue;  // an idle contact adds nothing
       const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
-      const Vec3 f{fx[q], fy[q], fz[q]};
-      g.force[i] += f;
-      g.force[j] -= f;
+      const bool iLow = i < j;
+      const std::uint32_t lo = iLow ? i : j, hi = iLow ? j : i;
+      if (lo != held) {
+        flush();
+        held = lo, heldForce = Vec3{}, heldTorque = Vec3{};
+      }
+      const Vec3 f = iLow ? Vec3{fx[q], fy[q], fz[q]} : Vec3{-fx[q], -fy[q], -fz[q]};  // on grain lo
+      heldForce += f;
+      g.force[hi] -= f;
       if constexpr (Law::kFriction) {
         const Vec3 w{wx[q], wy[q], wz[q]};
         if constexpr (Uniform) {
           const Vec3 lever = w * (0.5 * uniformRadii);
-          g.torque[i] -= lever;
-          g.torque[j] -= lever;
+          heldTorque -= lever;
+          g.torque[hi] -= lever;
         } else {
-          g.torque[i] -= w * rad[i];
-          g.torque[j] -= w * rad[j];
+          heldTorque -= w * rad[lo];
+          g.torque[hi] -= w * rad[hi];
         }
       }
     }
   }
+  flush();
 }
 
 // One wall as the kernel sees it: geometry and the velocity of its surface (translating walls), m/s.
