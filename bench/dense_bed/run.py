@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Dense-bed benchmark: graindrop against LAMMPS (pair gran/hooke/history) on the same system.
 
-    bench/dense_bed/run.py [--repeat 3] [--steps 3000]
+    bench/dense_bed/run.py [--repeat 5] [--steps 3000]
 
-Runs, interleaved and repeated (medians reported): graindrop on 1 and 2 threads with the full model of the
+Runs, interleaved and repeated (medians, best runs and per-repetition ratios reported): graindrop on 1 and 2 threads with the full model of the
 scene (friction, no cohesion), the same with cohesion (100 nN), the frictionless and cohesionless variant,
 graindrop with the LAMMPS time-integration scheme (verlet_halfstep) for the physics cross-check, and LAMMPS
 on one thread with the same constants, skin and time step. Writes results.json and results.md here.
@@ -69,7 +69,7 @@ def lammps(steps, dt, skin, c, mu=None):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--steps", type=int, default=3000)
     a = ap.parse_args()
     if not os.path.exists(BINARY):
@@ -105,12 +105,18 @@ def main():
     bare = result["graindrop, no friction, no cohesion, 1 thread"]
     full = result["graindrop, friction + cohesion 100 nN, 1 thread"]
     half = result["graindrop, integrator verlet_halfstep (LAMMPS's scheme), 1 thread"]
-    ratios = {
-        "graindrop 1 thread / LAMMPS 1 thread": one["particle_steps_per_s"] / L["particle_steps_per_s"],
-        "graindrop 2 threads / graindrop 1 thread": two["particle_steps_per_s"] / one["particle_steps_per_s"],
-        "no friction, no cohesion / friction + cohesion (1 thread)": bare["particle_steps_per_s"] / full["particle_steps_per_s"],
-        "no friction, no cohesion / friction (1 thread)": bare["particle_steps_per_s"] / one["particle_steps_per_s"],
+    # Each ratio three ways: of the medians; of the best runs (this VM's speed swings by tens of per cent
+    # between minutes, and the fastest run of each is the least disturbed); and the median over the
+    # repetitions of the ratio within one repetition (runs a minute apart).
+    pairs = {
+        "graindrop 1 thread / LAMMPS 1 thread": (one, L),
+        "graindrop 2 threads / graindrop 1 thread": (two, one),
+        "no friction, no cohesion / friction + cohesion (1 thread)": (bare, full),
+        "no friction, no cohesion / friction (1 thread)": (bare, one),
     }
+    ratios = {k: a_["particle_steps_per_s"] / b_["particle_steps_per_s"] for k, (a_, b_) in pairs.items()}
+    best_ratios = {k: max(a_["all"]) / max(b_["all"]) for k, (a_, b_) in pairs.items()}
+    paired_ratios = {k: statistics.median(x / y for x, y in zip(a_["all"], b_["all"])) for k, (a_, b_) in pairs.items()}
     check = {
         "mean height, graindrop verlet_halfstep vs LAMMPS (relative)": half["mean_height_m"] / L["mean_height_m"] - 1,
         "kinetic energy, graindrop verlet_halfstep vs LAMMPS (relative)": half["kinetic_energy_J"] / L["kinetic_energy_J"] - 1,
@@ -120,19 +126,21 @@ def main():
     commit = provenance.commit()
     doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=machine(), commit=commit,
                command="bench/dense_bed/run.py " + " ".join(sys.argv[1:]), steps=a.steps, dt=dt, skin=skin,
-               grains=one["grains"], repeat=a.repeat, runs=result, ratios=ratios, physics_check=check,
+               grains=one["grains"], repeat=a.repeat, runs=result, ratios=ratios, best_ratios=best_ratios,
+               paired_ratios=paired_ratios, physics_check=check,
                lammps_version=sh(["lmp", "-h"]).stdout.splitlines()[1].strip() if shutil.which("lmp") else None)
     with open(os.path.join(HERE, "results.json"), "w") as f:
         json.dump(doc, f, indent=2)
     lines = [f"# Dense-bed benchmark results", "",
              f"Measured {doc['date']} on {doc['machine']} at commit {doc['commit']}, by `{doc['command']}` "
              f"({a.repeat} interleaved repetitions, medians; {one['grains']} grains, {a.steps} steps of {dt} s, skin {skin} m).", "",
-             "| run | particle-steps/s (median) | range over the repetitions | wall time of the steps (s) |",
+             "| run | particle-steps/s (median) | range over the repetitions | wall time of the steps (s, median) |",
              "|---|---:|---:|---:|"]
     for name, r in result.items():
         lines.append(f"| {name} | {r['particle_steps_per_s'] / 1e6:.2f} M | {min(r['all']) / 1e6:.2f} - "
                      f"{max(r['all']) / 1e6:.2f} M | {statistics.median(r['seconds']):.2f} |")
-    lines += ["", "| ratio | value |", "|---|---:|"] + [f"| {k} | {v:.2f} |" for k, v in ratios.items()]
+    lines += ["", "| ratio | of the medians | of the best runs | median of the repetitions' ratios |", "|---|---:|---:|---:|"]
+    lines += [f"| {k} | {v:.2f} | {best_ratios[k]:.2f} | {paired_ratios[k]:.2f} |" for k, v in ratios.items()]
     lines += ["", "Physics cross-check after the last step (graindrop against LAMMPS):", "", "| quantity | difference |", "|---|---:|"]
     lines += [f"| {k} | {v:+.2e} |" for k, v in check.items()]
     lines += ["", f"LAMMPS: {doc['lammps_version']}; commands: see results.json.", ""]
