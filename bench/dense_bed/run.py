@@ -125,7 +125,7 @@ def main():
     }
     commit = provenance.commit()
     doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=machine(), commit=commit,
-               command="bench/dense_bed/run.py " + " ".join(sys.argv[1:]), steps=a.steps, dt=dt, skin=skin,
+               command=" ".join(["bench/dense_bed/run.py"] + sys.argv[1:]), steps=a.steps, dt=dt, skin=skin,
                grains=one["grains"], repeat=a.repeat, runs=result, ratios=ratios, best_ratios=best_ratios,
                paired_ratios=paired_ratios, physics_check=check,
                lammps_version=sh(["lmp", "-h"]).stdout.splitlines()[1].strip() if shutil.which("lmp") else None)
