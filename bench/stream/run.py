@@ -119,8 +119,13 @@ def main():
             reps[k].append(row(case, threads, s))
             dt, tc = s["dt"], s["contact_time_s"]
     rows = {k: dict(median_row(v), dt=dt) for k, v in reps.items()}
-    costs = {"1": per_grain_step(rows["full_1"], rows["hopper_1"]), "2": per_grain_step(rows["full_2"], rows["hopper_2"]),
-             "2, F_coh = 0": per_grain_step(rows["dry_full_2"], rows["dry_hopper_2"])}
+    pairs = {"1": ("full_1", "hopper_1"), "2": ("full_2", "hopper_2"), "2, F_coh = 0": ("dry_full_2", "dry_hopper_2")}
+    costs = {t: per_grain_step(rows[f], rows[h]) for t, (f, h) in pairs.items()}
+    # The same ratio within each repetition (a full run and its hopper-only run, back to back): the VM's speed
+    # swings between minutes, and the medians of the two runs may come from different swings.
+    for t, (f, h) in pairs.items():
+        own = [per_grain_step(dict(x, dt=dt), dict(y, dt=dt))["stream_over_hopper"] for x, y in zip(reps[f], reps[h])]
+        costs[t]["stream_over_hopper_by_repetition"] = own
     sweep = []
     for label, sets in SWEEP:
         extra = []
@@ -144,7 +149,7 @@ def main():
                           fill_wall_s=fill["wall_time_s"] * fill["hopper"]["opened_at_s"] / fill["simulated_time"]
                           / (speedup if fill["threads"] == 1 else 1.0))
     doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=provenance.machine(),
-               commit=provenance.commit(), command="bench/stream/run.py " + " ".join(sys.argv[1:]),
+               commit=provenance.commit(), command=" ".join(["bench/stream/run.py"] + sys.argv[1:]),
                checkpoint=os.path.relpath(a.checkpoint, ROOT), window_s=a.window, repeat=a.repeat, skin_m=SKIN,
                runs=rows, cost=costs, projection=projection, skin_sweep=sweep, sweep_window_s=a.sweep_window)
     json.dump(doc, open(os.path.join(HERE, "results.json"), "w"), indent=2)
@@ -164,14 +169,16 @@ def main():
     L += ["", "Cost per grain-step in ns, by stage (the stream's from the difference of the full and hopper-only "
           "runs), and contacts per grain at the end of the window (active: in touch or inside the cohesive shell):", "",
           "| threads | hopper: pairs + forces + integration | stream: pairs + forces + integration | stream / hopper "
+          "| stream / hopper within each repetition: median (range) "
           "| active contacts per grain, hopper / stream | candidates per grain, hopper / stream |",
-          "|---|---:|---:|---:|---:|---:|"]
+          "|---|---:|---:|---:|---:|---:|---:|"]
     for t, c in costs.items():
         h, s_ = c["hopper_ns"], c["stream_ns"]
-        g = c["per_grain"]
+        g, own = c["per_grain"], c["stream_over_hopper_by_repetition"]
         L.append(f"| {t} | {h['pairs_s']:.1f} + {h['forces_s']:.1f} + {h['integration_s']:.1f} = {h['total']:.1f} | "
                  f"{s_['pairs_s']:.1f} + {s_['forces_s']:.1f} + {s_['integration_s']:.1f} = {s_['total']:.1f} | "
-                 f"{c['stream_over_hopper']:.2f} | {g['hopper_active']:.2f} / {g['stream_active']:.2f} | "
+                 f"{c['stream_over_hopper']:.2f} | {statistics.median(own):.2f} ({min(own):.2f} - {max(own):.2f}) | "
+                 f"{g['hopper_active']:.2f} / {g['stream_active']:.2f} | "
                  f"{g['hopper_candidates']:.2f} / {g['stream_candidates']:.2f} |")
     L += ["", f"At the aperture: v_z,0 = {-f1['vz0_m_per_s']:.3f} m/s over the grains as they cross (flux-weighted), "
           + (f"{-f1['slab_velocity_m_per_s']:.3f} m/s over the grains in the aperture's slab (number-weighted); "
