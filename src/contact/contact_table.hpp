@@ -94,6 +94,14 @@ struct PairContacts {
   std::vector<Segment> evenCross, oddCross;  // between blocks b and b+1, b even / odd
   Segment farCross;                          // between blocks further apart
 
+  // Working arrays of the merge, kept from one update to the next: fresh ones of this size (megabytes)
+  // would come from the kernel as new pages, and faulting them in was three quarters of a merge's time.
+  struct MergeScratch {
+    std::vector<ContactState> state;
+    std::vector<Vec3> spring;
+    std::vector<std::uint32_t> bucket, slot;
+  } scratch;
+
   std::size_t size() const { return pair.size(); }
 };
 

@@ -25,10 +25,10 @@ inline std::uint32_t pairSegment(std::uint32_t i, std::uint32_t j, const BlockLa
   return B + nEven + nOdd;
 }
 
-// Stable counting sort of entries (given in key order) into segments: returns each entry's slot and the
-// segment boundaries.
-inline std::vector<std::uint32_t> slotsBySegment(const std::vector<std::uint32_t>& segment,
-                                                 std::uint32_t nSeg, std::vector<Segment>& bounds) {
+// Stable counting sort of entries (given in key order) into segments: each entry's slot and the segment
+// boundaries.
+inline void slotsBySegment(const std::vector<std::uint32_t>& segment, std::uint32_t nSeg,
+                           std::vector<Segment>& bounds, std::vector<std::uint32_t>& slot) {
   std::vector<std::uint32_t> start(nSeg + 1, 0);
   for (std::uint32_t s : segment)
     ++start[s + 1];
@@ -37,10 +37,9 @@ inline std::vector<std::uint32_t> slotsBySegment(const std::vector<std::uint32_t
   bounds.resize(nSeg);
   for (std::uint32_t s = 0; s < nSeg; ++s)
     bounds[s] = {start[s], start[s + 1]};
-  std::vector<std::uint32_t> slot(segment.size());
+  slot.resize(segment.size());
   for (std::size_t k = 0; k < segment.size(); ++k)
     slot[k] = start[segment[k]]++;
-  return slot;
 }
 
 // Places key-sorted pairs with their history into the table's segmented layout.
@@ -51,13 +50,15 @@ inline void layoutPairs(PairContacts& t, const std::vector<PairCandidate>& sorte
   // Within each segment, the contacts in touch at the last step (or cohesive: the touched flag, which only
   // cohesive runs set) first, the idle ones after, each part in key order: the kernel's chunks then are
   // mostly one kind or the other (pairForces' light pass, which tests the same).
-  std::vector<std::uint32_t> bucket(sorted.size());
+  std::vector<std::uint32_t>& bucket = t.scratch.bucket;
+  bucket.resize(sorted.size());
   for (std::size_t k = 0; k < sorted.size(); ++k) {
     const bool idle = !(state[k].overlapPrev > 0.0) && !(state[k].flags & ContactState::kTouched);
     bucket[k] = 2 * pairSegment(sorted[k].i, sorted[k].j, L) + (idle ? 1u : 0u);
   }
   std::vector<Segment> halves, bounds(nSeg);
-  const std::vector<std::uint32_t> slot = slotsBySegment(bucket, 2 * nSeg, halves);
+  std::vector<std::uint32_t>& slot = t.scratch.slot;
+  slotsBySegment(bucket, 2 * nSeg, halves, slot);
   for (std::uint32_t s = 0; s < nSeg; ++s)
     bounds[s] = {halves[2 * s].begin, halves[2 * s + 1].end};
   const std::size_t n = sorted.size();
@@ -116,8 +117,10 @@ void mergePairs(PairContacts& table, std::vector<PairCandidate>& candidates, con
                                }),
                    candidates.end());
   const std::size_t n = candidates.size();
-  std::vector<ContactState> state(n);
-  std::vector<Vec3> spring(n);
+  std::vector<ContactState>& state = table.scratch.state;
+  std::vector<Vec3>& spring = table.scratch.spring;
+  state.resize(n);
+  spring.resize(n);
   std::size_t old = 0;
   const std::size_t nOld = table.keyOrder.size();
   for (std::size_t k = 0; k < n; ++k) {
@@ -136,6 +139,8 @@ void mergePairs(PairContacts& table, std::vector<PairCandidate>& candidates, con
         continue;
       }
     }
+    state[k] = ContactState{};
+    spring[k] = Vec3{};
     initialise(candidates[k], state[k]);
   }
   table_detail::layoutPairs(table, candidates, state, spring, layout);

@@ -282,7 +282,7 @@ void World::updatePairs(bool all, double t) {
     updatesSinceSort_ = 0;
   }
   ++updatesSinceSort_;
-  std::vector<PairCandidate> pairCandidates;
+  std::vector<PairCandidate>& pairCandidates = pairCandidates_;
   std::vector<WallCandidate> wallCandidates;
   std::vector<char> wallMoved(walls_.size(), 0);
   for (std::size_t w = 0; w < walls_.size(); ++w)

@@ -188,6 +188,7 @@ class World {
   std::unique_ptr<BulletWorld> bullet_;
   PairContacts pairs_;
   WallContacts wallContacts_;
+  std::vector<PairCandidate> pairCandidates_;  // a pair update's candidates, kept for their capacity
   BlockLayout layout_;
   std::uint32_t minimumBlock_ = 256;               // grains per block at least, from the last spatial sort
   std::vector<std::vector<EventImpulse>> events_;  // per task, in canonical order
