@@ -1,5 +1,6 @@
 #include "contact/contact_table.hpp"
 
+#include <algorithm>
 #include <numeric>
 
 namespace gd {
@@ -17,30 +18,37 @@ BlockLayout BlockLayout::forGrains(std::size_t n, std::uint32_t minimumBlock) {
 
 void remapPairs(PairContacts& table, const std::vector<std::uint32_t>& newIndex, const BlockLayout& layout) {
   constexpr std::uint32_t kGone = UINT32_MAX;
-  struct Entry {
-    PairCandidate c;
-    ContactState state;
-    Vec3 spring;
-  };
-  std::vector<Entry> entries;
-  entries.reserve(table.size());
-  for (std::size_t s = 0; s < table.size(); ++s) {
+  // The survivors in the old key order. Removing grains renumbers the others monotonically, so they stay in
+  // key order (the hopper's sink and rain, every few steps); only a permutation (a spatial sort) needs a
+  // sort.
+  std::vector<PairCandidate>& sorted = table.scratch.candidates;
+  std::vector<ContactState>& state = table.scratch.state;
+  std::vector<Vec3>& spring = table.scratch.spring;
+  sorted.clear(), state.clear(), spring.clear();
+  bool inOrder = true;
+  for (const std::uint32_t s : table.keyOrder) {
     const std::uint32_t i = newIndex[table.pair[s][0]], j = newIndex[table.pair[s][1]];
     if (i == kGone || j == kGone) continue;
-    entries.push_back({{i, j},
-                       table.history.state(s),
-                       table.history.spring(s)});  // ids, hence the orientation, are unchanged
+    if (!sorted.empty()) {
+      const PairCandidate& last = sorted.back();
+      inOrder = inOrder && table_detail::pairKey(last.i, last.j) < table_detail::pairKey(i, j);
+    }
+    sorted.push_back({i, j});  // ids, hence the orientation, are unchanged
+    state.push_back(table.history.state(s));
+    spring.push_back(table.history.spring(s));
   }
-  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
-    return table_detail::pairKey(a.c.i, a.c.j) < table_detail::pairKey(b.c.i, b.c.j);
-  });
-  std::vector<PairCandidate> sorted(entries.size());
-  std::vector<ContactState> state(entries.size());
-  std::vector<Vec3> spring(entries.size());
-  for (std::size_t k = 0; k < entries.size(); ++k) {
-    sorted[k] = entries[k].c;
-    state[k] = entries[k].state;
-    spring[k] = entries[k].spring;
+  if (!inOrder) {
+    std::vector<std::uint32_t> order(sorted.size());
+    std::iota(order.begin(), order.end(), 0u);
+    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+      return table_detail::pairKey(sorted[a].i, sorted[a].j) <
+             table_detail::pairKey(sorted[b].i, sorted[b].j);
+    });
+    const std::vector<PairCandidate> c = sorted;
+    const std::vector<ContactState> st = state;
+    const std::vector<Vec3> sp = spring;
+    for (std::size_t k = 0; k < order.size(); ++k)
+      sorted[k] = c[order[k]], state[k] = st[order[k]], spring[k] = sp[order[k]];
   }
   table_detail::layoutPairs(table, sorted, state, spring, layout);
 }

@@ -83,6 +83,11 @@ struct BlockLayout {
   std::uint32_t end(std::uint32_t b) const { return std::min(grains, (b + 1) * blockSize); }
 };
 
+// A candidate pair (grain indices), oriented by id like the table.
+struct PairCandidate {
+  std::uint32_t i, j;
+};
+
 // A pair is oriented by grain id (id of i < id of j), never by index: the arithmetic of a contact is then
 // the same whatever the order of the grains, so re-ordering them changes no bit of its force.
 struct PairContacts {
@@ -97,6 +102,7 @@ struct PairContacts {
   // Working arrays of the merge, kept from one update to the next: fresh ones of this size (megabytes)
   // would come from the kernel as new pages, and faulting them in was three quarters of a merge's time.
   struct MergeScratch {
+    std::vector<PairCandidate> candidates;  // remapPairs
     std::vector<ContactState> state;
     std::vector<Vec3> spring;
     std::vector<std::uint32_t> bucket, slot;
@@ -121,9 +127,6 @@ struct WallContacts {
 
 // Carries history from `table` to a new candidate set. `initialise(candidate, state)` fills the state of a
 // pair that is new. Candidates must be oriented by id like the table.
-struct PairCandidate {
-  std::uint32_t i, j;
-};
 template <class Init>
 void mergePairs(PairContacts& table, std::vector<PairCandidate>& candidates, const BlockLayout& layout,
                 Init&& initialise);
