@@ -82,3 +82,37 @@ TEST_CASE("contact history survives broadphase updates and grain re-ordering", "
   CHECK(identical);
   CHECK(gapDisturbed == gapQuiet);
 }
+
+TEST_CASE("a merge starts new pairs from rest, whatever earlier merges left in its working arrays", "[history]") {
+  const BlockLayout layout = BlockLayout::forGrains(8);
+  PairContacts t;
+  auto fresh = [](const PairCandidate&, ContactState& st) { st.overlapPrev = -1e-9; };
+  // Two pairs, loaded (a spring and the touched flag), then carried through a merge that keeps both: the
+  // merge's working arrays now hold their state.
+  std::vector<PairCandidate> c{{0, 1}, {2, 3}};
+  mergePairs(t, c, layout, fresh);
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    t.history.setSpring(k, {1e-9, 2e-9, 3e-9});
+    ContactState st = t.history.state(k);
+    st.flags = ContactState::kTouched, st.side = -1, st.forcePrev = 1e-7;
+    t.history.setState(k, st);
+  }
+  c = {{0, 1}, {2, 3}};
+  mergePairs(t, c, layout, fresh);
+  for (std::size_t k = 0; k < t.size(); ++k) CHECK(t.history.spring(k).x == 1e-9);  // kept
+  // Two new pairs in their place: nothing of the old ones may leak into them.
+  c = {{4, 5}, {6, 7}};
+  mergePairs(t, c, layout, fresh);
+  REQUIRE(t.size() == 2);
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    const Vec3 spring = t.history.spring(k);
+    const ContactState st = t.history.state(k);
+    CHECK(spring.x == 0.0);
+    CHECK(spring.y == 0.0);
+    CHECK(spring.z == 0.0);
+    CHECK(st.flags == 0u);
+    CHECK(st.side == 1);
+    CHECK(st.forcePrev == 0.0);
+    CHECK(st.overlapPrev == -1e-9);
+  }
+}
