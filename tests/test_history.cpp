@@ -1,8 +1,8 @@
 // The persistent contact table: a captured cohesive pair, sheared so that its tangential spring is loaded,
 // bounces inside the cohesive shell; forcing broadphase updates and re-ordering the grains (with bystanders
 // far away) every few steps must change nothing at all: same trajectory, bit for bit, and still bound.
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <numeric>
 
 #include "support.hpp"
@@ -39,7 +39,8 @@ std::vector<Snapshot> run(bool disturb, double& maxGapAfterCapture) {
   s.dt = s.grainContacts.contactTime(0.5 * m) / 50.0;
   World w(s);
   // Bystanders first, so that the pair's indices move when grains are re-ordered.
-  for (int k = 0; k < 10; ++k) w.addGrain({0.01 + 0.001 * k, 0.01, 0.0}, r);
+  for (int k = 0; k < 10; ++k)
+    w.addGrain({0.01 + 0.001 * k, 0.01, 0.0}, r);
   // Head-on at half the capture speed (~3.3 mm/s), with a sliding and spinning component.
   const double v = 1.6e-3;
   w.addGrain({0, 0, 0}, r, {0.5 * v, 0.2 * v, 0}, {0, 0, 30.0});
@@ -60,7 +61,8 @@ std::vector<Snapshot> run(bool disturb, double& maxGapAfterCapture) {
     }
     w.step();
     const Snapshot snap = byId(w);
-    if (step > 1000) maxGapAfterCapture = std::max(maxGapAfterCapture, norm(snap.position[11] - snap.position[10]) - 2 * r);
+    if (step > 1000)
+      maxGapAfterCapture = std::max(maxGapAfterCapture, norm(snap.position[11] - snap.position[10]) - 2 * r);
     out.push_back(snap);
   }
   return out;
@@ -78,12 +80,14 @@ TEST_CASE("contact history survives broadphase updates and grain re-ordering", "
   for (std::size_t k = 0; k < quiet.size() && identical; ++k)
     for (std::size_t id = 0; id < quiet[k].position.size(); ++id)
       identical = identical && quiet[k].position[id] == disturbed[k].position[id] &&
-                  quiet[k].velocity[id] == disturbed[k].velocity[id] && quiet[k].spin[id] == disturbed[k].spin[id];
+                  quiet[k].velocity[id] == disturbed[k].velocity[id] &&
+                  quiet[k].spin[id] == disturbed[k].spin[id];
   CHECK(identical);
   CHECK(gapDisturbed == gapQuiet);
 }
 
-TEST_CASE("a merge starts new pairs from rest, whatever earlier merges left in its working arrays", "[history]") {
+TEST_CASE("a merge starts new pairs from rest, whatever earlier merges left in its working arrays",
+          "[history]") {
   const BlockLayout layout = BlockLayout::forGrains(8);
   PairContacts t;
   auto fresh = [](const PairCandidate&, ContactState& st) { st.overlapPrev = -1e-9; };
@@ -99,7 +103,8 @@ TEST_CASE("a merge starts new pairs from rest, whatever earlier merges left in i
   }
   c = {{0, 1}, {2, 3}};
   mergePairs(t, c, layout, fresh);
-  for (std::size_t k = 0; k < t.size(); ++k) CHECK(t.history.spring(k).x == 1e-9);  // kept
+  for (std::size_t k = 0; k < t.size(); ++k)
+    CHECK(t.history.spring(k).x == 1e-9);  // kept
   // Two new pairs in their place: nothing of the old ones may leak into them.
   c = {{4, 5}, {6, 7}};
   mergePairs(t, c, layout, fresh);

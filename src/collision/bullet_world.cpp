@@ -11,6 +11,8 @@
 #include <new>
 #include <stdexcept>
 
+#include "core/permute.hpp"
+
 namespace gd {
 
 namespace {
@@ -345,7 +347,6 @@ void BulletWorld::addGrains(const Grains& grains, std::size_t first) {
 
 void BulletWorld::compactGrains(const std::vector<std::uint32_t>& newIndex) {
   std::vector<std::unique_ptr<btCollisionObject>> kept;
-  std::vector<char> fresh;
   std::vector<std::uint32_t> keptOld;
   for (std::size_t old = 0; old < grainObjects_.size(); ++old) {
     if (newIndex[old] == UINT32_MAX) {
@@ -355,36 +356,26 @@ void BulletWorld::compactGrains(const std::vector<std::uint32_t>& newIndex) {
     grainObjects_[old]->setUserIndex(int(newIndex[old]));
     grainOfProxy_[std::size_t(grainObjects_[old]->getBroadphaseHandle()->m_uniqueId)] = newIndex[old];
     kept.push_back(std::move(grainObjects_[old]));
-    fresh.push_back(fresh_[old]);
     keptOld.push_back(std::uint32_t(old));
   }
   grainObjects_ = std::move(kept);
-  fresh_ = std::move(fresh);
-  permutePaths(keptOld);
+  permuteGrainArrays(keptOld);
 }
 
 void BulletWorld::permuteGrains(const std::vector<std::uint32_t>& order) {
   std::vector<std::unique_ptr<btCollisionObject>> moved(order.size());
-  std::vector<char> fresh(order.size());
   for (std::size_t k = 0; k < order.size(); ++k) {
     moved[k] = std::move(grainObjects_[order[k]]);
     moved[k]->setUserIndex(int(k));
     grainOfProxy_[std::size_t(moved[k]->getBroadphaseHandle()->m_uniqueId)] = std::uint32_t(k);
-    fresh[k] = fresh_[order[k]];
   }
   grainObjects_ = std::move(moved);
-  fresh_ = std::move(fresh);
-  permutePaths(order);
+  permuteGrainArrays(order);
 }
 
-void BulletWorld::permutePaths(const std::vector<std::uint32_t>& order) {
-  paths_.forEachArray([&order](auto& a) {
-    auto b = a;
-    b.resize(order.size());
-    for (std::size_t k = 0; k < order.size(); ++k)
-      b[k] = a[order[k]];
-    a = std::move(b);
-  });
+void BulletWorld::permuteGrainArrays(const std::vector<std::uint32_t>& order) {
+  fresh_ = permuted(fresh_, order);
+  paths_.forEachArray([&order](auto& a) { a = permuted(a, order); });
 }
 
 void BulletWorld::setPaths(const Grains& grains, const SkinPaths& p) {

@@ -122,7 +122,8 @@ class BulletWorld {
   void placeAabb(const Grains& grains, std::uint32_t i);
   void wallFeatures(const Grains& grains, std::uint32_t grain, std::uint32_t wall,
                     std::vector<WallCandidate>& out);
-  void permutePaths(const std::vector<std::uint32_t>& order);  // new k takes old order[k]
+  // fresh_ and paths_ (the per-grain arrays beside the Bullet objects): new k takes old order[k]
+  void permuteGrainArrays(const std::vector<std::uint32_t>& order);
   btSphereShape* sphereShape(double radius);
 
   PairFinderSettings settings_;

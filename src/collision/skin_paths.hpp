@@ -78,7 +78,7 @@ struct SkinPaths {
 
   // Whether grain i at x has left its path (by more than s_i/2, or its window is over) at time t.
   bool leftPath(std::uint32_t i, const Vec3& x, const Vec3& c, const Vec3& g, double t) const {
-    return t >= end[i] || norm2(x - expected(i, c, g, t)) > 0.25 * skin[i] * skin[i];
+    return t >= end[i] || norm2(x - expected(i, c, g, t)) > triggerOf(false, skin[i]);
   }
 
   // Corners of the box that holds grain i's path over [t0, t1] (its reference c when fixed).

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <numeric>
 
+#include "core/permute.hpp"
+
 namespace gd {
 
 BlockLayout BlockLayout::forGrains(std::size_t n, std::uint32_t minimumBlock) {
@@ -44,11 +46,7 @@ void remapPairs(PairContacts& table, const std::vector<std::uint32_t>& newIndex,
       return table_detail::pairKey(sorted[a].i, sorted[a].j) <
              table_detail::pairKey(sorted[b].i, sorted[b].j);
     });
-    const std::vector<PairCandidate> c = sorted;
-    const std::vector<ContactState> st = state;
-    const std::vector<Vec3> sp = spring;
-    for (std::size_t k = 0; k < order.size(); ++k)
-      sorted[k] = c[order[k]], state[k] = st[order[k]], spring[k] = sp[order[k]];
+    sorted = permuted(sorted, order), state = permuted(state, order), spring = permuted(spring, order);
   }
   table_detail::layoutPairs(table, sorted, state, spring, layout);
 }

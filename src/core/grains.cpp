@@ -1,12 +1,11 @@
 #include "core/grains.hpp"
 
+#include "core/permute.hpp"
+
 namespace gd {
 
 void Grains::permute(const std::vector<std::uint32_t>& order) {
-  forEachArray([&order](auto& a) {
-    auto copy = a;
-    for (std::size_t k = 0; k < order.size(); ++k) a[k] = copy[order[k]];
-  });
+  forEachArray([&order](auto& a) { a = permuted(a, order); });
 }
 
 void Grains::compact(const std::vector<char>& keep) {
