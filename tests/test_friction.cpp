@@ -33,7 +33,8 @@ Slide slideOnPlane(double mu, double wallCohesion, double v0) {
   const double a = mu * load / m;
   const double tRoll = 2.0 * v0 / (7.0 * a);  // rigid-body prediction of when rolling starts
   auto speedAt = [&](double t) {
-    while (w.time() < t) w.step();
+    while (w.time() < t)
+      w.step();
     return w.grains().velocity[0].x;
   };
   const double t1 = 0.2 * tRoll, t2 = 0.6 * tRoll;
@@ -48,14 +49,16 @@ Slide slideOnPlane(double mu, double wallCohesion, double v0) {
 TEST_CASE("a sliding sphere decelerates at mu g and rolls at 5/7 of its speed", "[friction][analytic]") {
   const double mu = 0.5, v0 = 0.05;
   const Slide s = slideOnPlane(mu, 0.0, v0);
-  INFO("deceleration " << s.deceleration << " m/s^2 (mu g = " << mu * 9.81 << "), final speed " << s.finalSpeed
-                       << " m/s (5/7 v0 = " << 5.0 / 7.0 * v0 << "), slip " << s.finalSlip << " m/s");
+  INFO("deceleration " << s.deceleration << " m/s^2 (mu g = " << mu * 9.81 << "), final speed "
+                       << s.finalSpeed << " m/s (5/7 v0 = " << 5.0 / 7.0 * v0 << "), slip " << s.finalSlip
+                       << " m/s");
   CHECK(std::fabs(s.deceleration / (mu * 9.81) - 1.0) < 0.005);
   CHECK(std::fabs(s.finalSpeed / (5.0 / 7.0 * v0) - 1.0) < 0.005);
   CHECK(std::fabs(s.finalSlip) < 1e-3 * v0);
 }
 
-TEST_CASE("the Coulomb limit counts the load the cohesive pull adds, not the pull itself", "[friction][cohesion]") {
+TEST_CASE("the Coulomb limit counts the load the cohesive pull adds, not the pull itself",
+          "[friction][cohesion]") {
   // With wall cohesion F_w the contact carries k delta = m g + F_w: friction mu (m g + F_w). Subtracting the
   // pull from F_n would give mu m g instead.
   const double mu = 0.5, v0 = 0.05, m = grainMass(), pull = m * 9.81;
@@ -78,12 +81,14 @@ TEST_CASE("the Coulomb limit includes the normal dashpot", "[friction][analytic]
   World w(s);
   w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
   w.addGrain({0, 0, r + 10.37 * vn * s.dt}, r, {vt, 0, -vn});
-  while (w.time() < 30.0 * s.dt + 2.0 * tc) w.step();
+  while (w.time() < 30.0 * s.dt + 2.0 * tc)
+    w.step();
   const double lostTangential = vt - w.grains().velocity[0].x;
 
   // Reference: delta(t) = (vn/wd) exp(-gamma t/2) sin(wd t) on [0, pi/wd].
   const double w0 = std::sqrt(500.0 / m), l = std::log(e);
-  const double gamma = 2.0 * w0 * (-l) / std::sqrt(kPi * kPi + l * l), wd = std::sqrt(w0 * w0 - gamma * gamma / 4);
+  const double gamma = 2.0 * w0 * (-l) / std::sqrt(kPi * kPi + l * l),
+               wd = std::sqrt(w0 * w0 - gamma * gamma / 4);
   double impulse = 0.0, elasticOnly = 0.0;
   const int n = 200000;
   for (int k = 0; k < n; ++k) {
@@ -98,4 +103,30 @@ TEST_CASE("the Coulomb limit includes the normal dashpot", "[friction][analytic]
   INFO("tangential speed lost " << lostTangential << " m/s; with the dashpot in F_n " << expected
                                 << " m/s; elastic force only " << mu * elasticOnly / m << " m/s");
   CHECK(std::fabs(lostTangential / expected - 1.0) < 0.01);
+}
+
+TEST_CASE("carrying the tangential spring into a new tangent plane is a rotation, and stays finite",
+          "[friction][analytic]") {
+  // A spring in the old tangent plane, the normal turned by 1e-3 rad: the carried spring lies in the new
+  // tangent plane with its length kept.
+  const double a = 1e-3;
+  const Vec3 n{std::sin(a), 0.0, std::cos(a)};
+  const Vec3 xi = TangentialSpringCoulomb::carry({2e-9, 0.0, 0.0}, n, {0, 0, 0});
+  CHECK(std::fabs(dot(xi, n)) < 1e-24);
+  CHECK(norm(xi) == Approx(2e-9).epsilon(1e-14));
+  // A spring along the normal to rounding, where |xi|^2 - (xi.n)^2 rounds to zero or below: nothing is left
+  // to restore, and nothing may turn into NaN.
+  int degenerate = 0;
+  for (int k = 1; k <= 200; ++k) {
+    const Vec3 m = Vec3{1.0, 0.1 * k, 0.3} * (1.0 / norm(Vec3{1.0, 0.1 * k, 0.3}));
+    const Vec3 along = m * (1e-21 * k);
+    const double before = norm2(along), p = dot(along, m);
+    degenerate += before - p * p <= 0.0;
+    const Vec3 out = TangentialSpringCoulomb::carry(along, m, {0, 0, 0});
+    CHECK(std::isfinite(out.x));
+    CHECK(std::isfinite(out.y));
+    CHECK(std::isfinite(out.z));
+    CHECK(norm(out) <= 1e-3 * norm(along));
+  }
+  CHECK(degenerate > 0);  // the case was met
 }

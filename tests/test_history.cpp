@@ -121,3 +121,57 @@ TEST_CASE("a merge starts new pairs from rest, whatever earlier merges left in i
     CHECK(st.overlapPrev == -1e-9);
   }
 }
+
+TEST_CASE("a relayout puts each segment's busy pairs first and keeps every pair's history", "[history]") {
+  // 3000 grains in blocks, pairs within blocks, between neighbours and far apart; all idle at the merge.
+  const BlockLayout layout = BlockLayout::forGrains(3000);
+  REQUIRE(layout.blocks > 4);
+  std::vector<PairCandidate> c;
+  for (std::uint32_t i = 0; i + 7 < 3000; i += 3)
+    c.push_back({i, i + 1}), c.push_back({i, i + 7});
+  for (std::uint32_t i = 0; i + 2000 < 3000; i += 97)
+    c.push_back({i, i + 2000});
+  auto idle = [](const PairCandidate&, ContactState& st) { st.overlapPrev = -1e-9; };
+  auto tag = [](const std::array<std::uint32_t, 2>& p) {
+    return 1e-12 * double(p[0]) + 1e-15 * double(p[1]);
+  };
+  for (int threads : {1, 2}) {
+    PairContacts t;
+    std::vector<PairCandidate> cand = c;
+    mergePairs(t, cand, layout, idle);
+    const std::size_t n = t.size();
+    // Contacts open: every third one touches now, carrying a spring that names its pair.
+    for (std::size_t k = 0; k < n; ++k) {
+      t.history.setSpring(k, {tag(t.pair[k]), 0.0, 0.0});
+      if (k % 3 == 0) t.history.overlapPrev[k] = 1e-9;
+    }
+    const std::vector<Segment> internal = t.internal;
+    relayoutPairs(t, threads);
+    REQUIRE(t.size() == n);
+    REQUIRE(t.internal.size() == internal.size());
+    std::vector<Segment> all = t.internal;
+    all.insert(all.end(), t.evenCross.begin(), t.evenCross.end());
+    all.insert(all.end(), t.oddCross.begin(), t.oddCross.end());
+    all.push_back(t.farCross);
+    std::size_t busyPairs = 0;
+    for (const Segment& s : all) {
+      bool idleSeen = false;
+      for (std::uint32_t k = s.begin; k < s.end; ++k) {
+        const bool busy = t.history.overlapPrev[k] > 0.0;
+        busyPairs += busy;
+        if (busy) CHECK_FALSE(idleSeen);
+        idleSeen = idleSeen || !busy;
+        CHECK(table_detail::pairSegment(t.pair[k][0], t.pair[k][1], layout) == std::size_t(&s - all.data()));
+      }
+    }
+    CHECK(busyPairs == (n + 2) / 3);
+    for (std::size_t k = 0; k < n; ++k)
+      CHECK(t.history.spring(k).x == tag(t.pair[k]));
+    // The key order is still right: a merge with the same candidates finds every pair's history.
+    cand = c;
+    mergePairs(t, cand, layout, idle);
+    REQUIRE(t.size() == n);
+    for (std::size_t k = 0; k < n; ++k)
+      CHECK(t.history.spring(k).x == tag(t.pair[k]));
+  }
+}

@@ -84,7 +84,7 @@ double kineticEnergy(const Grains& g) {
 
 // What this invocation did: a resumed run counts its steps and pair updates from its checkpoint on.
 struct RunStart {
-  std::uint64_t step = 0, pairUpdates = 0, spatialSorts = 0;
+  std::uint64_t step = 0, pairUpdates = 0, spatialSorts = 0, relayouts = 0;
 };
 
 std::string summaryJson(const SceneDesc& scene, World& world, const HopperController* hopper, double wallTime,
@@ -118,6 +118,7 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.field("pairs_s", p.pairs).field("forces_s", p.forces).field("integration_s", p.integration);
   j.field("output_s", p.output).field("pair_updates", p.pairUpdates - from.pairUpdates);
   j.field("spatial_sorts", p.spatialSorts - from.spatialSorts);
+  j.field("relayouts", p.relayouts - from.relayouts);
   j.field("aabb_updates", world.pairFinderStats().aabbUpdates);
   j.field("broadphase_hits", world.pairFinderStats().broadphaseHits);
   j.end();
@@ -205,7 +206,8 @@ int runCommand(const RunOptions& options) {
   bool interrupted = false;
   try {
     const std::uint64_t first = world->stepCount(), total = first + scene.steps();
-    const RunStart from{first, world->profile().pairUpdates, world->profile().spatialSorts};
+    const RunStart from{first, world->profile().pairUpdates, world->profile().spatialSorts,
+                        world->profile().relayouts};
     auto stepsOf = [&](double seconds) {
       return seconds > 0 ? std::max<std::uint64_t>(1, std::uint64_t(std::llround(seconds / scene.dt)))
                          : total + 1;

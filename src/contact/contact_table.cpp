@@ -51,6 +51,43 @@ void remapPairs(PairContacts& table, const std::vector<std::uint32_t>& newIndex,
   table_detail::layoutPairs(table, sorted, state, spring, layout);
 }
 
+void relayoutPairs(PairContacts& table, int threads) {
+  const std::size_t n = table.size();
+  PairContacts::MergeScratch& spare = table.scratch;
+  std::vector<std::uint32_t>& to = spare.slot;  // new index of each contact
+  to.resize(n);
+  spare.pair.resize(n);
+  spare.history.resize(n);
+  std::vector<Segment> segments = table.internal;
+  segments.insert(segments.end(), table.evenCross.begin(), table.evenCross.end());
+  segments.insert(segments.end(), table.oddCross.begin(), table.oddCross.end());
+  segments.push_back(table.farCross);
+  const ContactHistory& h = table.history;
+  auto busy = [&](std::uint32_t c) {
+    return h.overlapPrev[c] > 0.0 || (h.flags[c] & ContactState::kTouched);
+  };
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (n > 65536)
+  for (long k = 0; k < long(segments.size()); ++k) {
+    const Segment seg = segments[std::size_t(k)];
+    std::uint32_t nBusy = 0;
+    for (std::uint32_t c = seg.begin; c < seg.end; ++c)
+      nBusy += busy(c) ? 1u : 0u;
+    std::uint32_t nextBusy = seg.begin, nextIdle = seg.begin + nBusy;
+    for (std::uint32_t c = seg.begin; c < seg.end; ++c) {
+      const std::uint32_t s = busy(c) ? nextBusy++ : nextIdle++;
+      to[c] = s;
+      spare.pair[s] = table.pair[c];
+      spare.history.setState(s, h.state(c));
+      spare.history.setSpring(s, h.spring(c));
+    }
+  }
+  std::swap(table.pair, spare.pair);
+  std::swap(table.history, spare.history);
+#pragma omp parallel for schedule(static) num_threads(threads) if (n > 65536)
+  for (long k = 0; k < long(n); ++k)
+    table.keyOrder[std::size_t(k)] = to[table.keyOrder[std::size_t(k)]];
+}
+
 namespace {
 
 void relayoutWalls(WallContacts& table, const std::vector<std::uint32_t>& keep, const BlockLayout& layout) {

@@ -106,6 +106,8 @@ struct PairContacts {
     std::vector<ContactState> state;
     std::vector<Vec3> spring;
     std::vector<std::uint32_t> bucket, slot;
+    std::vector<std::array<std::uint32_t, 2>> pair;  // relayoutPairs
+    ContactHistory history;
   } scratch;
 
   std::size_t size() const { return pair.size(); }
@@ -137,6 +139,11 @@ struct WallCandidate {
 template <class Init>
 void mergeWalls(WallContacts& table, std::vector<WallCandidate>& candidates, const BlockLayout& layout,
                 Init&& initialise);
+
+// Lays each segment out again with its busy pairs (in touch at the last step, or cohesive) first, as a
+// merge does (table_detail::layoutPairs), keeping the order within each kind: contacts open and close
+// between pair updates, and the kernel's chunks of one kind become mixed. Segments run on `threads`.
+void relayoutPairs(PairContacts& table, int threads);
 
 // Rewrites grain indices after the grains were permuted (new index k held old index order[k]) or compacted
 // (newIndex[old] = new index, or UINT32_MAX for a removed grain: its contacts are dropped).

@@ -35,11 +35,14 @@ struct alignas(64) KernelTally {     // one cache line: tasks on different threa
   std::uint64_t wallCrossings = 0;   // contact-steps with a grain centre past a wall's surface
   std::uint64_t activeContacts = 0;  // overlapping pairs at the last evaluation
   std::uint64_t eventContacts = 0;   // contacts that started, ended or switched cohesion (scalar path)
+  // Idle pairs in full chunks and busy ones in light chunks, beyond what a fresh layout would leave.
+  std::uint64_t misplacedPairs = 0;
   void merge(const KernelTally& o) {
     maxOverlapRatio = std::max(maxOverlapRatio, o.maxOverlapRatio);
     wallCrossings += o.wallCrossings;
     activeContacts += o.activeContacts;
     eventContacts += o.eventContacts;
+    misplacedPairs += o.misplacedPairs;
   }
 };
 
@@ -272,6 +275,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
     if constexpr (Law::kFriction) g.torque[held] += heldTorque;
   };
 
+  std::uint32_t misplaced = 0, segmentBusy = 0;  // for KernelTally::misplacedPairs
   for (std::uint32_t c0 = seg.begin; c0 < seg.end; c0 += kChunk) {
     const std::size_t n = std::min(kChunk, seg.end - c0);
     // This chunk's rows (64-bit offsets: the vectoriser sees contiguous accesses).
@@ -293,6 +297,8 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       busy += b;
     }
     const bool light = 4 * busy <= n;
+    misplaced += light ? busy : n - busy;
+    segmentBusy += busy;
     if (light) {
       // Light pass: the gaps, vectorised; the idle contacts record theirs, as the full pass would; any other
       // (in touch now or at the last step, or cohesive) goes through the scalar path. fx holds the overlaps
@@ -397,7 +403,9 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
           const double before = oldX * oldX + oldY * oldY + oldZ * oldZ;
           const double p = oldX * nx + oldY * ny + oldZ * nz;
           const double after = before - p * p;
-          const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : 1.0)) : 1.0;
+          // (as carry: keep 1 for a spring along n to rounding, after <= 0)
+          const double keep =
+              p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : before)) : 1.0;
           double ex = (oldX - p * nx) * keep + vtx * dt, ey = (oldY - p * ny) * keep + vty * dt,
                  ez = (oldZ - p * nz) * keep + vtz * dt;
           // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
@@ -472,6 +480,13 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
     }
   }
   flush();
+  // Less what the best layout (busy pairs first) would leave: the one chunk that holds both kinds.
+  std::uint32_t unavoidable = 0;
+  if (const std::uint32_t r = segmentBusy % kChunk) {
+    const std::uint32_t mixed = std::min(kChunk, seg.size() - (segmentBusy - r));
+    unavoidable = 4 * r <= mixed ? r : mixed - r;
+  }
+  tally.misplacedPairs += misplaced > unavoidable ? misplaced - unavoidable : 0;
 }
 
 // One wall as the kernel sees it: geometry and the velocity of its surface (translating walls), m/s.

@@ -15,15 +15,17 @@ constexpr double kPi = 3.14159265358979323846;
 
 // What one class of interaction (grain-grain, or grain-wall) is made of, in the scene's physical terms.
 struct InteractionParameters {
-  double normalStiffness = 500.0;        // k_n, N/m
-  double tangentialStiffness = 500.0;    // k_t, N/m
-  double restitution = 0.61;             // e in (0, 1], sets gamma_n
-  double tangentialRestitution = -1.0;   // e_t in (0, 1]; < 0: gamma_t = gamma_n (the paper's choice)
-  double friction = 0.5;                 // mu, Coulomb coefficient
-  double cohesionForce = 0.0;            // F_coh, N
-  double cohesionRange = 0.0;            // l_c, m
+  double normalStiffness = 500.0;       // k_n, N/m
+  double tangentialStiffness = 500.0;   // k_t, N/m
+  double restitution = 0.61;            // e in (0, 1], sets gamma_n
+  double tangentialRestitution = -1.0;  // e_t in (0, 1]; < 0: gamma_t = gamma_n (the paper's choice)
+  double friction = 0.5;                // mu, Coulomb coefficient
+  double cohesionForce = 0.0;           // F_coh, N
+  double cohesionRange = 0.0;           // l_c, m
 
-  bool hasFriction() const { return friction > 0.0 && (tangentialStiffness > 0.0 || tangentialDamping() > 0.0); }
+  bool hasFriction() const {
+    return friction > 0.0 && (tangentialStiffness > 0.0 || tangentialDamping() > 0.0);
+  }
   bool hasCohesion() const { return cohesionForce > 0.0 && cohesionRange > 0.0; }
 
   // zeta(e) = -ln e / sqrt(pi^2 + ln^2 e), so that e = exp(-pi gamma / sqrt(4 k/m - gamma^2)) with
@@ -32,7 +34,8 @@ struct InteractionParameters {
     const double l = std::log(e);
     return -l / std::sqrt(kPi * kPi + l * l);
   }
-  // Normal dashpot coefficient per sqrt(mass): c_n = gamma_n m_eff = normalDamping() * sqrt(m_eff), in sqrt(N/m).
+  // Normal dashpot coefficient per sqrt(mass): c_n = gamma_n m_eff = normalDamping() * sqrt(m_eff), in
+  // sqrt(N/m).
   double normalDamping() const { return 2.0 * dampingRatio(restitution) * std::sqrt(normalStiffness); }
   // Tangential dashpot coefficient per sqrt(mass): gamma_t = gamma_n unless e_t is given.
   double tangentialDamping() const {
@@ -133,12 +136,14 @@ struct TangentialSpringCoulomb {
   // Rotates the stored displacement into the tangent plane of n, then adds this step's slip. Projecting out
   // p = xi.n shortens xi by sqrt(1 - q), q = p^2/|xi|^2, which is restored (a rigidly rotating pair keeps
   // its spring) whenever the normal turned by more than 1e-5 rad in the step; below that the shortening,
-  // under 5e-11 per step, is left, which saves a division in the common case.
+  // under 5e-11 per step, is left, which saves a division in the common case. A spring along n to rounding
+  // (|xi|^2 - p^2 <= 0) has nothing left to restore.
   static Vec3 carry(Vec3 xi, const Vec3& n, const Vec3& slip) {
     const double before = norm2(xi);
     const double p = dot(xi, n);
+    const double after = before - p * p;
     xi -= n * p;
-    if (p * p > 1e-10 * before) xi *= std::sqrt(before / (before - p * p));
+    if (p * p > 1e-10 * before && after > 0.0) xi *= std::sqrt(before / after);
     return xi + slip;
   }
 

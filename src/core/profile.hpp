@@ -7,12 +7,13 @@
 namespace gd {
 
 struct StageProfile {
-  double pairs = 0.0;        // s, skin check, broadphase, candidate filtering and contact-table merge
-  double forces = 0.0;       // s, contact kernels
-  double integration = 0.0;  // s, predict and correct
-  double output = 0.0;       // s, writing results (filled by the caller that writes them)
+  double pairs = 0.0;              // s, skin check, broadphase, candidate filtering and contact-table merge
+  double forces = 0.0;             // s, contact kernels
+  double integration = 0.0;        // s, predict and correct
+  double output = 0.0;             // s, writing results (filled by the caller that writes them)
   std::uint64_t pairUpdates = 0;   // broadphase consultations
   std::uint64_t spatialSorts = 0;  // grain re-orderings for locality
+  std::uint64_t relayouts = 0;     // contact tables laid out again between pair updates (busy pairs first)
 };
 
 // Adds the lifetime of the object to `slot`.

@@ -390,6 +390,7 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
   tally_.wallCrossings += total.wallCrossings;
   tally_.activeContacts = total.activeContacts;
   tally_.eventContacts += total.eventContacts;
+  misplacedPairs_ = total.misplacedPairs;
 }
 
 namespace {
@@ -477,6 +478,14 @@ void World::step() {
   {
     StageTimer t(profile_.forces);
     computeForces();
+  }
+  // Pairs that opened or closed since the layout sit in chunks of the other kind, where they cost a full
+  // evaluation (idle) or the scalar path (busy). Past one in ten, lay the table out again: it costs a few
+  // steps' worth of such waste, and decided from this step's state alone it needs nothing in checkpoints.
+  if (10 * misplacedPairs_ > pairs_.size()) {
+    StageTimer t(profile_.pairs);
+    relayoutPairs(pairs_, settings_.threads);
+    ++profile_.relayouts;
   }
   {
     StageTimer t(profile_.integration);

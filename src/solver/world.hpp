@@ -201,6 +201,7 @@ class World {
   std::uint64_t stepOrigin_ = 0;  // step count at which time() == timeOrigin_
   double timeOrigin_ = 0.0;
   std::uint64_t updatesSinceSort_ = 0;
+  std::uint64_t misplacedPairs_ = 0;  // at the last force pass (KernelTally::misplacedPairs)
   bool initialised_ = false;
   bool needsPairUpdate_ = true;
   bool forceAllAabbs_ = true;
