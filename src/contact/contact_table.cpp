@@ -63,9 +63,7 @@ void relayoutPairs(PairContacts& table, int threads) {
   segments.insert(segments.end(), table.oddCross.begin(), table.oddCross.end());
   segments.push_back(table.farCross);
   const ContactHistory& h = table.history;
-  auto busy = [&](std::uint32_t c) {
-    return h.overlapPrev[c] > 0.0 || (h.flags[c] & ContactState::kTouched);
-  };
+  auto busy = [&](std::uint32_t c) { return ContactState::busy(h.overlapPrev[c], h.flags[c]); };
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (n > 65536)
   for (long k = 0; k < long(segments.size()); ++k) {
     const Segment seg = segments[std::size_t(k)];

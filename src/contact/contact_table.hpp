@@ -27,6 +27,11 @@ struct ContactState {
 
   static constexpr std::uint32_t kTouched = 1u;  // surfaces have touched: cohesion is on until gap > l_c
   bool touched() const { return flags & kTouched; }
+  // In touch at the last evaluation, or cohesive (the touched flag, which only cohesive runs set): the
+  // contacts the kernel's full pass is for (pairForces tests the same, in the form it vectorises).
+  static bool busy(double overlapPrev, std::uint32_t flags) {
+    return overlapPrev > 0.0 || (flags & kTouched);
+  }
 };
 
 // Per-contact history as a structure of arrays, so that the kernels vectorise over contacts. ContactState

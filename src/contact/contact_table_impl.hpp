@@ -53,7 +53,7 @@ inline void layoutPairs(PairContacts& t, const std::vector<PairCandidate>& sorte
   std::vector<std::uint32_t>& bucket = t.scratch.bucket;
   bucket.resize(sorted.size());
   for (std::size_t k = 0; k < sorted.size(); ++k) {
-    const bool idle = !(state[k].overlapPrev > 0.0) && !(state[k].flags & ContactState::kTouched);
+    const bool idle = !ContactState::busy(state[k].overlapPrev, state[k].flags);
     bucket[k] = 2 * pairSegment(sorted[k].i, sorted[k].j, L) + (idle ? 1u : 0u);
   }
   std::vector<Segment> halves, bounds(nSeg);
