@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include "collision/wall_geometry.hpp"
@@ -191,26 +192,41 @@ inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, s
 // m/s), r_i + r_j (9, m), 1/m_i + 1/m_j (10, 1/kg).
 constexpr int kGathered = 11;
 
-// Fills the rows for the n pairs `pr`. A scalar loop on purpose: each grain's x, y, z are contiguous, and
-// GCC's vectorisation of it assembles every lane from single loads (about three times the instructions).
+// A vector's x and y as one two-lane value (one load instead of two; the arithmetic on the lanes is the
+// same as on the components, to the bit).
+using Lanes2 = double __attribute__((vector_size(16)));
+inline Lanes2 xyOf(const Vec3& v) {
+  Lanes2 r;
+  std::memcpy(&r, &v.x, sizeof r);
+  return r;
+}
+
+// Fills the rows for the n pairs `pr`. A scalar loop on purpose (x and y in pairs): each grain's x, y, z are
+// contiguous, and GCC's vectorisation of it assembles every lane from single loads (about three times the
+// instructions).
 template <bool Friction, bool Uniform, std::size_t Chunk>
 [[gnu::optimize("no-tree-vectorize")]] void gatherPairs(const KernelGrains& g, const std::uint32_t* pr,
                                                         std::size_t n, double uniformRadius,
                                                         double (&rows)[kGathered][Chunk]) {
   for (std::size_t q = 0; q < n; ++q) {
     const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
-    const Vec3 d = g.position[i] - g.position[j];
-    const Vec3 v = g.velocity[i] - g.velocity[j];
-    rows[0][q] = d.x, rows[1][q] = d.y, rows[2][q] = d.z;
-    rows[3][q] = v.x, rows[4][q] = v.y, rows[5][q] = v.z;
+    const Lanes2 d = xyOf(g.position[i]) - xyOf(g.position[j]);
+    const Lanes2 v = xyOf(g.velocity[i]) - xyOf(g.velocity[j]);
+    rows[0][q] = d[0], rows[1][q] = d[1], rows[2][q] = g.position[i].z - g.position[j].z;
+    rows[3][q] = v[0], rows[4][q] = v[1], rows[5][q] = g.velocity[i].z - g.velocity[j].z;
     if constexpr (!Uniform) {
       rows[9][q] = g.radius[i] + g.radius[j];
       rows[10][q] = g.inverseMass[i] + g.inverseMass[j];
     }
     if constexpr (Friction) {
-      const Vec3 o = Uniform ? (g.angularVelocity[i] + g.angularVelocity[j]) * uniformRadius
-                             : g.angularVelocity[i] * g.radius[i] + g.angularVelocity[j] * g.radius[j];
-      rows[6][q] = o.x, rows[7][q] = o.y, rows[8][q] = o.z;
+      const Vec3 &wi = g.angularVelocity[i], &wj = g.angularVelocity[j];
+      if constexpr (Uniform) {
+        const Lanes2 o = (xyOf(wi) + xyOf(wj)) * uniformRadius;
+        rows[6][q] = o[0], rows[7][q] = o[1], rows[8][q] = (wi.z + wj.z) * uniformRadius;
+      } else {
+        const Vec3 o = wi * g.radius[i] + wj * g.radius[j];
+        rows[6][q] = o.x, rows[7][q] = o.y, rows[8][q] = o.z;
+      }
     }
   }
 }
