@@ -12,7 +12,6 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <cstring>
 #include <vector>
 
 #include "collision/wall_geometry.hpp"
@@ -191,15 +190,6 @@ inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, s
 // Rows of a chunk's gathered pair data: x_i - x_j (0-2, m), v_i - v_j (3-5, m/s), w_i r_i + w_j r_j (6-8,
 // m/s), r_i + r_j (9, m), 1/m_i + 1/m_j (10, 1/kg).
 constexpr int kGathered = 11;
-
-// A vector's x and y as one two-lane value (one load instead of two; the arithmetic on the lanes is the
-// same as on the components, to the bit).
-using Lanes2 = double __attribute__((vector_size(16)));
-inline Lanes2 xyOf(const Vec3& v) {
-  Lanes2 r;
-  std::memcpy(&r, &v.x, sizeof r);
-  return r;
-}
 
 // Fills the rows for the n pairs `pr`. A scalar loop on purpose (x and y in pairs): each grain's x, y, z are
 // contiguous, and GCC's vectorisation of it assembles every lane from single loads (about three times the

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstring>
 
 namespace gd {
 
@@ -45,5 +46,17 @@ constexpr Vec3 cross(const Vec3& a, const Vec3& b) {
 }
 constexpr double norm2(const Vec3& a) { return dot(a, a); }
 inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
+
+// Two consecutive doubles (a vector's x and y) as one two-lane value (GCC vector extension): one load, one
+// operation and one store for both, the same arithmetic as on the components, to the bit. The per-grain
+// loops over x, y, z use it where vectorising across grains would spend its time de-interleaving them.
+using Lanes2 = double __attribute__((vector_size(16)));
+inline Lanes2 load2(const double* p) {
+  Lanes2 r;
+  std::memcpy(&r, p, sizeof r);
+  return r;
+}
+inline void store2(double* p, Lanes2 v) { std::memcpy(p, &v, sizeof v); }
+inline Lanes2 xyOf(const Vec3& v) { return load2(&v.x); }
 
 }  // namespace gd

@@ -35,31 +35,34 @@ constexpr long kParallelGrains = 8192;
 
 // v += a h (half kick), vp = v + a h (or v), x += v dt, with a = f / m per grain. With the drift, also
 // returns max_i (|x_i - ref_i|^2 - trigger2_i): positive when some grain has left half its skin (read while
-// x is in registers, rather than in a pass of its own).
+// x is in registers, rather than in a pass of its own). Per grain, x and y as one two-lane value and z apart
+// (GCC's vectorisation across grains spent its time de-interleaving the x, y, z of consecutive grains).
 template <bool Drift, bool Ahead>
-double kickDrift(double* __restrict v, double* __restrict vp, double* __restrict x,
-                 const double* __restrict f, const double* __restrict inverse, const double* __restrict ref,
-                 const double* __restrict trigger2, long n, double h, double dt, int threads) {
+[[gnu::optimize("no-tree-vectorize")]] double kickDrift(double* __restrict v, double* __restrict vp,
+                                                        double* __restrict x, const double* __restrict f,
+                                                        const double* __restrict inverse,
+                                                        const double* __restrict ref,
+                                                        const double* __restrict trigger2, long n, double h,
+                                                        double dt, int threads) {
   double worst = -1.0;
-#pragma omp parallel for simd schedule(static) num_threads(threads) \
-    reduction(max                                                   \
-              : worst) if (n > kParallelGrains)
+#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst) if (n > kParallelGrains)
   for (long i = 0; i < n; ++i) {
     const double s = h * inverse[i];
-    double moved2 = 0.0;
-    for (int c = 0; c < 3; ++c) {
-      const long k = 3 * i + c;
-      const double a = f[k] * s;
-      const double half = v[k] + a;
-      v[k] = half;
-      vp[k] = Ahead ? half + a : half;
-      if constexpr (Drift) {
-        x[k] += half * dt;
-        const double e = x[k] - ref[k];
-        moved2 += e * e;
-      }
+    const long k = 3 * i;
+    const Lanes2 a = load2(f + k) * s;
+    const double az = f[k + 2] * s;
+    const Lanes2 half = load2(v + k) + a;
+    const double halfZ = v[k + 2] + az;
+    store2(v + k, half), v[k + 2] = halfZ;
+    store2(vp + k, Ahead ? half + a : half), vp[k + 2] = Ahead ? halfZ + az : halfZ;
+    if constexpr (Drift) {
+      const Lanes2 xy = load2(x + k) + half * dt;
+      const double z = x[k + 2] + halfZ * dt;
+      store2(x + k, xy), x[k + 2] = z;
+      const Lanes2 e = xy - load2(ref + k);
+      const double ez = z - ref[k + 2];
+      worst = std::max(worst, e[0] * e[0] + e[1] * e[1] + ez * ez - trigger2[i]);
     }
-    if constexpr (Drift) worst = std::max(worst, moved2 - trigger2[i]);
   }
   return worst;
 }
@@ -89,14 +92,29 @@ bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool ro
   return worst > 0.0;
 }
 
-void correct(Integrator, Grains& g, double dt, bool rotation, int threads) {
-  const long n = long(g.size());
-  const double k = 0.5 * dt;
+namespace {
+
+// v += f s per grain, s = h / m (or h / I): x and y as one two-lane value, z apart (as kickDrift).
+[[gnu::optimize("no-tree-vectorize")]] void kick(double* __restrict v, const double* __restrict f,
+                                                 const double* __restrict inverse, long n, double h,
+                                                 int threads) {
 #pragma omp parallel for schedule(static) num_threads(threads) if (n > kParallelGrains)
   for (long i = 0; i < n; ++i) {
-    g.velocity[i] += g.force[i] * (k * g.inverseMass[i]);
-    if (rotation) g.angularVelocity[i] += g.torque[i] * (k * g.inverseInertia[i]);
+    const double s = h * inverse[i];
+    const long k = 3 * i;
+    store2(v + k, load2(v + k) + load2(f + k) * s);
+    v[k + 2] += f[k + 2] * s;
   }
+}
+
+}  // namespace
+
+void correct(Integrator, Grains& g, double dt, bool rotation, int threads) {
+  const long n = long(g.size());
+  if (n == 0) return;
+  const double h = 0.5 * dt;
+  kick(&g.velocity[0].x, &g.force[0].x, g.inverseMass.data(), n, h, threads);
+  if (rotation) kick(&g.angularVelocity[0].x, &g.torque[0].x, g.inverseInertia.data(), n, h, threads);
 }
 
 }  // namespace gd
