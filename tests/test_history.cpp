@@ -149,10 +149,7 @@ TEST_CASE("a relayout puts each segment's busy pairs first and keeps every pair'
     relayoutPairs(t, threads);
     REQUIRE(t.size() == n);
     REQUIRE(t.internal.size() == internal.size());
-    std::vector<Segment> all = t.internal;
-    all.insert(all.end(), t.evenCross.begin(), t.evenCross.end());
-    all.insert(all.end(), t.oddCross.begin(), t.oddCross.end());
-    all.push_back(t.farCross);
+    const std::vector<Segment> all = t.segments();
     std::size_t busyPairs = 0;
     for (const Segment& s : all) {
       bool idleSeen = false;

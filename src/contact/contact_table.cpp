@@ -58,10 +58,7 @@ void relayoutPairs(PairContacts& table, int threads) {
   to.resize(n);
   spare.pair.resize(n);
   spare.history.resize(n);
-  std::vector<Segment> segments = table.internal;
-  segments.insert(segments.end(), table.evenCross.begin(), table.evenCross.end());
-  segments.insert(segments.end(), table.oddCross.begin(), table.oddCross.end());
-  segments.push_back(table.farCross);
+  const std::vector<Segment> segments = table.segments();
   const ContactHistory& h = table.history;
   auto busy = [&](std::uint32_t c) { return ContactState::busy(h.overlapPrev[c], h.flags[c]); };
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (n > 65536)

@@ -116,6 +116,14 @@ struct PairContacts {
   } scratch;
 
   std::size_t size() const { return pair.size(); }
+  // Every segment, in table order: internal, even, odd, far (they tile [0, size())).
+  std::vector<Segment> segments() const {
+    std::vector<Segment> all = internal;
+    all.insert(all.end(), evenCross.begin(), evenCross.end());
+    all.insert(all.end(), oddCross.begin(), oddCross.end());
+    all.push_back(farCross);
+    return all;
+  }
 };
 
 struct WallKey {

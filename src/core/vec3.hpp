@@ -35,17 +35,33 @@ struct Vec3 {
   constexpr bool operator!=(const Vec3& o) const { return !(*this == o); }
 };
 
-constexpr Vec3 operator+(Vec3 a, const Vec3& b) { return a += b; }
-constexpr Vec3 operator-(Vec3 a, const Vec3& b) { return a -= b; }
-constexpr Vec3 operator-(const Vec3& a) { return {-a.x, -a.y, -a.z}; }
-constexpr Vec3 operator*(Vec3 a, double s) { return a *= s; }
-constexpr Vec3 operator*(double s, Vec3 a) { return a *= s; }
-constexpr double dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+constexpr Vec3 operator+(Vec3 a, const Vec3& b) {
+  return a += b;
+}
+constexpr Vec3 operator-(Vec3 a, const Vec3& b) {
+  return a -= b;
+}
+constexpr Vec3 operator-(const Vec3& a) {
+  return {-a.x, -a.y, -a.z};
+}
+constexpr Vec3 operator*(Vec3 a, double s) {
+  return a *= s;
+}
+constexpr Vec3 operator*(double s, Vec3 a) {
+  return a *= s;
+}
+constexpr double dot(const Vec3& a, const Vec3& b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
 constexpr Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
-constexpr double norm2(const Vec3& a) { return dot(a, a); }
-inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
+constexpr double norm2(const Vec3& a) {
+  return dot(a, a);
+}
+inline double norm(const Vec3& a) {
+  return std::sqrt(dot(a, a));
+}
 
 // Two consecutive doubles (a vector's x and y) as one two-lane value (GCC vector extension): one load, one
 // operation and one store for both, the same arithmetic as on the components, to the bit. The per-grain
@@ -56,7 +72,11 @@ inline Lanes2 load2(const double* p) {
   std::memcpy(&r, p, sizeof r);
   return r;
 }
-inline void store2(double* p, Lanes2 v) { std::memcpy(p, &v, sizeof v); }
-inline Lanes2 xyOf(const Vec3& v) { return load2(&v.x); }
+inline void store2(double* p, Lanes2 v) {
+  std::memcpy(p, &v, sizeof v);
+}
+inline Lanes2 xyOf(const Vec3& v) {
+  return load2(&v.x);
+}
 
 }  // namespace gd
