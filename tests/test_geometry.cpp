@@ -4,6 +4,8 @@
 // tunnel through.
 #include <btBulletCollisionCommon.h>
 
+#include <algorithm>
+#include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <fstream>
@@ -105,8 +107,10 @@ struct CandidateCheck {
 // in any direction with `anyDirection`) and the force of gravity; candidates found at t = 0, then at each
 // of `times` every grain put within just under half its own skin of its expected position (its reference,
 // or its free-fall path), in a random direction, and the pairs within reach counted by brute force.
+// With `sorted`, the grains are numbered cell by cell (as World's spatial sort does), so that the pair finder
+// queries the Dbvt for groups of neighbouring grains at once.
 CandidateCheck checkCandidates(const PairFinderSettings& settings, double speed, bool anyDirection = false,
-                               std::vector<double> times = {0.0}) {
+                               std::vector<double> times = {0.0}, bool sorted = false) {
   std::uint64_t s = 99;
   auto uniform = [&] {
     s = s * 6364136223846793005ull + 1442695040888963407ull;
@@ -115,6 +119,13 @@ CandidateCheck checkCandidates(const PairFinderSettings& settings, double speed,
   std::vector<Vec3> p;
   for (int k = 0; k < 3000; ++k)
     p.push_back(Vec3{uniform(), uniform(), uniform()} * 3e-3 + Vec3{0, 0, -0.2});
+  if (sorted) {
+    auto cell = [](const Vec3& x) {
+      auto c = [](double v, double o) { return long(std::floor((v - o) / 250e-6)); };
+      return std::array<long, 3>{c(x.z, -0.2), c(x.y, 0.0), c(x.x, 0.0)};
+    };
+    std::stable_sort(p.begin(), p.end(), [&](const Vec3& a, const Vec3& b) { return cell(a) < cell(b); });
+  }
   Grains g = someGrains(p, 100e-6);
   for (std::size_t i = 0; i < g.size(); ++i) {
     if (i % 2 == 0) g.radius[i] = 60e-6;
@@ -177,6 +188,27 @@ TEST_CASE("broadphase candidates contain every pair within reach, found by brute
   CHECK(c.widened == 0);
   // The filter keeps only pairs within reach + skin of the reference positions: no AABB-only pairs.
   CHECK(c.candidates < 2 * c.within);
+}
+
+TEST_CASE("grouped Dbvt queries of spatially sorted grains miss no pair within reach",
+          "[geometry][broadphase]") {
+  // Neighbouring grains in consecutive indices: the pair finder walks the tree once per group of them and
+  // gives each grain the union's hits that overlap its own box.
+  const double skin = 20e-6, shell = 100e-9;
+  const CandidateCheck c = checkCandidates(PairFinderSettings{skin, shell, 0.0}, 1.0, false, {0.0}, true);
+  INFO(c.within << " pairs within reach, " << c.candidates << " candidates, " << c.missing << " missing");
+  CHECK(c.within > 1000);
+  CHECK(c.missing == 0);
+  CHECK(c.candidates < 2 * c.within);
+  // Free-fall paths (long boxes) in all directions, sorted likewise.
+  PairFinderSettings flight = speedSkins();
+  flight.flightTime = 1e-4;
+  flight.gravity = {0, 0, -9.81};
+  const CandidateCheck f = checkCandidates(flight, 2.0, true, {0.0, 5e-5, 9.9e-5}, true);
+  INFO(f.within << " pairs within reach over 3 times, " << f.missing << " missing, " << f.flying
+                << " in flight");
+  CHECK(f.flying > 1000);
+  CHECK(f.missing == 0);
 }
 
 TEST_CASE("speed-dependent skins: fast grains get wider boxes and no pair within reach is missed",

@@ -101,15 +101,44 @@ class GrainScalePlaneShape : public btStaticPlaneShape {
 // (btDbvt::collideTVNoStackAlloc): btDbvtBroadphase::aabbTest allocates a stack per call.
 struct ProxyHits : btDbvt::ICollide {
   std::vector<const btBroadphaseProxy*> hits;
+  // With `keepVolumes`, each hit's leaf volume as well (lo x, y, z, then hi x, y, z; m), for GroupHits.
+  std::vector<double> volumes[6];
+  bool keepVolumes = false;
   btNodeStack stack;
   void Process(const btDbvtNode* leaf) override {
     hits.push_back(static_cast<const btBroadphaseProxy*>(leaf->data));
+    if (!keepVolumes) return;
+    const btVector3 &lo = leaf->volume.Mins(), &hi = leaf->volume.Maxs();
+    for (int a = 0; a < 3; ++a)
+      volumes[a].push_back(lo[a]), volumes[3 + a].push_back(hi[a]);
   }
   void query(btDbvtBroadphase& bp, const btVector3& lo, const btVector3& hi) {
     hits.clear();
+    for (auto& v : volumes)
+      v.clear();
     const btDbvtVolume volume = btDbvtVolume::FromMM(lo, hi);
     for (btDbvt& tree : bp.m_sets)
       if (tree.m_root) tree.collideTVNoStackAlloc(tree.m_root, volume, stack, *this);
+  }
+};
+
+// The Dbvt's answers for a group of nearby boxes from one query of their union: the tree is walked once
+// instead of once per box (its nodes are scattered in memory, and a dense packing's neighbouring boxes share
+// most of the path and the leaves), then each box takes the union's hits that its own query would have
+// returned, by the same test (btDbvtAabbMm Intersect, bounds included), in the same order.
+struct GroupHits {
+  ProxyHits all;
+  std::vector<std::uint32_t> mine;  // indices into all.hits of one box's hits
+  GroupHits() { all.keepVolumes = true; }
+  void query(btDbvtBroadphase& bp, const Vec3& lo, const Vec3& hi) { all.query(bp, toBt(lo), toBt(hi)); }
+  // Hits of the box lo..hi (inside the union queried) into `mine`.
+  void select(const Vec3& lo, const Vec3& hi) {
+    mine.clear();
+    const double *lx = all.volumes[0].data(), *ly = all.volumes[1].data(), *lz = all.volumes[2].data();
+    const double *hx = all.volumes[3].data(), *hy = all.volumes[4].data(), *hz = all.volumes[5].data();
+    for (std::uint32_t h = 0; h < all.hits.size(); ++h)
+      if (lx[h] <= hi.x && hx[h] >= lo.x && ly[h] <= hi.y && hy[h] >= lo.y && lz[h] <= hi.z && hz[h] >= lo.z)
+        mine.push_back(h);
   }
 };
 
@@ -555,13 +584,14 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
     return !(kHi.x < rLo.x || rHi.x < kLo.x || kHi.y < rLo.y || rHi.y < kLo.y || kHi.z < rLo.z ||
              rHi.z < kLo.z);
   };
-  // One moved grain's query: its grain neighbours into `found`, the walls it may touch into `walls`.
-  auto queryGrain = [&](std::uint32_t r, ProxyHits& query, std::vector<PairCandidate>& found,
-                        std::vector<std::array<std::uint32_t, 2>>& walls) {
+  // One moved grain's hits (from its group's query): its grain neighbours into `found`, the walls it may
+  // touch into `walls`.
+  auto takeHits = [&](std::uint32_t r, const GroupHits& query, std::vector<PairCandidate>& found,
+                      std::vector<std::array<std::uint32_t, 2>>& walls) {
     const btBroadphaseProxy* own = grainObjects_[r]->getBroadphaseHandle();
     const Vec3 ownLo = fromBt(own->m_aabbMin), ownHi = fromBt(own->m_aabbMax);
-    query.query(impl_->broadphase, own->m_aabbMin, own->m_aabbMax);
-    for (const btBroadphaseProxy* p : query.hits) {
+    for (const std::uint32_t h : query.mine) {
+      const btBroadphaseProxy* p = query.all.hits[h];
       if (p->m_collisionFilterGroup != kGrainGroup) {
         const std::uint32_t w =
             std::uint32_t(static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex());
@@ -576,9 +606,17 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
       if (grains.id[i] > grains.id[k]) std::swap(i, k);  // oriented by id (contact/contact_table.hpp)
       found.push_back({i, k});
     }
-    return query.hits.size();
+    return query.mine.size();
   };
-  constexpr std::size_t kChunk = 256;
+  // Moved grains are grouped in index order (spatially sorted) while their boxes' union stays within
+  // kGroupReach box widths on every axis: beyond that the union's extra hits would cost more than the walk
+  // they save.
+  constexpr std::size_t kChunk = 256, kGroupMax = 128;
+  constexpr double kGroupReach = 8.0;
+  auto boxOf = [&](std::uint32_t r, Vec3& lo, Vec3& hi) {
+    const btBroadphaseProxy* own = grainObjects_[r]->getBroadphaseHandle();
+    lo = fromBt(own->m_aabbMin), hi = fromBt(own->m_aabbMax);
+  };
   const std::size_t chunks = (moved.size() + kChunk - 1) / kChunk;
   std::vector<std::vector<PairCandidate>> found(chunks);
   std::vector<std::vector<std::array<std::uint32_t, 2>>> wallHits(chunks);  // (grain, wall)
@@ -586,11 +624,30 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
   const int threads = moved.size() >= 4 * kChunk ? settings_.threads : 1;
 #pragma omp parallel num_threads(threads) reduction(+ : hits)
   {
-    ProxyHits query;
+    GroupHits query;
 #pragma omp for schedule(dynamic, 1)
-    for (std::size_t c = 0; c < chunks; ++c)
-      for (std::size_t m = c * kChunk; m < std::min(moved.size(), (c + 1) * kChunk); ++m)
-        hits += queryGrain(moved[m], query, found[c], wallHits[c]);
+    for (std::size_t c = 0; c < chunks; ++c) {
+      const std::size_t end = std::min(moved.size(), (c + 1) * kChunk);
+      for (std::size_t m = c * kChunk; m < end;) {
+        Vec3 lo, hi, blo, bhi;
+        boxOf(moved[m], lo, hi);
+        const Vec3 width = hi - lo;
+        std::size_t e = m + 1;
+        for (; e < end && e - m < kGroupMax; ++e) {
+          boxOf(moved[e], blo, bhi);
+          const Vec3 ulo = min(lo, blo), uhi = max(hi, bhi), u = uhi - ulo;
+          if (u.x > kGroupReach * width.x || u.y > kGroupReach * width.y || u.z > kGroupReach * width.z)
+            break;
+          lo = ulo, hi = uhi;
+        }
+        query.query(impl_->broadphase, lo, hi);
+        for (; m < e; ++m) {
+          boxOf(moved[m], blo, bhi);
+          query.select(blo, bhi);
+          hits += takeHits(moved[m], query, found[c], wallHits[c]);
+        }
+      }
+    }
   }
   stats_.broadphaseHits += hits;
   for (std::size_t c = 0; c < chunks; ++c) {

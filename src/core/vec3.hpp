@@ -1,6 +1,7 @@
 // Minimal 3-vector of doubles for the hot loops (SI units everywhere).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -61,6 +62,13 @@ constexpr double norm2(const Vec3& a) {
 }
 inline double norm(const Vec3& a) {
   return std::sqrt(dot(a, a));
+}
+// Component-wise bounds (boxes).
+inline Vec3 min(const Vec3& a, const Vec3& b) {
+  return {std::min(a.x, b.x), std::min(a.y, b.y), std::min(a.z, b.z)};
+}
+inline Vec3 max(const Vec3& a, const Vec3& b) {
+  return {std::max(a.x, b.x), std::max(a.y, b.y), std::max(a.z, b.z)};
 }
 
 // Two consecutive doubles (a vector's x and y) as one two-lane value (GCC vector extension): one load, one
