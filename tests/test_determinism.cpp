@@ -61,9 +61,11 @@ std::string slurp(const std::string& path) {
 TEST_CASE("a 1,000-grain settling run is bit-identical on 1 and 2 threads", "[determinism]") {
   const SceneDesc scene = parseScene(kSettle, "settle.toml");
   REQUIRE(scene.grains.size() == 1000);
-  // A small system would run its force pass on one thread: make both worlds share the work.
+  // A small system would run its force pass and its integration on one thread: make both worlds share the
+  // work (the integration in each thread's own blocks, World::splitBlocks).
   WorldSettings s1 = worldSettings(scene, 1), s2 = worldSettings(scene, 2);
   s1.parallelContacts = s2.parallelContacts = 0;
+  s1.parallelGrains = s2.parallelGrains = 0;
   auto one = buildWorld(scene, s1), two = buildWorld(scene, s2);
   const std::uint64_t steps = scene.steps();
   for (std::uint64_t k = 0; k < steps; ++k) {
@@ -85,7 +87,8 @@ TEST_CASE("the command line writes identical trajectories for --threads 1 and 2"
   std::ofstream(dir + ".toml") << kSettle;
   for (int t : {1, 2}) {
     const std::string cmd = std::string(GRAINDROP_BINARY) + " run " + dir + ".toml --quiet --threads " +
-                            std::to_string(t) + " --set simulation.duration=4e-3 --out " + dir + "_" + std::to_string(t);
+                            std::to_string(t) + " --set simulation.duration=4e-3 --out " + dir + "_" +
+                            std::to_string(t);
     REQUIRE(std::system(cmd.c_str()) == 0);
   }
   const std::string a = slurp(dir + "_1/trajectory.csv"), b = slurp(dir + "_2/trajectory.csv");

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <omp.h>
+
 namespace gd {
 
 const char* integratorName(Integrator s) {
@@ -29,9 +31,26 @@ bool parseIntegrator(const std::string& name, Integrator& out) {
 
 namespace {
 
-// Below this many grains a parallel loop costs more in fork and join than it saves (results do not depend
-// on it: every grain is updated by itself).
-constexpr long kParallelGrains = 8192;
+// Calls body(begin, end) for the parts of [0, n), one per thread: at `split` (threads + 1 grain indices from
+// 0 to n, the grains each thread's blocks of the last force pass hold, so that each thread finds its grains
+// in its own cache) or in equal parts when `split` does not fit; the whole on one thread for at most
+// `parallelGrains` grains (results do not depend on it: every grain is updated by itself). Returns the
+// largest of the bodies' results.
+template <class Body>
+double forParts(long n, const std::vector<std::uint32_t>& split, int threads, std::size_t parallelGrains,
+                Body&& body) {
+  if (std::size_t(n) <= parallelGrains || threads <= 1) return body(0L, n);
+  const bool fits = split.size() == std::size_t(threads) + 1 && split.front() == 0 && long(split.back()) == n;
+  double worst = -1.0;
+#pragma omp parallel num_threads(threads) reduction(max : worst)
+  {
+    const int t = omp_get_thread_num(), T = omp_get_num_threads();
+    long begin = n * t / T, end = n * (t + 1) / T;
+    if (fits && T == threads) begin = split[std::size_t(t)], end = split[std::size_t(t) + 1];
+    worst = std::max(worst, body(begin, end));
+  }
+  return worst;
+}
 
 // v += a h (half kick), vp = v + a h (or v), x += v dt, with a = f / m per grain. With the drift, also
 // returns max_i (|x_i - ref_i|^2 - trigger2_i): positive when some grain has left half its skin (read while
@@ -42,11 +61,10 @@ template <bool Drift, bool Ahead>
                                                         double* __restrict x, const double* __restrict f,
                                                         const double* __restrict inverse,
                                                         const double* __restrict ref,
-                                                        const double* __restrict trigger2, long n, double h,
-                                                        double dt, int threads) {
+                                                        const double* __restrict trigger2, long begin,
+                                                        long end, double h, double dt) {
   double worst = -1.0;
-#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst) if (n > kParallelGrains)
-  for (long i = 0; i < n; ++i) {
+  for (long i = begin; i < end; ++i) {
     const double s = h * inverse[i];
     const long k = 3 * i;
     const Lanes2 a = load2(f + k) * s;
@@ -69,24 +87,29 @@ template <bool Drift, bool Ahead>
 
 template <bool Drift>
 double kickDrift(bool ahead, double* v, double* vp, double* x, const double* f, const double* inverse,
-                 const double* ref, const double* trigger2, long n, double h, double dt, int threads) {
-  if (ahead) return kickDrift<Drift, true>(v, vp, x, f, inverse, ref, trigger2, n, h, dt, threads);
-  return kickDrift<Drift, false>(v, vp, x, f, inverse, ref, trigger2, n, h, dt, threads);
+                 const double* ref, const double* trigger2, long begin, long end, double h, double dt) {
+  if (ahead) return kickDrift<Drift, true>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
+  return kickDrift<Drift, false>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
 }
 
 }  // namespace
 
-bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads) {
+bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads,
+             const std::vector<std::uint32_t>& split, std::size_t parallelGrains) {
   const long n = long(g.size());
   if (n == 0) return false;
   const double h = 0.5 * dt;
   const bool ahead = s == Integrator::Verlet;
-  const double worst =
-      kickDrift<true>(ahead, &g.velocity[0].x, &g.predictedVelocity[0].x, &g.position[0].x, &g.force[0].x,
-                      g.inverseMass.data(), &g.skinReference[0].x, trigger2, n, h, dt, threads);
+  const double worst = forParts(n, split, threads, parallelGrains, [&](long begin, long end) {
+    return kickDrift<true>(ahead, &g.velocity[0].x, &g.predictedVelocity[0].x, &g.position[0].x,
+                           &g.force[0].x, g.inverseMass.data(), &g.skinReference[0].x, trigger2, begin, end,
+                           h, dt);
+  });
   if (rotation)
-    kickDrift<false>(ahead, &g.angularVelocity[0].x, &g.predictedAngularVelocity[0].x, nullptr,
-                     &g.torque[0].x, g.inverseInertia.data(), nullptr, nullptr, n, h, dt, threads);
+    forParts(n, split, threads, parallelGrains, [&](long begin, long end) {
+      return kickDrift<false>(ahead, &g.angularVelocity[0].x, &g.predictedAngularVelocity[0].x, nullptr,
+                              &g.torque[0].x, g.inverseInertia.data(), nullptr, nullptr, begin, end, h, dt);
+    });
   else
     g.predictedAngularVelocity = g.angularVelocity;
   return worst > 0.0;
@@ -96,10 +119,9 @@ namespace {
 
 // v += f s per grain, s = h / m (or h / I): x and y as one two-lane value, z apart (as kickDrift).
 [[gnu::optimize("no-tree-vectorize")]] void kick(double* __restrict v, const double* __restrict f,
-                                                 const double* __restrict inverse, long n, double h,
-                                                 int threads) {
-#pragma omp parallel for schedule(static) num_threads(threads) if (n > kParallelGrains)
-  for (long i = 0; i < n; ++i) {
+                                                 const double* __restrict inverse, long begin, long end,
+                                                 double h) {
+  for (long i = begin; i < end; ++i) {
     const double s = h * inverse[i];
     const long k = 3 * i;
     store2(v + k, load2(v + k) + load2(f + k) * s);
@@ -109,12 +131,16 @@ namespace {
 
 }  // namespace
 
-void correct(Integrator, Grains& g, double dt, bool rotation, int threads) {
+void correct(Integrator, Grains& g, double dt, bool rotation, int threads,
+             const std::vector<std::uint32_t>& split, std::size_t parallelGrains) {
   const long n = long(g.size());
   if (n == 0) return;
   const double h = 0.5 * dt;
-  kick(&g.velocity[0].x, &g.force[0].x, g.inverseMass.data(), n, h, threads);
-  if (rotation) kick(&g.angularVelocity[0].x, &g.torque[0].x, g.inverseInertia.data(), n, h, threads);
+  forParts(n, split, threads, parallelGrains, [&](long begin, long end) {
+    kick(&g.velocity[0].x, &g.force[0].x, g.inverseMass.data(), begin, end, h);
+    if (rotation) kick(&g.angularVelocity[0].x, &g.torque[0].x, g.inverseInertia.data(), begin, end, h);
+    return 0.0;
+  });
 }
 
 }  // namespace gd

@@ -33,10 +33,15 @@ inline bool correctsEvents(Integrator s) {
 
 // Drift: positions to t + dt and the predicted velocities. Returns whether some grain i has moved farther
 // than sqrt(trigger2[i]) (m^2, N of them: s_i^2/4, or +inf for grains checked otherwise) from its skin
-// reference. `rotation`: whether angular velocities evolve (torques exist).
-bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads);
+// reference. `rotation`: whether angular velocities evolve (torques exist). `split`: threads + 1 grain
+// indices, thread t takes grains [split[t], split[t+1]) (those of its blocks in the force pass, so that it
+// finds them in its own cache); equal parts when it does not fit. Systems of at most `parallelGrains` grains
+// run on one thread (fork and join would cost more). Results depend on neither.
+bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads,
+             const std::vector<std::uint32_t>& split = {}, std::size_t parallelGrains = 8192);
 
 // Kick: velocities to t + dt from the forces just computed.
-void correct(Integrator s, Grains& g, double dt, bool rotation, int threads);
+void correct(Integrator s, Grains& g, double dt, bool rotation, int threads,
+             const std::vector<std::uint32_t>& split = {}, std::size_t parallelGrains = 8192);
 
 }  // namespace gd

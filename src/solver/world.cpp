@@ -1,12 +1,14 @@
 #include "solver/world.hpp"
 
-#include "core/binary_io.hpp"
+#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
+
+#include "core/binary_io.hpp"
 
 namespace gd {
 
@@ -321,15 +323,53 @@ void World::updatePairs(bool all, double t) {
   needsPairUpdate_ = false;
 }
 
+void World::splitBlocks(int threads, bool sameBlocks) {
+  // Work of a block: its measured time in the last passes (blockSeconds_), or, for new blocks, an estimate
+  // in arbitrary units scaled to the measured ones: its pairs, its wall contacts and its grains.
+  const std::uint32_t B = layout_.blocks;
+  if (!sameBlocks || blockSeconds_.size() != B) blockSeconds_.assign(B, 0.0);
+  std::vector<double> work(B);
+  double total = 0.0, measured = 0.0, estimated = 0.0;
+  for (std::uint32_t b = 0; b < B; ++b) {
+    work[b] = double(pairs_.internal[b].size()) + 2.0 * double(wallContacts_.perBlock[b].size()) +
+              double(layout_.end(b) - layout_.begin(b));
+    if (blockSeconds_[b] > 0.0) measured += blockSeconds_[b], estimated += work[b];
+  }
+  const double unit = measured > 0.0 ? measured / estimated : 1.0;
+  for (std::uint32_t b = 0; b < B; ++b) {
+    work[b] = blockSeconds_[b] > 0.0 ? blockSeconds_[b] : unit * work[b];
+    total += work[b];
+  }
+  // Contiguous runs of blocks of about equal work, one per thread.
+  blockSplit_.assign(std::size_t(threads) + 1, B);
+  blockSplit_[0] = 0;
+  double sum = 0.0;
+  std::uint32_t b = 0;
+  for (int t = 1; t < threads; ++t) {
+    const double target = total * t / threads;
+    while (b < B && sum + 0.5 * work[b] < target)
+      sum += work[b++];
+    blockSplit_[std::size_t(t)] = b;
+  }
+  grainSplit_.resize(blockSplit_.size());
+  for (std::size_t t = 0; t < blockSplit_.size(); ++t)
+    grainSplit_[t] = blockSplit_[t] < B ? layout_.begin(blockSplit_[t]) : layout_.grains;
+}
+
 template <class PairLaw, class WallLaw, bool Events>
 void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
   const std::uint32_t B = layout_.blocks;
   const std::size_t nEven = pairs_.evenCross.size(), nOdd = pairs_.oddCross.size();
   const std::size_t tasks = B + nEven + nOdd + 1;
-  if (events_.size() != tasks) {
+  // Small systems: one thread, as fork and join would cost more than the work (results are the same).
+  const int threads =
+      pairs_.size() + wallContacts_.size() >= settings_.parallelContacts ? settings_.threads : 1;
+  const bool sameBlocks = events_.size() == tasks;
+  if (!sameBlocks) {
     events_.assign(tasks, {});
     tallies_.assign(tasks, {});
   }
+  splitBlocks(threads, sameBlocks);
   for (std::size_t k = 0; k < tasks; ++k) {
     events_[k].clear();
     tallies_[k] = KernelTally{};
@@ -340,9 +380,6 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
       grains_.torque.data()};
   const double dt = settings_.dt;
   const Vec3 gravity = settings_.gravity;
-  // Small systems: one thread, as fork and join would cost more than the work (results are the same).
-  const int threads =
-      pairs_.size() + wallContacts_.size() >= settings_.parallelContacts ? settings_.threads : 1;
   // All grains alike (the paper's streams): the pair coefficients are constants of the pass.
   const bool uniform = uniformGrains_;
   const double m = grains_.size() ? grains_.mass[0] : 1.0;
@@ -364,17 +401,23 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
       wallForces<WallLaw, Events, false>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK,
                                          events, tally);
   };
-  // Each block: gravity, then its internal contacts, then its grains' wall contacts.
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (long b = 0; b < long(B); ++b) {
-    for (std::uint32_t i = layout_.begin(std::uint32_t(b)); i < layout_.end(std::uint32_t(b)); ++i) {
-      g.force[i] = gravity * grains_.mass[i];
-      g.torque[i] = Vec3{};
+  // Each block: gravity, then its internal contacts, then its grains' wall contacts; each thread its own
+  // run of blocks (splitBlocks), whose grains it also integrates.
+#pragma omp parallel num_threads(threads)
+  for (int part = omp_get_thread_num(); part < threads; part += omp_get_num_threads())
+    for (std::uint32_t b = blockSplit_[std::size_t(part)]; b < blockSplit_[std::size_t(part) + 1]; ++b) {
+      const double start = omp_get_wtime();
+      for (std::uint32_t i = layout_.begin(b); i < layout_.end(b); ++i) {
+        g.force[i] = gravity * grains_.mass[i];
+        g.torque[i] = Vec3{};
+      }
+      pairs(pairs_.internal[b], events_[b], tallies_[b]);
+      walls(wallContacts_.perBlock[b], events_[b], tallies_[b]);
+      // A moving average: one disturbed pass (this VM, another process) shifts the split only a little.
+      const double seconds = omp_get_wtime() - start;
+      blockSeconds_[b] = blockSeconds_[b] > 0.0 ? 0.8 * blockSeconds_[b] + 0.2 * seconds : seconds;
     }
-    pairs(pairs_.internal[b], events_[b], tallies_[b]);
-    walls(wallContacts_.perBlock[b], events_[b], tallies_[b]);
-  }
-  // Contacts between neighbouring blocks: even boundaries touch disjoint blocks, then odd ones.
+    // Contacts between neighbouring blocks: even boundaries touch disjoint blocks, then odd ones.
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (long k = 0; k < long(nEven); ++k)
     pairs(pairs_.evenCross[k], events_[B + k], tallies_[B + k]);
@@ -467,7 +510,7 @@ void World::step() {
   {
     StageTimer t(profile_.integration);
     moved = predict(settings_.integrator, grains_, settings_.dt, bullet_->paths().trigger2.data(), rotation_,
-                    settings_.threads);
+                    settings_.threads, grainSplit_, settings_.parallelGrains);
   }
   {
     StageTimer t(profile_.pairs);
@@ -489,7 +532,8 @@ void World::step() {
   }
   {
     StageTimer t(profile_.integration);
-    correct(settings_.integrator, grains_, settings_.dt, rotation_, settings_.threads);
+    correct(settings_.integrator, grains_, settings_.dt, rotation_, settings_.threads, grainSplit_,
+            settings_.parallelGrains);
     applyEvents();
   }
   ++steps_;

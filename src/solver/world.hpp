@@ -45,7 +45,8 @@ struct WorldSettings {
   // Below this many contacts a step runs its force pass on one thread (fork and join would cost more);
   // results do not depend on it.
   std::size_t parallelContacts = 20000;
-  std::uint32_t sortInterval = 50;  // pair updates between spatial re-orderings (0: never)
+  std::size_t parallelGrains = 8192;  // likewise for the integration loops
+  std::uint32_t sortInterval = 50;    // pair updates between spatial re-orderings (0: never)
 };
 
 // Time-dependent behaviour of a wall: translation at constant velocity over [moveStart, moveStop), and
@@ -173,6 +174,9 @@ class World {
   void updateWalls(double t);
   void updatePairs(bool all, double t);  // t: time of the grains' positions, s
   void computeForces();
+  // blockSplit_ and grainSplit_ for `threads`, from the blocks' measured times (`sameBlocks`: the layout is
+  // the last pass's) or their contact counts.
+  void splitBlocks(int threads, bool sameBlocks);
   void applyEvents();
   double grainShell() const {
     return settings_.grainContacts.hasCohesion() ? settings_.grainContacts.cohesionRange : 0.0;
@@ -202,6 +206,11 @@ class World {
   double timeOrigin_ = 0.0;
   std::uint64_t updatesSinceSort_ = 0;
   std::uint64_t misplacedPairs_ = 0;  // at the last force pass (KernelTally::misplacedPairs)
+  // Each thread's run of blocks in the force pass (threads + 1 block indices) and the grains they hold, which
+  // the same thread integrates: its grains stay in its own cache. Scheduling only; results do not depend on
+  // it.
+  std::vector<std::uint32_t> blockSplit_, grainSplit_;
+  std::vector<double> blockSeconds_;  // per block, a moving average of its time in the force pass, s
   bool initialised_ = false;
   bool needsPairUpdate_ = true;
   bool forceAllAabbs_ = true;
