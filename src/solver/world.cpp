@@ -401,29 +401,46 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
       wallForces<WallLaw, Events, false>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK,
                                          events, tally);
   };
-  // Each block: gravity, then its internal contacts, then its grains' wall contacts; each thread its own
-  // run of blocks (splitBlocks), whose grains it also integrates.
+  // Each thread takes its own run of blocks (splitBlocks), whose grains it also integrates: per block,
+  // gravity, then its internal contacts, then its grains' wall contacts. Then the contacts across the even
+  // boundaries (blocks 2k and 2k+1: disjoint pairs of blocks), then the odd ones, each boundary by the thread
+  // of its lower block. Each block's time, with its boundary's, feeds the next split.
+  std::vector<double>& seconds = passSeconds_;
+  seconds.assign(B, 0.0);
+  auto timed = [&](std::uint32_t b, auto&& work) {
+    const double start = omp_get_wtime();
+    work();
+    seconds[b] += omp_get_wtime() - start;
+  };
 #pragma omp parallel num_threads(threads)
-  for (int part = omp_get_thread_num(); part < threads; part += omp_get_num_threads())
-    for (std::uint32_t b = blockSplit_[std::size_t(part)]; b < blockSplit_[std::size_t(part) + 1]; ++b) {
-      const double start = omp_get_wtime();
-      for (std::uint32_t i = layout_.begin(b); i < layout_.end(b); ++i) {
-        g.force[i] = gravity * grains_.mass[i];
-        g.torque[i] = Vec3{};
-      }
-      pairs(pairs_.internal[b], events_[b], tallies_[b]);
-      walls(wallContacts_.perBlock[b], events_[b], tallies_[b]);
-      // A moving average: one disturbed pass (this VM, another process) shifts the split only a little.
-      const double seconds = omp_get_wtime() - start;
-      blockSeconds_[b] = blockSeconds_[b] > 0.0 ? 0.8 * blockSeconds_[b] + 0.2 * seconds : seconds;
-    }
-    // Contacts between neighbouring blocks: even boundaries touch disjoint blocks, then odd ones.
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (long k = 0; k < long(nEven); ++k)
-    pairs(pairs_.evenCross[k], events_[B + k], tallies_[B + k]);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (long k = 0; k < long(nOdd); ++k)
-    pairs(pairs_.oddCross[k], events_[B + nEven + k], tallies_[B + nEven + k]);
+  {
+    const int first = omp_get_thread_num(), stride = omp_get_num_threads();
+    for (int part = first; part < threads; part += stride)
+      for (std::uint32_t b = blockSplit_[std::size_t(part)]; b < blockSplit_[std::size_t(part) + 1]; ++b)
+        timed(b, [&] {
+          for (std::uint32_t i = layout_.begin(b); i < layout_.end(b); ++i) {
+            g.force[i] = gravity * grains_.mass[i];
+            g.torque[i] = Vec3{};
+          }
+          pairs(pairs_.internal[b], events_[b], tallies_[b]);
+          walls(wallContacts_.perBlock[b], events_[b], tallies_[b]);
+        });
+    auto boundaries = [&](const std::vector<Segment>& cross, std::size_t task0, std::uint32_t lowerOf0) {
+      for (int part = first; part < threads; part += stride)
+        for (std::size_t k = 0; k < cross.size(); ++k) {
+          const std::uint32_t b = lowerOf0 + 2 * std::uint32_t(k);
+          if (b < blockSplit_[std::size_t(part)] || b >= blockSplit_[std::size_t(part) + 1]) continue;
+          timed(b, [&] { pairs(cross[k], events_[task0 + k], tallies_[task0 + k]); });
+        }
+    };
+#pragma omp barrier
+    boundaries(pairs_.evenCross, B, 0);
+#pragma omp barrier
+    boundaries(pairs_.oddCross, B + nEven, 1);
+  }
+  // A moving average: one disturbed pass (this VM, another process) shifts the split only a little.
+  for (std::uint32_t b = 0; b < B; ++b)
+    blockSeconds_[b] = blockSeconds_[b] > 0.0 ? 0.8 * blockSeconds_[b] + 0.2 * seconds[b] : seconds[b];
   pairs(pairs_.farCross, events_.back(), tallies_.back());
 
   KernelTally total;

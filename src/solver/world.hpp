@@ -211,6 +211,7 @@ class World {
   // it.
   std::vector<std::uint32_t> blockSplit_, grainSplit_;
   std::vector<double> blockSeconds_;  // per block, a moving average of its time in the force pass, s
+  std::vector<double> passSeconds_;   // per block, its time in this force pass (scratch), s
   bool initialised_ = false;
   bool needsPairUpdate_ = true;
   bool forceAllAabbs_ = true;
