@@ -349,13 +349,28 @@ void BulletWorld::placeAabb(const Grains& grains, std::uint32_t i) {
   t.setOrigin(toBt((lo + hi) * 0.5));
   o->setWorldTransform(t);
   const double h = grains.radius[i] + 0.5 * (settings_.grainShell + paths_.skin[i]);
-  const Vec3 e{h, h, h};
-  impl_->broadphase.setAabb(o->getBroadphaseHandle(), toBt(lo - e), toBt(hi + e), &impl_->dispatcher);
+  const Vec3 e{h, h, h}, boxLo = lo - e, boxHi = hi + e;
+  // A leaf that moves out of its volume is re-inserted. Searched for from the root, it costs a walk down the
+  // whole tree; from two levels above its old place, a few nodes (dense bed, two threads: pair stage 0.92 to
+  // 0.97 of before). That place is only right for a box near where the leaf was last placed from the root
+  // (its anchor): a grain creeping or falling away from it gets placed from the root again, so that the tree
+  // keeps its shape. The candidates do not depend on the tree's shape.
+  btBroadphaseProxy* proxy = o->getBroadphaseHandle();
+  const Box& anchor = anchors_[i];
+  const bool near = !(boxHi.x < anchor.lo.x || anchor.hi.x < boxLo.x || boxHi.y < anchor.lo.y ||
+                      anchor.hi.y < boxLo.y || boxHi.z < anchor.lo.z || anchor.hi.z < boxLo.z);
+  for (btDbvt& tree : impl_->broadphase.m_sets)
+    tree.m_lkhd = near ? 2 : -1;
+  if (!near) anchors_[i] = {boxLo, boxHi};
+  impl_->broadphase.setAabb(proxy, toBt(boxLo), toBt(boxHi), &impl_->dispatcher);
+  for (btDbvt& tree : impl_->broadphase.m_sets)
+    tree.m_lkhd = -1;  // Bullet's default, for every other update
 }
 
 void BulletWorld::addGrains(const Grains& grains, std::size_t first) {
   grainObjects_.resize(grains.size());
   fresh_.resize(grains.size(), 1);
+  anchors_.resize(grains.size());  // empty boxes: the first placement is from the root
   paths_.resize(grains.size(), settings_.skin);
   for (std::size_t i = first; i < grains.size(); ++i) {
     auto o = std::make_unique<btCollisionObject>();
@@ -404,6 +419,7 @@ void BulletWorld::permuteGrains(const std::vector<std::uint32_t>& order) {
 
 void BulletWorld::permuteGrainArrays(const std::vector<std::uint32_t>& order) {
   fresh_ = permuted(fresh_, order);
+  anchors_ = permuted(anchors_, order);
   paths_.forEachArray([&order](auto& a) { a = permuted(a, order); });
 }
 

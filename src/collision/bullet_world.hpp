@@ -122,15 +122,19 @@ class BulletWorld {
   void placeAabb(const Grains& grains, std::uint32_t i);
   void wallFeatures(const Grains& grains, std::uint32_t grain, std::uint32_t wall,
                     std::vector<WallCandidate>& out);
-  // fresh_ and paths_ (the per-grain arrays beside the Bullet objects): new k takes old order[k]
+  // fresh_, anchors_ and paths_ (the per-grain arrays beside the Bullet objects): new k takes old order[k]
   void permuteGrainArrays(const std::vector<std::uint32_t>& order);
   btSphereShape* sphereShape(double radius);
 
   PairFinderSettings settings_;
   std::unique_ptr<Impl> impl_;
   std::vector<std::unique_ptr<btCollisionObject>> grainObjects_;
-  std::vector<char> fresh_;                  // (N) added since the last update: pairs not yet found
-  SkinPaths paths_;                          // (N) each grain's skin and reference path
+  std::vector<char> fresh_;  // (N) added since the last update: pairs not yet found
+  struct Box {
+    Vec3 lo{1.0, 1.0, 1.0}, hi{-1.0, -1.0, -1.0};  // empty by default
+  };
+  std::vector<Box> anchors_;  // (N) m, each grain's box when its leaf was last placed from the root
+  SkinPaths paths_;           // (N) each grain's skin and reference path
   std::vector<std::uint32_t> grainOfProxy_;  // grain index by Bullet proxy id (UINT32_MAX: not a grain)
   std::vector<std::pair<double, std::unique_ptr<btSphereShape>>> sphereShapes_;
   std::vector<Wall> walls_;
