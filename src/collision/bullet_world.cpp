@@ -351,10 +351,10 @@ void BulletWorld::placeAabb(const Grains& grains, std::uint32_t i) {
   const double h = grains.radius[i] + 0.5 * (settings_.grainShell + paths_.skin[i]);
   const Vec3 e{h, h, h}, boxLo = lo - e, boxHi = hi + e;
   // A leaf that moves out of its volume is re-inserted. Searched for from the root, it costs a walk down the
-  // whole tree; from two levels above its old place, a few nodes (dense bed, two threads: pair stage 0.92 to
-  // 0.97 of before). That place is only right for a box near where the leaf was last placed from the root
-  // (its anchor): a grain creeping or falling away from it gets placed from the root again, so that the tree
-  // keeps its shape. The candidates do not depend on the tree's shape.
+  // whole tree; from two levels above its old place, a few nodes (dense bed, two threads: pair stage 0.71 to
+  // 0.91 of before, bench/ab/run.py, 3 runs). That place is only right for a box near where the leaf was last
+  // placed from the root (its anchor): a grain creeping or falling away from it gets placed from the root
+  // again, so that the tree keeps its shape. The candidates do not depend on the tree's shape.
   btBroadphaseProxy* proxy = o->getBroadphaseHandle();
   const Box& anchor = anchors_[i];
   const bool near = !(boxHi.x < anchor.lo.x || anchor.hi.x < boxLo.x || boxHi.y < anchor.lo.y ||
