@@ -197,3 +197,22 @@ TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][c
   INFO("pair updates: straight " << updates(ja) << ", halves " << updates(jh) << " + " << updates(jb));
   CHECK(updates(ja) == updates(jh) + updates(jb));
 }
+
+TEST_CASE("the force pass's time is shared between hopper and stream by each block's grains", "[hopper]") {
+  // Three blocks of four grains: all above the aperture plane, half below, all below.
+  Grains g;
+  g.resize(12);
+  const double z[12] = {1e-3, 2e-3, 3e-3, 4e-3, 1e-3, -1e-3, 2e-3, -2e-3, -1e-3, -2e-3, -3e-3, 0.0};
+  for (std::size_t i = 0; i < 12; ++i)
+    g.position[i] = {0.0, 0.0, z[i]};
+  BlockLayout blocks;
+  blocks.grains = 12, blocks.blockSize = 4, blocks.blocks = 3;
+  const CostShare c = shareCost({1.0, 2.0, 3.0}, blocks, g);
+  CHECK(c.hopperGrains == 6);
+  CHECK(c.streamGrains == 6);  // z = 0 is on the aperture plane: the stream's
+  CHECK(c.hopperSeconds == Approx(1.0 + 1.0));
+  CHECK(c.streamSeconds == Approx(1.0 + 3.0));
+  // Times of another layout are not shared at all.
+  const CostShare none = shareCost({1.0, 2.0}, blocks, g);
+  CHECK(none.hopperGrains + none.streamGrains == 0);
+}

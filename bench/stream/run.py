@@ -65,7 +65,8 @@ def row(case, threads, s):
                 pair_updates=p["pair_updates"], active_contacts=f["active_contacts"],
                 candidate_pairs=f["candidate_pairs"], flow_rate_kg_per_s=h["mass_flow_rate_kg_per_s"],
                 vz0_m_per_s=h["aperture_velocity_vz0_m_per_s"],
-                slab_velocity_m_per_s=h.get("aperture_slab_velocity_m_per_s"))
+                slab_velocity_m_per_s=h.get("aperture_slab_velocity_m_per_s"),
+                force_cost=h.get("force_cost_ns_per_grain_step"))
 
 
 def median_row(rows):
@@ -126,6 +127,13 @@ def main():
     for t, (f, h) in pairs.items():
         own = [per_grain_step(dict(x, dt=dt), dict(y, dt=dt))["stream_over_hopper"] for x, y in zip(reps[f], reps[h])]
         costs[t]["stream_over_hopper_by_repetition"] = own
+    # Within one run (summary.json -> hopper.force_cost_ns_per_grain_step): each block's force-pass time shared
+    # among its grains above and below the aperture; no difference of two runs, so no swing between them.
+    within = {}
+    for t, f in (("1", "full_1"), ("2", "full_2"), ("2, F_coh = 0", "dry_full_2")):
+        c = [x["force_cost"] for x in reps[f] if x.get("force_cost")]
+        if c:
+            within[t] = {k: [x[k] for x in c] for k in ("hopper", "stream", "stream_over_hopper")}
     sweep = []
     for label, sets in SWEEP:
         extra = []
@@ -151,7 +159,8 @@ def main():
     doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=provenance.machine(),
                commit=provenance.commit(), command=" ".join(["bench/stream/run.py"] + sys.argv[1:]),
                checkpoint=os.path.relpath(a.checkpoint, ROOT), window_s=a.window, repeat=a.repeat, skin_m=SKIN,
-               runs=rows, cost=costs, projection=projection, skin_sweep=sweep, sweep_window_s=a.sweep_window)
+               runs=rows, cost=costs, within_run_force_cost=within, projection=projection, skin_sweep=sweep,
+               sweep_window_s=a.sweep_window)
     json.dump(doc, open(os.path.join(HERE, "results.json"), "w"), indent=2)
     f1 = rows["full_1"]
     L = ["# Cost of the stream_200um run", "",
@@ -180,6 +189,16 @@ def main():
                  f"{c['stream_over_hopper']:.2f} | {statistics.median(own):.2f} ({min(own):.2f} - {max(own):.2f}) | "
                  f"{g['hopper_active']:.2f} / {g['stream_active']:.2f} | "
                  f"{g['hopper_candidates']:.2f} / {g['stream_candidates']:.2f} |")
+    if within:
+        L += ["", "The force pass within each full run (`summary.json` -> `hopper.force_cost_ns_per_grain_step`): each "
+              "block's time (one thread's) shared among its grains above and below the aperture plane, every "
+              "8th step, so that no difference of two runs enters; ns per grain-step, medians (range) over the "
+              "repetitions:", "",
+              "| threads | hopper | stream | stream / hopper |", "|---|---:|---:|---:|"]
+        for t, w in within.items():
+            cell = lambda v, fmt: f"{statistics.median(v):{fmt}} ({min(v):{fmt}} - {max(v):{fmt}})"
+            L.append(f"| {t} | {cell(w['hopper'], '.1f')} | {cell(w['stream'], '.1f')} | "
+                     f"{cell(w['stream_over_hopper'], '.2f')} |")
     L += ["", f"At the aperture: v_z,0 = {-f1['vz0_m_per_s']:.3f} m/s over the grains as they cross (flux-weighted), "
           + (f"{-f1['slab_velocity_m_per_s']:.3f} m/s over the grains in the aperture's slab (number-weighted); "
              if f1.get("slab_velocity_m_per_s") is not None else "")

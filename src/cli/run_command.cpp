@@ -143,6 +143,12 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
     j.field("aperture_velocity_vz0_m_per_s", hopper->meanApertureVelocity());
     j.field("aperture_slab_velocity_m_per_s", hopper->meanSlabVelocity());
     j.field("averaged_after_s", hopper->openedAt() + scene.hopper.transient);
+    // Within this run: force-pass time (one thread's) per grain-step, ns.
+    j.key("force_cost_ns_per_grain_step").begin();
+    j.field("hopper", 1e9 * hopper->hopperForceCost()).field("stream", 1e9 * hopper->streamForceCost());
+    j.field("stream_over_hopper", hopper->streamForceCost() / hopper->hopperForceCost());
+    j.field("sampled_steps", hopper->costSamples());
+    j.end();
     j.end();
   }
   j.field("machine", machineDescription());

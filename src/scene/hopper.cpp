@@ -170,7 +170,10 @@ void HopperController::beforeStep(World& world) {
 
 void HopperController::afterStep(World& world) {
   const double t = world.time();
-  if (phase_ == Phase::Open && t >= openedAt_ + d_.transient) statTime_ += world.dt();
+  if (phase_ == Phase::Open && t >= openedAt_ + d_.transient) {
+    statTime_ += world.dt();
+    if (world.stepCount() % kCostEvery == 0) attributeCost(world);
+  }
   if (t - lastSample_ + 1e-12 * world.dt() < d_.measureEvery) return;
   const double interval = t - lastSample_;
   lastSample_ = t;
@@ -186,6 +189,43 @@ void HopperController::afterStep(World& world) {
   samples_.push_back(s);
   intervalCrossings_ = 0;
   intervalVz_ = 0.0;
+}
+
+CostShare shareCost(const std::vector<double>& blockSeconds, const BlockLayout& blocks, const Grains& g) {
+  CostShare c;
+  if (blockSeconds.size() != blocks.blocks || blocks.grains != g.size()) return c;
+  for (std::uint32_t b = 0; b < blocks.blocks; ++b) {
+    const std::uint32_t begin = blocks.begin(b), end = blocks.end(b);
+    if (end == begin) continue;
+    std::uint64_t below = 0;
+    for (std::uint32_t i = begin; i < end; ++i)
+      below += g.position[i].z > 0.0 ? 0 : 1;
+    const double share = double(below) / double(end - begin);
+    c.streamSeconds += blockSeconds[b] * share;
+    c.hopperSeconds += blockSeconds[b] * (1.0 - share);
+    c.streamGrains += below;
+    c.hopperGrains += (end - begin) - below;
+  }
+  return c;
+}
+
+void HopperController::attributeCost(const World& world) {
+  // Blocks are slabs of the spatial sort, so only the few across the aperture plane are shared.
+  const CostShare c = shareCost(world.blockForceSeconds(), world.blockLayout(), world.grains());
+  if (c.hopperGrains + c.streamGrains == 0) return;
+  costHopper_ += c.hopperSeconds, costStream_ += c.streamSeconds;
+  grainStepsHopper_ += c.hopperGrains, grainStepsStream_ += c.streamGrains;
+  ++costSamples_;
+}
+
+double HopperController::hopperForceCost() const {
+  return grainStepsHopper_ ? costHopper_ / double(grainStepsHopper_)
+                           : std::numeric_limits<double>::quiet_NaN();
+}
+
+double HopperController::streamForceCost() const {
+  return grainStepsStream_ ? costStream_ / double(grainStepsStream_)
+                           : std::numeric_limits<double>::quiet_NaN();
 }
 
 double HopperController::meanFlowRate() const {

@@ -36,6 +36,14 @@ struct HopperDesc {
   double actEvery = 0.0;       // s between the controller's actions; 0: from the grain size (see hopper.cpp)
 };
 
+// Per-block times split between the grains above the aperture plane (z > 0: the hopper) and below it (the
+// stream), each block's in proportion to its grains on either side.
+struct CostShare {
+  double hopperSeconds = 0.0, streamSeconds = 0.0;
+  std::uint64_t hopperGrains = 0, streamGrains = 0;
+};
+CostShare shareCost(const std::vector<double>& blockSeconds, const BlockLayout& blocks, const Grains& g);
+
 class HopperController {
  public:
   HopperController(const HopperDesc& desc, double grainDiameter, std::uint64_t seed);
@@ -73,6 +81,13 @@ class HopperController {
   double meanSlabVelocity() const;
   // Current counts.
   std::uint64_t grainsInHopper(const World& world) const;
+  // Force-pass time per grain-step in the hopper and in the stream, s, measured within the run (every
+  // kCostEvery-th step of the open phase after the transient, each block's time shared among its grains);
+  // NaN before any sample.
+  double hopperForceCost() const;
+  double streamForceCost() const;
+  std::uint64_t costSamples() const { return costSamples_; }
+  static constexpr std::uint64_t kCostEvery = 8;
 
   void save(BinaryWriter& out) const;
   void load(BinaryReader& in);
@@ -101,6 +116,10 @@ class HopperController {
   double statSlabVz_ = 0.0;
   std::vector<Sample> samples_;
   double mass_ = 0.0;
+  // Cost attribution (not checkpoint state: a diagnostic of this process's run).
+  void attributeCost(const World& world);
+  double costHopper_ = 0.0, costStream_ = 0.0;  // s of force pass
+  std::uint64_t grainStepsHopper_ = 0, grainStepsStream_ = 0, costSamples_ = 0;
 };
 
 }  // namespace gd

@@ -111,6 +111,11 @@ class World {
   double dt() const { return settings_.dt; }
   const WorldSettings& settings() const { return settings_; }
   const PairContacts& pairContacts() const { return pairs_; }
+  // The grains' blocks and, per block, its time in the last force pass (s on one thread: gravity, its
+  // internal and wall contacts, the boundary above it), to attribute the cost to regions within one run
+  // (HopperController: hopper against stream).
+  const BlockLayout& blockLayout() const { return layout_; }
+  const std::vector<double>& blockForceSeconds() const { return passSeconds_; }
   const WallContacts& wallContacts() const { return wallContacts_; }
   const WallGeometry& wallGeometry(std::uint32_t w) const { return *walls_[w].geometry; }
   std::size_t wallCount() const { return walls_.size(); }
