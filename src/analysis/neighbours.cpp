@@ -17,8 +17,7 @@ std::vector<NeighbourPair> neighbourPairs(const std::vector<Vec3>& position,
   Vec3 lo = position[0], hi = position[0];
   for (std::size_t i = 0; i < n; ++i) {
     rmax = std::max(rmax, radius[i]);
-    lo = {std::min(lo.x, position[i].x), std::min(lo.y, position[i].y), std::min(lo.z, position[i].z)};
-    hi = {std::max(hi.x, position[i].x), std::max(hi.y, position[i].y), std::max(hi.z, position[i].z)};
+    lo = min(lo, position[i]), hi = max(hi, position[i]);
   }
   const double cell = std::max(2.0 * rmax + beyondContact, absolute);
   auto coord = [&](double v, double origin) { return std::int64_t(std::floor((v - origin) / cell)); };

@@ -356,9 +356,7 @@ void BulletWorld::placeAabb(const Grains& grains, std::uint32_t i) {
   // placed from the root (its anchor): a grain creeping or falling away from it gets placed from the root
   // again, so that the tree keeps its shape. The candidates do not depend on the tree's shape.
   btBroadphaseProxy* proxy = o->getBroadphaseHandle();
-  const Box& anchor = anchors_[i];
-  const bool near = !(boxHi.x < anchor.lo.x || anchor.hi.x < boxLo.x || boxHi.y < anchor.lo.y ||
-                      anchor.hi.y < boxLo.y || boxHi.z < anchor.lo.z || anchor.hi.z < boxLo.z);
+  const bool near = boxesOverlap(boxLo, boxHi, anchors_[i].lo, anchors_[i].hi);
   for (btDbvt& tree : impl_->broadphase.m_sets)
     tree.m_lkhd = near ? 2 : -1;
   if (!near) anchors_[i] = {boxLo, boxHi};
@@ -597,15 +595,12 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
       return closestApproach(d, w, std::min(paths_.end[r], paths_.end[k]) - time) < reach;
     }
     // One in flight: the boxes (each holds its grain's path fattened by r + (shell + s)/2).
-    return !(kHi.x < rLo.x || rHi.x < kLo.x || kHi.y < rLo.y || rHi.y < kLo.y || kHi.z < rLo.z ||
-             rHi.z < kLo.z);
+    return boxesOverlap(rLo, rHi, kLo, kHi);
   };
   // One moved grain's hits (from its group's query): its grain neighbours into `found`, the walls it may
   // touch into `walls`.
-  auto takeHits = [&](std::uint32_t r, const GroupHits& query, std::vector<PairCandidate>& found,
-                      std::vector<std::array<std::uint32_t, 2>>& walls) {
-    const btBroadphaseProxy* own = grainObjects_[r]->getBroadphaseHandle();
-    const Vec3 ownLo = fromBt(own->m_aabbMin), ownHi = fromBt(own->m_aabbMax);
+  auto takeHits = [&](std::uint32_t r, const Vec3& ownLo, const Vec3& ownHi, const GroupHits& query,
+                      std::vector<PairCandidate>& found, std::vector<std::array<std::uint32_t, 2>>& walls) {
     for (const std::uint32_t h : query.mine) {
       const btBroadphaseProxy* p = query.all.hits[h];
       if (p->m_collisionFilterGroup != kGrainGroup) {
@@ -629,10 +624,6 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
   // they save.
   constexpr std::size_t kChunk = 256, kGroupMax = 128;
   constexpr double kGroupReach = 8.0;
-  auto boxOf = [&](std::uint32_t r, Vec3& lo, Vec3& hi) {
-    const btBroadphaseProxy* own = grainObjects_[r]->getBroadphaseHandle();
-    lo = fromBt(own->m_aabbMin), hi = fromBt(own->m_aabbMax);
-  };
   const std::size_t chunks = (moved.size() + kChunk - 1) / kChunk;
   std::vector<std::vector<PairCandidate>> found(chunks);
   std::vector<std::vector<std::array<std::uint32_t, 2>>> wallHits(chunks);  // (grain, wall)
@@ -641,26 +632,30 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
 #pragma omp parallel num_threads(threads) reduction(+ : hits)
   {
     GroupHits query;
+    std::vector<Box> box;  // the chunk's grains' boxes, as the broadphase holds them
 #pragma omp for schedule(dynamic, 1)
     for (std::size_t c = 0; c < chunks; ++c) {
-      const std::size_t end = std::min(moved.size(), (c + 1) * kChunk);
-      for (std::size_t m = c * kChunk; m < end;) {
-        Vec3 lo, hi, blo, bhi;
-        boxOf(moved[m], lo, hi);
+      const std::size_t first = c * kChunk, end = std::min(moved.size(), first + kChunk);
+      box.resize(end - first);
+      for (std::size_t m = first; m < end; ++m) {
+        const btBroadphaseProxy* own = grainObjects_[moved[m]]->getBroadphaseHandle();
+        box[m - first] = {fromBt(own->m_aabbMin), fromBt(own->m_aabbMax)};
+      }
+      for (std::size_t m = first; m < end;) {
+        Vec3 lo = box[m - first].lo, hi = box[m - first].hi;
         const Vec3 width = hi - lo;
         std::size_t e = m + 1;
         for (; e < end && e - m < kGroupMax; ++e) {
-          boxOf(moved[e], blo, bhi);
-          const Vec3 ulo = min(lo, blo), uhi = max(hi, bhi), u = uhi - ulo;
+          const Vec3 ulo = min(lo, box[e - first].lo), uhi = max(hi, box[e - first].hi), u = uhi - ulo;
           if (u.x > kGroupReach * width.x || u.y > kGroupReach * width.y || u.z > kGroupReach * width.z)
             break;
           lo = ulo, hi = uhi;
         }
         query.query(impl_->broadphase, lo, hi);
         for (; m < e; ++m) {
-          boxOf(moved[m], blo, bhi);
-          query.select(blo, bhi);
-          hits += takeHits(moved[m], query, found[c], wallHits[c]);
+          const Box& own = box[m - first];
+          query.select(own.lo, own.hi);
+          hits += takeHits(moved[m], own.lo, own.hi, query, found[c], wallHits[c]);
         }
       }
     }

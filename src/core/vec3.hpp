@@ -70,6 +70,11 @@ inline Vec3 min(const Vec3& a, const Vec3& b) {
 inline Vec3 max(const Vec3& a, const Vec3& b) {
   return {std::max(a.x, b.x), std::max(a.y, b.y), std::max(a.z, b.z)};
 }
+// Whether boxes aLo..aHi and bLo..bHi share a point (touching counts), m.
+inline bool boxesOverlap(const Vec3& aLo, const Vec3& aHi, const Vec3& bLo, const Vec3& bHi) {
+  return !(aHi.x < bLo.x || bHi.x < aLo.x || aHi.y < bLo.y || bHi.y < aLo.y || aHi.z < bLo.z ||
+           bHi.z < aLo.z);
+}
 
 // Two consecutive doubles (a vector's x and y) as one two-lane value (GCC vector extension): one load, one
 // operation and one store for both, the same arithmetic as on the components, to the bit. The per-grain

@@ -10,6 +10,12 @@ namespace {
 
 constexpr char kUnknown = 2;  // above_ entry of a grain not looked at yet
 
+// The hopper holds the grains whose centres are above the base plate's plane (z = 0, the aperture's); the
+// stream, those on it and below.
+bool aboveAperture(const Vec3& x) {
+  return x.z > 0.0;
+}
+
 }  // namespace
 
 HopperController::HopperController(const HopperDesc& desc, double grainDiameter, std::uint64_t seed)
@@ -47,7 +53,7 @@ std::uint64_t HopperController::grainsInHopper(const World& world) const {
   const Grains& g = world.grains();
   std::uint64_t n = 0;
   for (std::size_t i = 0; i < g.size(); ++i)
-    n += g.position[i].z > 0.0 ? 1 : 0;
+    n += aboveAperture(g.position[i]) ? 1 : 0;
   return n;
 }
 
@@ -97,7 +103,7 @@ void HopperController::countCrossings(const World& world) {
   for (std::size_t i = 0; i < g.size(); ++i) {
     const GrainId id = g.id[i];
     if (id >= above_.size()) above_.resize(std::max<std::size_t>(2 * id + 16, above_.size()), kUnknown);
-    const char now = g.position[i].z > 0.0 ? 1 : 0;
+    const char now = aboveAperture(g.position[i]) ? 1 : 0;
     if (above_[id] == 1 && now == 0 &&
         std::hypot(g.position[i].x, g.position[i].y) < apertureRadius + 0.5 * grainDiameter_) {
       ++crossings_;
@@ -151,7 +157,7 @@ void HopperController::beforeStep(World& world) {
       double kinetic = 0.0;
       std::uint64_t n = 0;
       for (std::size_t i = 0; i < g.size(); ++i)
-        if (g.position[i].z > 0.0) {
+        if (aboveAperture(g.position[i])) {
           kinetic += 0.5 * g.mass[i] * norm2(g.velocity[i]);
           ++n;
         }
@@ -199,7 +205,7 @@ CostShare shareCost(const std::vector<double>& blockSeconds, const BlockLayout& 
     if (end == begin) continue;
     std::uint64_t below = 0;
     for (std::uint32_t i = begin; i < end; ++i)
-      below += g.position[i].z > 0.0 ? 0 : 1;
+      below += aboveAperture(g.position[i]) ? 0 : 1;
     const double share = double(below) / double(end - begin);
     c.streamSeconds += blockSeconds[b] * share;
     c.hopperSeconds += blockSeconds[b] * (1.0 - share);

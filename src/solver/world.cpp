@@ -173,8 +173,7 @@ void World::sortGrainsSpatially() {
   double rmax = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3& p = grains_.position[i];
-    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
-    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+    lo = min(lo, p), hi = max(hi, p);
     rmax = std::max(rmax, grains_.radius[i]);
   }
   // Slabs across the longest extent (a hopper's and a stream's z), then rows, then cells, each as thick as
