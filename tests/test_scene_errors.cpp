@@ -170,6 +170,14 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     CHECK(u.code == 2);
     CHECK(u.err.find("'material.colour'") != std::string::npos);
   }
+  SECTION("a random fill denser than random insertion can pack") {
+    // 1,000 grains of 200 um in a 2 mm cube fill 0.524 of it; random sequential insertion saturates at
+    // 0.384 (Torquato et al. 2006), so the count is refused before any attempt.
+    expectError(
+        run("dense_fill", std::string(kGood) + "[[fill]]\ntype = \"random\"\nmin = [1e-3, 1e-3, 1e-3]\n"
+                                               "max = [3e-3, 3e-3, 3e-3]\ncount = 1000\n"),
+        "dense_fill.toml", 33, "fill[0].count", "0.523599 of the region's volume, beyond the 0.384");
+  }
   SECTION("unknown wall type and bad wall geometry") {
     expectError(run("wall", replace(kGood, "type = \"plane\"", "type = \"sphere\"")), "wall.toml", 23,
                 "walls[0].type", "unknown wall type");
