@@ -134,11 +134,9 @@ struct GroupHits {
   // Hits of the box lo..hi (inside the union queried) into `mine`.
   void select(const Vec3& lo, const Vec3& hi) {
     mine.clear();
-    const double *lx = all.volumes[0].data(), *ly = all.volumes[1].data(), *lz = all.volumes[2].data();
-    const double *hx = all.volumes[3].data(), *hy = all.volumes[4].data(), *hz = all.volumes[5].data();
+    const auto& v = all.volumes;
     for (std::uint32_t h = 0; h < all.hits.size(); ++h)
-      if (lx[h] <= hi.x && hx[h] >= lo.x && ly[h] <= hi.y && hy[h] >= lo.y && lz[h] <= hi.z && hz[h] >= lo.z)
-        mine.push_back(h);
+      if (boxesOverlap(lo, hi, {v[0][h], v[1][h], v[2][h]}, {v[3][h], v[4][h], v[5][h]})) mine.push_back(h);
   }
 };
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <unordered_map>
 
 namespace gd {
@@ -32,7 +33,8 @@ class Grid {
     return {long(std::floor(p.x / cell_)), long(std::floor(p.y / cell_)), long(std::floor(p.z / cell_))};
   }
   static std::uint64_t key(const std::array<long, 3>& c) {
-    return (std::uint64_t(c[0] & 0x1FFFFF) << 42) | (std::uint64_t(c[1] & 0x1FFFFF) << 21) | std::uint64_t(c[2] & 0x1FFFFF);
+    return (std::uint64_t(c[0] & 0x1FFFFF) << 42) | (std::uint64_t(c[1] & 0x1FFFFF) << 21) |
+           std::uint64_t(c[2] & 0x1FFFFF);
   }
   double cell_;
   std::unordered_map<std::uint64_t, std::vector<std::size_t>> cells_;
@@ -40,7 +42,8 @@ class Grid {
 
 double largestDiameter(const std::vector<GrainDesc>& grains, double extra) {
   double d = extra;
-  for (const auto& g : grains) d = std::max(d, g.diameter);
+  for (const auto& g : grains)
+    d = std::max(d, g.diameter);
   return d;
 }
 
@@ -80,7 +83,8 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
   SplitMix64 rng(seed * 0x100000001B3ull + std::uint64_t(fillIndex) + 1);
   if (fill.kind == FillDesc::Kind::Lattice) {
     const double s = fill.spacing, tol = 1e-9 * s;
-    const long nx = long(std::floor((hi.x - lo.x + tol) / s)) + 1, ny = long(std::floor((hi.y - lo.y + tol) / s)) + 1,
+    const long nx = long(std::floor((hi.x - lo.x + tol) / s)) + 1,
+               ny = long(std::floor((hi.y - lo.y + tol) / s)) + 1,
                nz = long(std::floor((hi.z - lo.z + tol) / s)) + 1;
     for (long kz = 0; kz < nz; ++kz)
       for (long ky = 0; ky < ny; ++ky)
@@ -95,9 +99,24 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
         }
     return true;
   }
-  // Random sequential insertion against everything already placed.
+  // Random sequential insertion against everything already placed. It saturates at a packing fraction of
+  // 0.384130 for equal spheres (Torquato, Uche and Stillinger, PRE 74, 061308, 2006), and walls and earlier
+  // grains only lower it: a count beyond it can never be placed, which is said at once rather than after
+  // 1000 attempts per grain.
+  const Vec3 box = fill.max - fill.min;
+  const double fraction = double(fill.count) * kPi / 6.0 * fill.diameter * fill.diameter * fill.diameter /
+                          (box.x * box.y * box.z);
+  if (fraction > 0.384130) {
+    std::ostringstream s;
+    s << fill.count << " grains of " << fill.diameter << " m fill " << fraction
+      << " of the region's volume, beyond the 0.384 at which random insertion of spheres jams: enlarge the "
+         "region, lower the count or use a lattice fill";
+    why = s.str();
+    return false;
+  }
   Grid grid(largestDiameter(grains, fill.diameter));
-  for (std::size_t j = 0; j < grains.size(); ++j) grid.insert(grains[j].position, j);
+  for (std::size_t j = 0; j < grains.size(); ++j)
+    grid.insert(grains[j].position, j);
   const std::size_t maxAttempts = 1000 * std::max<std::size_t>(fill.count, 1);
   std::size_t placed = 0, attempts = 0;
   while (placed < fill.count && attempts < maxAttempts) {

@@ -485,16 +485,6 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       const std::int64_t n = f.integer("count", -1);
       if (n < 0) f.error("count", "missing or negative grain count");
       d.count = std::size_t(n);
-      // Random sequential insertion of equal spheres saturates at a packing fraction of 0.384130
-      // (Torquato, Uche and Stillinger, PRE 74, 061308, 2006); walls and earlier grains only lower it. A
-      // count beyond it can never be placed: say so now rather than after 1000 attempts per grain.
-      const Vec3 box = d.max - d.min;
-      const double fraction =
-          double(n) * kPi / 6.0 * d.diameter * d.diameter * d.diameter / (box.x * box.y * box.z);
-      if (fraction > 0.384130)
-        f.error("count", std::to_string(n) + " grains of " + show(d.diameter) + " m fill " + show(fraction) +
-                             " of the region's volume, beyond the 0.384 at which random insertion of spheres "
-                             "jams: enlarge the region, lower the count or use a lattice fill");
     }
     f.finish();
     const std::size_t before = scene.grains.size();
