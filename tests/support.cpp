@@ -59,7 +59,7 @@ HeadOn headOn(const HeadOnSetup& in) {
   const double gap = in.speed * s.dt * (in.approachSteps + in.phase);
   std::uint32_t a = 0, b = 1;
   if (in.againstWall) {
-    w.addWall(planeWall(in.origin, n));
+    w.addWall(in.wall ? *in.wall : planeWall(in.origin, n));
     w.addGrain(in.origin + n * (r + gap), r, n * (-in.speed));
   } else {
     w.addGrain(in.origin, r, n * (0.5 * in.speed));

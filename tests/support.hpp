@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "solver/world.hpp"
@@ -38,6 +39,9 @@ struct HeadOnSetup {
   double phase = 0.37;        // where within a step the contact begins (fraction)
   double approachSteps = 10;  // steps from the start to the contact
   double duration = 0.0;      // s; 0: until well separated (or 400 contact times)
+  // With againstWall: the wall met instead of the plane through `origin` normal to `direction` (its surface
+  // must be that plane near the contact, e.g. a flat triangle mesh).
+  std::optional<WallGeometry> wall;
 };
 
 // A head-on collision (two grains approaching along `direction`, or one grain onto a plane wall).

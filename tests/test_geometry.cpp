@@ -324,3 +324,70 @@ TEST_CASE("a grain resting on an edge shared by two mesh triangles feels one con
     CHECK(std::fabs(overlap / (m * 9.81 / 500.0) - 1.0) < 1e-3);
   }
 }
+
+namespace {
+
+// A 2 mm square of two triangles in the plane z = z0, sharing the diagonal from (-1, -1) mm to (1, 1) mm.
+std::shared_ptr<TriangleMesh> squareMesh(double z0 = 0.0) {
+  auto mesh = std::make_shared<TriangleMesh>();
+  mesh->vertices = {{-1e-3, -1e-3, z0}, {1e-3, -1e-3, z0}, {1e-3, 1e-3, z0}, {-1e-3, 1e-3, z0}};
+  mesh->triangles = {{0, 1, 2}, {0, 2, 3}};
+  mesh->computeNormals();
+  return mesh;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "a grain bouncing on a triangle mesh: restitution and contact time analytic, on a face and on a "
+    "shared edge",
+    "[geometry][mesh][collision][analytic]") {
+  // Mesh contacts are event-corrected like the analytic walls: the same 0.5 % at dt = t_c/50 as a plane.
+  const WallGeometry floor = meshWall(squareMesh());
+  const double e = GENERATE(0.04, 0.4, 0.61, 0.88, 1.0);
+  for (const Vec3 at : {Vec3{0.5e-3, -0.2e-3, 0}, Vec3{0.3e-3, 0.3e-3, 0}})
+    for (double phase : {0.13, 0.5, 0.87}) {
+      HeadOnSetup setup;
+      setup.settings = collisionSettings(e);
+      setup.againstWall = true;
+      setup.wall = floor;
+      setup.origin = at;
+      setup.direction = {0, 0, 1};
+      setup.phase = phase;
+      const double tc = setup.settings.wallContacts.contactTime(grainMass());
+      setup.settings.dt = tc / 50.0;
+      const HeadOn h = headOn(setup);
+      INFO("e = " << e << " at (" << at.x << ", " << at.y << ") m, phase " << phase << ": measured e = "
+                  << h.restitution << ", t_c = " << h.contactTime << " s (analytic " << tc << " s)");
+      CHECK(std::fabs(h.restitution / e - 1.0) < 0.005);
+      CHECK(std::fabs(h.contactTime / tc - 1.0) < 0.005);
+    }
+}
+
+TEST_CASE("a grain rolling across the edge shared by two mesh triangles keeps its contact history",
+          "[geometry][mesh][friction]") {
+  // Down a 20 degree slope (gravity tilted), rolling without slipping, across the diagonal of the square:
+  // on the mesh it must follow its path on a plane, the contact's normal force and tangential spring
+  // handed from one triangle to the next. Dropping the history at the edge shifts the path by 6e-12 m and
+  // the spin by 5e-11 rad/s.
+  const double r = 100e-6, theta = 20.0 * kPi / 180.0, v0 = 0.05;
+  WorldSettings s = collisionSettings(0.61);
+  s.grainContacts.friction = s.wallContacts.friction = 0.5;
+  s.gravity = {9.81 * std::sin(theta), 0.0, -9.81 * std::cos(theta)};
+  s.dt = s.wallContacts.contactTime(grainMass()) / 50.0;
+  auto roll = [&](const WallGeometry& floor) {
+    World w(s);
+    w.addWall(floor);
+    w.addGrain({-0.5e-3, 0.0, r * (1.0 - 2e-6)}, r, {v0, 0.0, 0.0}, {0.0, v0 / r, 0.0});
+    while (w.grains().position[0].x < 0.25e-3)
+      w.step();
+    return w.grains();
+  };
+  const Grains onMesh = roll(meshWall(squareMesh())), onPlane = roll(planeWall({0, 0, 0}, {0, 0, 1}));
+  REQUIRE(onMesh.size() == 1);
+  INFO("mesh - plane: x " << onMesh.position[0].x - onPlane.position[0].x << " m, spin "
+                          << onMesh.angularVelocity[0].y - onPlane.angularVelocity[0].y << " rad/s");
+  CHECK(std::fabs(onMesh.position[0].x - onPlane.position[0].x) < 1e-13);
+  CHECK(std::fabs(onMesh.velocity[0].x - onPlane.velocity[0].x) < 1e-15);
+  CHECK(std::fabs(onMesh.angularVelocity[0].y - onPlane.angularVelocity[0].y) < 1e-11);
+}

@@ -22,10 +22,13 @@ namespace gd {
 struct ContactState {
   double overlapPrev = 0.0;  // delta at the last evaluation, m (negative: a gap)
   double forcePrev = 0.0;    // spring-dashpot normal force at the last evaluation, N
-  std::uint32_t flags = 0;   // kTouched
+  std::uint32_t flags = 0;   // kTouched | kShadowed
   std::int32_t side = 1;     // walls: side of a two-sided surface the grain met first (+1 / -1)
 
   static constexpr std::uint32_t kTouched = 1u;  // surfaces have touched: cohesion is on until gap > l_c
+  // Mesh contacts: another contact of the grain with the same mesh stood for this one at the last
+  // evaluation (kernels.hpp, meshShadows), or it is new. Its state is then not its own history.
+  static constexpr std::uint32_t kShadowed = 2u;
   bool touched() const { return flags & kTouched; }
   // In touch at the last evaluation, or cohesive (the touched flag, which only cohesive runs set): the
   // contacts the kernel's full pass is for (pairForces tests the same, in the form it vectorises).

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "collision/wall_geometry.hpp"
@@ -526,10 +527,39 @@ inline void meshShadows(const WallGeometry& w, const WallContacts& t, std::uint3
   }
 }
 
+// A grain that moves from one triangle of a mesh onto the next keeps one contact. A contact of the group
+// that counts now but was shadowed (or new) at the last evaluation takes over the history (overlap, normal
+// force, touched flag, tangential spring) of one that counted then and is shadowed now, nearest pairs of
+// points first. The closest surface point moves continuously across a shared edge or vertex, so the overlap
+// and the spring carry on as on one surface, and the hand-over is no contact onset.
+inline void meshHandOver(WallContacts& t, std::uint32_t c, std::uint32_t e, const SurfacePoint* point,
+                         const bool* shadowed) {
+  ContactHistory& h = t.history;
+  auto wasShadowed = [&](std::uint32_t k) { return (h.flags[k] & ContactState::kShadowed) != 0; };
+  for (;;) {
+    std::uint32_t to = e, from = e;
+    double nearest = std::numeric_limits<double>::infinity();
+    for (std::uint32_t k = c; k < e; ++k) {
+      if (shadowed[k - c] || !wasShadowed(k)) continue;
+      for (std::uint32_t m = c; m < e; ++m) {
+        if (!shadowed[m - c] || wasShadowed(m)) continue;
+        const double d2 = norm2(point[m - c].point - point[k - c].point);
+        if (d2 < nearest) nearest = d2, to = k, from = m;
+      }
+    }
+    if (to == e) return;
+    h.overlapPrev[to] = h.overlapPrev[from];
+    h.forcePrev[to] = h.forcePrev[from];
+    h.flags[to] = h.flags[from];  // without kShadowed: not a receiver again
+    h.setSpring(to, h.spring(from));
+    h.flags[from] |= ContactState::kShadowed;  // not a donor again
+  }
+}
+
 // Grain-wall contacts of one segment. A grain's contacts with one mesh form a group: a rim, edge or vertex
 // contact counts only if no face contact of the group covers its point, and coincident ones (an edge or
 // vertex shared by several triangles) count once, for the lowest triangle index. Mesh history is kept per
-// triangle and mesh contacts are integrated without event correction.
+// triangle and handed over from triangle to triangle (meshHandOver).
 template <class Law, bool Events, bool Uniform>
 void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, WallContacts& t, Segment seg,
                 double dt, const PairCoefficients& uniform, std::vector<EventImpulse>& events,
@@ -550,16 +580,20 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, 
       point[q - c] = closestPoint(*wall.geometry, g.position[i], t.key[q].feature, t.history.side[q]);
       shadowed[q - c] = false;
     }
-    if (mesh) meshShadows(*wall.geometry, t, c, e, point, shadowed);
+    if (mesh) {
+      meshShadows(*wall.geometry, t, c, e, point, shadowed);
+      meshHandOver(t, c, e, point, shadowed);
+    }
     for (std::uint32_t q = c; q < e; ++q) {
       ContactState st = t.history.state(q);
       const SurfacePoint& s = point[q - c];
       const double overlap = r - s.distance;
       bool touchedNow;
+      if (mesh) st.flags &= ~ContactState::kShadowed;
       if (shadowed[q - c] || !kernel_detail::active<Law, Events>(law, st, overlap, touchedNow)) {
         st.overlapPrev = shadowed[q - c] ? std::min(overlap, 0.0) : overlap;
         st.forcePrev = 0.0;
-        if (shadowed[q - c]) st.flags &= ~ContactState::kTouched;
+        if (shadowed[q - c]) st.flags = ContactState::kShadowed;
         t.history.setState(q, st);
         if constexpr (Law::kFriction) t.history.setSpring(q, Vec3{});
         continue;
@@ -574,11 +608,8 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, 
       Vec3 relative = v;
       if constexpr (Law::kFriction) relative -= cross(g.angularVelocity[i] * r, n);
       Vec3 spring = t.history.spring(q);
-      const Interaction out = mesh
-                                  ? kernel_detail::interact<Law, false>(law, st, &spring, touchedNow, overlap,
-                                                                        n, dot(v, n), relative, k, dt)
-                                  : kernel_detail::interact<Law, Events>(
-                                        law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
+      const Interaction out = kernel_detail::interact<Law, Events>(law, st, &spring, touchedNow, overlap, n,
+                                                                   dot(v, n), relative, k, dt);
       t.history.setState(q, st);
       t.history.setSpring(q, spring);
       g.force[i] += out.force;

@@ -312,6 +312,7 @@ void World::updatePairs(bool all, double t) {
     st.side = sideOf(g, x, c.key.feature);
     start(st, grains_.radius[c.key.grain] - closestPoint(g, x, c.key.feature, st.side).distance, knWall,
           true);
+    if (g.kind == WallKind::Mesh) st.flags |= ContactState::kShadowed;  // may take over a neighbour's history
   });
   for (std::size_t w = 0; w < walls_.size(); ++w)
     if (wallMoved[w] || walls_[w].fresh) {
