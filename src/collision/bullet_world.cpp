@@ -422,11 +422,13 @@ void BulletWorld::permuteGrainArrays(const std::vector<std::uint32_t>& order) {
 void BulletWorld::setPaths(const Grains& grains, const SkinPaths& p) {
   if (p.size() != paths_.size()) throw std::invalid_argument("BulletWorld::setPaths: one path per grain");
   paths_ = p;
+  anyFlying_ = std::find(paths_.flying.begin(), paths_.flying.end(), 1) != paths_.flying.end();
   for (std::uint32_t i = 0; i < p.size(); ++i)
     placeAabb(grains, i);
 }
 
 bool BulletWorld::leftFlightPaths(const Grains& grains, double time) const {
+  if (!anyFlying_) return false;  // a bed at rest or a hopper without stream: no scan each step
   const std::uint32_t n = std::uint32_t(paths_.size());
   for (std::uint32_t i = 0; i < n; ++i)
     if (paths_.flying[i] &&
@@ -659,6 +661,9 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
     }
   }
   stats_.broadphaseHits += hits;
+  // Paths change only here and in setPaths; removing or re-ordering grains makes none fly, so between
+  // updates the flag can only be true with no grain flying (a scan that finds nothing).
+  anyFlying_ = std::find(paths_.flying.begin(), paths_.flying.end(), 1) != paths_.flying.end();
   for (std::size_t c = 0; c < chunks; ++c) {
     pairs.insert(pairs.end(), found[c].begin(), found[c].end());
     for (const auto& [r, w] : wallHits[c])

@@ -135,6 +135,7 @@ class BulletWorld {
   };
   std::vector<Box> anchors_;  // (N) m, each grain's box when its leaf was last placed from the root
   SkinPaths paths_;           // (N) each grain's skin and reference path
+  bool anyFlying_ = false;    // some grain's reference is a free-fall path (set where paths are set)
   std::vector<std::uint32_t> grainOfProxy_;  // grain index by Bullet proxy id (UINT32_MAX: not a grain)
   std::vector<std::pair<double, std::unique_ptr<btSphereShape>>> sphereShapes_;
   std::vector<Wall> walls_;
