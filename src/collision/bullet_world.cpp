@@ -422,7 +422,7 @@ void BulletWorld::permuteGrainArrays(const std::vector<std::uint32_t>& order) {
 void BulletWorld::setPaths(const Grains& grains, const SkinPaths& p) {
   if (p.size() != paths_.size()) throw std::invalid_argument("BulletWorld::setPaths: one path per grain");
   paths_ = p;
-  anyFlying_ = std::find(paths_.flying.begin(), paths_.flying.end(), 1) != paths_.flying.end();
+  anyFlying_ = paths_.anyFlying();
   for (std::uint32_t i = 0; i < p.size(); ++i)
     placeAabb(grains, i);
 }
@@ -556,6 +556,9 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
       setGrainAabb(grains, i, time);
       fresh_[i] = 0;
     }
+  // Paths change only in the loop above and in setPaths; removing or re-ordering grains makes none fly, so
+  // between updates the flag can only be true with no grain flying (a scan that finds nothing).
+  anyFlying_ = paths_.anyFlying();
   auto wallGone = [&](std::uint32_t w) {
     return !walls_[w].active || (w < wallMoved.size() && wallMoved[w]);
   };
@@ -661,9 +664,6 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
     }
   }
   stats_.broadphaseHits += hits;
-  // Paths change only here and in setPaths; removing or re-ordering grains makes none fly, so between
-  // updates the flag can only be true with no grain flying (a scan that finds nothing).
-  anyFlying_ = std::find(paths_.flying.begin(), paths_.flying.end(), 1) != paths_.flying.end();
   for (std::size_t c = 0; c < chunks; ++c) {
     pairs.insert(pairs.end(), found[c].begin(), found[c].end());
     for (const auto& [r, w] : wallHits[c])

@@ -11,6 +11,7 @@
 // straight line of their relative motion, and neighbours falling side by side stay the only candidates.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -60,6 +61,7 @@ struct SkinPaths {
         velocity.resize(n, Vec3{});
     start.resize(n, 0.0), end.resize(n, 0.0);
   }
+  bool anyFlying() const { return std::find(flying.begin(), flying.end(), 1) != flying.end(); }
   void setFixed(std::uint32_t i, double s) { skin[i] = s, trigger2[i] = triggerOf(false, s), flying[i] = 0; }
   void setFlying(std::uint32_t i, double s, const Vec3& u, double t0, double t1) {
     skin[i] = s, trigger2[i] = triggerOf(true, s), flying[i] = 1;

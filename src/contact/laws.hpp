@@ -13,6 +13,11 @@ namespace gd {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// Volume of a sphere of diameter d, m^3.
+inline double sphereVolume(double d) {
+  return kPi / 6.0 * d * d * d;
+}
+
 // What one class of interaction (grain-grain, or grain-wall) is made of, in the scene's physical terms.
 struct InteractionParameters {
   double normalStiffness = 500.0;       // k_n, N/m

@@ -104,8 +104,7 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
   // grains only lower it: a count beyond it can never be placed, which is said at once rather than after
   // 1000 attempts per grain.
   const Vec3 box = fill.max - fill.min;
-  const double fraction = double(fill.count) * kPi / 6.0 * fill.diameter * fill.diameter * fill.diameter /
-                          (box.x * box.y * box.z);
+  const double fraction = double(fill.count) * sphereVolume(fill.diameter) / (box.x * box.y * box.z);
   if (fraction > 0.384130) {
     std::ostringstream s;
     s << fill.count << " grains of " << fill.diameter << " m fill " << fraction

@@ -4,6 +4,7 @@
 // Time is an integer step count times dt.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -31,6 +32,9 @@ inline bool correctsEvents(Integrator s) {
   return s == Integrator::Verlet;
 }
 
+// Default of WorldSettings::parallelGrains: below this many grains the integration loops run on one thread.
+constexpr std::size_t kParallelGrains = 8192;
+
 // Drift: positions to t + dt and the predicted velocities. Returns whether some grain i has moved farther
 // than sqrt(trigger2[i]) (m^2, N of them: s_i^2/4, or +inf for grains checked otherwise) from its skin
 // reference. `rotation`: whether angular velocities evolve (torques exist). `split`: threads + 1 grain
@@ -38,10 +42,10 @@ inline bool correctsEvents(Integrator s) {
 // finds them in its own cache); equal parts when it does not fit. Systems of at most `parallelGrains` grains
 // run on one thread (fork and join would cost more). Results depend on neither.
 bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads,
-             const std::vector<std::uint32_t>& split = {}, std::size_t parallelGrains = 8192);
+             const std::vector<std::uint32_t>& split = {}, std::size_t parallelGrains = kParallelGrains);
 
 // Kick: velocities to t + dt from the forces just computed.
 void correct(Integrator s, Grains& g, double dt, bool rotation, int threads,
-             const std::vector<std::uint32_t>& split = {}, std::size_t parallelGrains = 8192);
+             const std::vector<std::uint32_t>& split = {}, std::size_t parallelGrains = kParallelGrains);
 
 }  // namespace gd

@@ -45,8 +45,8 @@ struct WorldSettings {
   // Below this many contacts a step runs its force pass on one thread (fork and join would cost more);
   // results do not depend on it.
   std::size_t parallelContacts = 20000;
-  std::size_t parallelGrains = 8192;  // likewise for the integration loops
-  std::uint32_t sortInterval = 50;    // pair updates between spatial re-orderings (0: never)
+  std::size_t parallelGrains = kParallelGrains;  // likewise for the integration loops
+  std::uint32_t sortInterval = 50;               // pair updates between spatial re-orderings (0: never)
 };
 
 // Time-dependent behaviour of a wall: translation at constant velocity over [moveStart, moveStop), and
