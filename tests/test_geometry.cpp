@@ -20,6 +20,17 @@ using namespace gd::test;
 
 namespace {
 
+// A 2 mm square of two triangles in the plane z = c.z around c, sharing the diagonal from c + (-1, -1) mm to
+// c + (1, 1) mm.
+std::shared_ptr<TriangleMesh> squareMesh(const Vec3& c = {0, 0, 0}) {
+  auto mesh = std::make_shared<TriangleMesh>();
+  mesh->vertices = {c + Vec3{-1e-3, -1e-3, 0}, c + Vec3{1e-3, -1e-3, 0}, c + Vec3{1e-3, 1e-3, 0},
+                    c + Vec3{-1e-3, 1e-3, 0}};
+  mesh->triangles = {{0, 1, 2}, {0, 2, 3}};
+  mesh->computeNormals();
+  return mesh;
+}
+
 Grains someGrains(const std::vector<Vec3>& positions, double r) {
   Grains g;
   g.resize(positions.size());
@@ -59,12 +70,7 @@ TEST_CASE("Bullet's pipeline reports exact nanometre overlaps against every wall
   const WallGeometry plane = planeWall(far, {0, 0, 1});
   const WallGeometry cylinder = cylinderWall(far + Vec3{0, 0, -0.01}, {0, 0, 1}, 2.5e-3, 0.02);
   const WallGeometry plate = plateWall(far, {0, 0, 1}, 1.5e-3);
-  auto mesh = std::make_shared<TriangleMesh>();
-  mesh->vertices = {far + Vec3{-1e-3, -1e-3, 0}, far + Vec3{1e-3, -1e-3, 0}, far + Vec3{1e-3, 1e-3, 0},
-                    far + Vec3{-1e-3, 1e-3, 0}};
-  mesh->triangles = {{0, 1, 2}, {0, 2, 3}};
-  mesh->computeNormals();
-  const WallGeometry meshed = meshWall(mesh);
+  const WallGeometry meshed = meshWall(squareMesh(far));
 
   struct Case {
     const char* what;
@@ -324,19 +330,6 @@ TEST_CASE("a grain resting on an edge shared by two mesh triangles feels one con
     CHECK(std::fabs(overlap / (m * 9.81 / 500.0) - 1.0) < 1e-3);
   }
 }
-
-namespace {
-
-// A 2 mm square of two triangles in the plane z = z0, sharing the diagonal from (-1, -1) mm to (1, 1) mm.
-std::shared_ptr<TriangleMesh> squareMesh(double z0 = 0.0) {
-  auto mesh = std::make_shared<TriangleMesh>();
-  mesh->vertices = {{-1e-3, -1e-3, z0}, {1e-3, -1e-3, z0}, {1e-3, 1e-3, z0}, {-1e-3, 1e-3, z0}};
-  mesh->triangles = {{0, 1, 2}, {0, 2, 3}};
-  mesh->computeNormals();
-  return mesh;
-}
-
-}  // namespace
 
 TEST_CASE(
     "a grain bouncing on a triangle mesh: restitution and contact time analytic, on a face and on a "
