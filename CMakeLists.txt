@@ -30,7 +30,9 @@ if(GRAINDROP_NATIVE)
   add_compile_options(-march=native)
 endif()
 if(GRAINDROP_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # GCC 12's -Wmaybe-uninitialized reports false positives in libstdc++'s <regex> (from Catch2) under the
+  # sanitizers' instrumentation.
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=address,undefined)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")

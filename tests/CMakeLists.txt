@@ -22,4 +22,9 @@ target_compile_definitions(graindrop_tests PRIVATE
   GRAINDROP_BINARY="$<TARGET_FILE:graindrop>"
   GRAINDROP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(graindrop_tests graindrop)
-catch_discover_tests(graindrop_tests)
+if(GRAINDROP_SANITIZE)
+  catch_discover_tests(graindrop_tests PROPERTIES ENVIRONMENT
+    "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp;UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
+else()
+  catch_discover_tests(graindrop_tests)
+endif()

@@ -263,7 +263,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
   // Positions as flat (N x 3) doubles, for the light pass: the form the vectoriser turns into gathers.
   const double* __restrict x = &g.position[0].x;
   const double* __restrict rad = g.radius;
-  const std::uint32_t* __restrict pair = t.pair.data()->data();  // (P x 2)
+  const std::uint32_t* __restrict pair = t.pair.empty() ? nullptr : t.pair[0].data();  // (P x 2)
   double* __restrict overlapPrev = t.history.overlapPrev.data();
   double* __restrict forcePrev = t.history.forcePrev.data();
   std::uint32_t* __restrict flags = t.history.flags.data();

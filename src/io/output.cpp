@@ -64,7 +64,7 @@ void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
       }
     buffer_.push_back('\n');
   }
-  std::fwrite(buffer_.data(), 1, buffer_.size(), file_.handle());
+  if (!buffer_.empty()) std::fwrite(buffer_.data(), 1, buffer_.size(), file_.handle());
 }
 
 void Json::separator() {
