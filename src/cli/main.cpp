@@ -1,6 +1,9 @@
 // graindrop: the command line on the engine.
 #include <CLI/CLI.hpp>
 
+#include <cstdio>
+#include <exception>
+
 #include "cli/analyze_command.hpp"
 #include "cli/render_command.hpp"
 #include "cli/run_command.hpp"
@@ -78,9 +81,14 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   analyze.plots = !noPlots;
-  if (*analyzeCmd) return gd::analyzeCommand(analyze);
-  if (*runCmd) return gd::runCommand(run);
-  if (*renderCmd) return gd::renderCommand(render);
-  if (*movieCmd) return gd::movieCommand(movie);
+  try {
+    if (*analyzeCmd) return gd::analyzeCommand(analyze);
+    if (*runCmd) return gd::runCommand(run);
+    if (*renderCmd) return gd::renderCommand(render);
+    if (*movieCmd) return gd::movieCommand(movie);
+  } catch (const std::exception& e) {  // the commands report their own errors; this is the last resort
+    std::fprintf(stderr, "graindrop: error: %s\n", e.what());
+    return 1;
+  }
   return 0;
 }

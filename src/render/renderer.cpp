@@ -116,9 +116,11 @@ struct SphereRenderer::Impl {
   GLuint program = 0, vao = 0, corners = 0, instances = 0;
   GLint uView = -1, uProjection = -1, uPerspective = -1, uProjectionFrag = -1, uPerspectiveFrag = -1;
   std::vector<float> data;  // per instance: x, y, z, r (floats) and the colour (4 bytes)
+  bool tryMakeCurrent(int w, int h) {
+    return OSMesaMakeCurrent(context, buffer.data(), GL_UNSIGNED_BYTE, w, h);
+  }
   void makeCurrent(int w, int h) {
-    if (!OSMesaMakeCurrent(context, buffer.data(), GL_UNSIGNED_BYTE, w, h))
-      throw std::runtime_error("OSMesaMakeCurrent failed");
+    if (!tryMakeCurrent(w, h)) throw std::runtime_error("OSMesaMakeCurrent failed");
   }
 };
 
@@ -184,11 +186,13 @@ SphereRenderer::SphereRenderer(int width, int height, const std::string& shaderD
 
 SphereRenderer::~SphereRenderer() {
   if (impl_->context) {
-    impl_->makeCurrent(width_, height_);
-    glDeleteBuffers(1, &impl_->instances);
-    glDeleteBuffers(1, &impl_->corners);
-    glDeleteVertexArrays(1, &impl_->vao);
-    glDeleteProgram(impl_->program);
+    // Without a current context the GL objects go with it; a destructor must not throw.
+    if (impl_->tryMakeCurrent(width_, height_)) {
+      glDeleteBuffers(1, &impl_->instances);
+      glDeleteBuffers(1, &impl_->corners);
+      glDeleteVertexArrays(1, &impl_->vao);
+      glDeleteProgram(impl_->program);
+    }
     OSMesaDestroyContext(impl_->context);
   }
 }
