@@ -188,6 +188,16 @@ inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, s
   if (Events && out.impulse != 0.0) events.push_back({i, j, n * out.impulse});
 }
 
+// Whether any of the n flags is set (a vectorised pass of its own: folding it into the laws' pass changes
+// how GCC vectorises that pass).
+inline bool anySet(const std::uint32_t* flags, std::size_t n) {
+  std::uint32_t any = 0;
+#pragma omp simd reduction(| : any)
+  for (std::size_t q = 0; q < n; ++q)
+    any |= flags[q];
+  return any != 0;
+}
+
 // Rows of a chunk's gathered pair data: x_i - x_j (0-2, m), v_i - v_j (3-5, m/s), w_i r_i + w_j r_j (6-8,
 // m/s), r_i + r_j (9, m), 1/m_i + 1/m_j (10, 1/kg).
 constexpr int kGathered = 11;
@@ -304,6 +314,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       busy += b;
     }
     const bool light = 4 * busy <= n;
+    bool anySpecial = false;  // some contact of the chunk takes the scalar path
     misplaced += light ? busy : n - busy;
     segmentBusy += busy;
     if (light) {
@@ -326,9 +337,10 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
         op[q] = need ? op[q] : overlap;
       }
       // The idle contacts overlap nothing: the tally (largest overlap, contacts in touch) is the special
-      // ones'.
+      // ones'. Most light chunks have none (nor anything to scatter).
+      anySpecial = kernel_detail::anySet(special, n);
       double maxRatio = tally.maxOverlapRatio;
-      for (std::size_t q = 0; q < n; ++q) {
+      for (std::size_t q = 0; anySpecial && q < n; ++q) {
         if (!special[q]) continue;
         const double overlap = fx[q];
         if (overlap > 0.0) {
@@ -441,7 +453,8 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
         fp[q] = isSpecial ? fp[q] : normal;
         if constexpr (Law::kCohesion) fl[q] = isSpecial ? fl[q] : tn;
       }
-      for (std::size_t q = 0; q < n; ++q) {
+      anySpecial = kernel_detail::anySet(special, n);  // most chunks have no event
+      for (std::size_t q = 0; anySpecial && q < n; ++q) {
         if (!special[q]) continue;
         ++tally.eventContacts;
         Vec3 f, w;
@@ -461,7 +474,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       tally.maxOverlapRatio = Uniform ? std::max(tally.maxOverlapRatio, maxRatio / uniformRadii) : maxRatio;
       tally.activeContacts += active;
     }
-    for (std::size_t q = 0; q < n; ++q) {
+    for (std::size_t q = 0; (anySpecial || !light) && q < n; ++q) {
       if (light && !special[q]) continue;  // an idle contact adds nothing
       const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
       const bool iLow = i < j;
