@@ -237,11 +237,12 @@ template <bool Friction, bool Uniform, std::size_t Chunk>
 // Grain-grain contacts of one segment; scatters forces and torques (each grain belongs to one task).
 // `Uniform`: all grains alike, `uniform` holds their pair coefficients.
 //
-// In chunks of kChunk contacts: a scalar gather of the pairs' relative kinematics, then a branch-free pass
-// the compiler vectorises computes the common case (a contact that stays in or out of contact, cohesion
-// neither switching on nor off) and marks the others,
-// which the scalar path then computes from their untouched state; a last pass scatters the forces in contact
-// order, so the sums are the same whatever the path or the thread count.
+// In chunks of kChunk contacts. The full path: a scalar gather of the pairs' relative kinematics, then a
+// branch-free pass the compiler vectorises computes the common case (a contact that stays in or out of
+// contact, cohesion neither switching on nor off) and marks the others, which the scalar path then computes
+// from their untouched state. A chunk that was mostly idle at the last step first takes a light pass over
+// the gaps alone, and only its busy or new contacts, compacted, take the full path. A last pass scatters the
+// forces in contact order, so the sums are the same whatever the path or the thread count.
 //
 // Keep the first pass vectorisable (check with -fopt-info-vec): contiguous accesses through 64-bit offsets,
 // structure-of-arrays history, no && / || and no bool arithmetic, selects instead of branches, no calls.
@@ -292,6 +293,157 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
     if constexpr (Law::kFriction) g.torque[held] += heldTorque;
   };
 
+  // The full path for the m contacts whose pairs are `prs` and whose history rows are op, fp, fl, ex0, ey0,
+  // ez0 (a full chunk's own rows, or copies of a light chunk's busy ones): the gather, the laws' vectorised
+  // pass (results in fx ... wz), the tally. It marks in `special` the contacts left to the scalar path and
+  // leaves their rows as they were.
+  auto fullPass = [&](const std::uint32_t* __restrict prs, std::size_t m, double* __restrict op,
+                      double* __restrict fp, [[maybe_unused]] std::uint32_t* __restrict fl,
+                      [[maybe_unused]] double* __restrict ex0, [[maybe_unused]] double* __restrict ey0,
+                      [[maybe_unused]] double* __restrict ez0) __attribute__((always_inline)) {
+    // Gather: the pairs' relative kinematics into the chunk's own unit-stride arrays, so that the laws'
+    // pass below has no gathers and few base pointers.
+    kernel_detail::gatherPairs<Law::kFriction, Uniform>(g, prs, m, 0.5 * uniformRadii, gathered);
+#pragma omp simd
+    for (std::size_t q = 0; q < m; ++q) {
+      const double dxx = dx[q], dxy = dy[q], dxz = dz[q];
+      const double dist = std::sqrt(dxx * dxx + dxy * dxy + dxz * dxz);
+      const double inv = 1.0 / dist;
+      const double radii = Uniform ? uniformRadii : radiiOf[q];
+      const double overlap = radii - dist;
+      const double nx = dxx * inv, ny = dxy * inv, nz = dxz * inv;
+      const bool inContact = overlap > 0.0;
+      const double prevOverlap = op[q];
+      // Flags as 0/1 integers combined bitwise: the vectoriser handles neither && and || (control flow)
+      // nor arithmetic on bool.
+      const std::uint32_t in = inContact ? 1u : 0u;
+      std::uint32_t tp = 0u, tn = 0u;
+      if constexpr (Law::kCohesion) {
+        tp = fl[q] & ContactState::kTouched;
+        tn = in | (tp & (-overlap <= range ? 1u : 0u));
+      }
+      const std::uint32_t eventBits = Events ? ((prevOverlap > 0.0 ? 1u : 0u) ^ in) : 0u;
+      special[q] = eventBits | (tn ^ tp);
+      const bool isSpecial = special[q] != 0u;
+      const bool touchedPrev = tp != 0u, touchedNow = tn != 0u;
+      // Mass coefficients.
+      double meff, cn, ct, h, scale;
+      if constexpr (Uniform) {
+        meff = uniform.effectiveMass, cn = uniform.normalDamping, ct = uniform.tangentialDamping;
+        h = uniform.halfStepPerMass, scale = uniform.implicitScale;
+      } else {
+        meff = 1.0 / massSum[q];
+        const double sm = std::sqrt(meff);
+        cn = law.normal.dampingScale * sm, ct = ctScale * sm;
+        h = 0.5 * dt / meff, scale = 1.0 / (1.0 + h * cn);
+      }
+      (void)meff;
+      const double vx = dvx[q], vy = dvy[q], vz = dvz[q];
+      const double u = vx * nx + vy * ny + vz * nz;
+      const double pull = touchedNow ? pullForce : 0.0, pullPrev = touchedPrev ? pullForce : 0.0;
+      const double spr = kn * overlap;
+      double normal;
+      if constexpr (Events)
+        normal = spr - cn * ((u + h * (spr - pull - (fp[q] - pullPrev))) * scale);
+      else
+        normal = spr - cn * u;
+      normal = inContact ? normal : 0.0;
+      double tx = 0.0, ty = 0.0, tz = 0.0, sx = 0.0, sy = 0.0, sz = 0.0;
+      if constexpr (Law::kFriction) {
+        // Relative velocity of the surfaces at the contact, its tangential part.
+        const double ox = spx[q], oy = spy[q], oz = spz[q];
+        const double rx = vx - (oy * nz - oz * ny), ry = vy - (oz * nx - ox * nz),
+                     rz = vz - (ox * ny - oy * nx);
+        const double rn = rx * nx + ry * ny + rz * nz;
+        const double vtx = rx - rn * nx, vty = ry - rn * ny, vtz = rz - rn * nz;
+        // Carry the spring into the new tangent plane (TangentialSpringCoulomb::carry), add the slip.
+        const double oldX = ex0[q], oldY = ey0[q], oldZ = ez0[q];
+        const double before = oldX * oldX + oldY * oldY + oldZ * oldZ;
+        const double p = oldX * nx + oldY * ny + oldZ * nz;
+        const double after = before - p * p;
+        // (as carry: keep 1 for a spring along n to rounding, after <= 0)
+        const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : before)) : 1.0;
+        double ex = (oldX - p * nx) * keep + vtx * dt, ey = (oldY - p * ny) * keep + vty * dt,
+               ez = (oldZ - p * nz) * keep + vtz * dt;
+        // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
+        double ftx = -kt * ex - ct * vtx, fty = -kt * ey - ct * vty, ftz = -kt * ez - ct * vtz;
+        const double limit = mu * (normal > 0.0 ? normal : 0.0);
+        const double f2 = ftx * ftx + fty * fty + ftz * ftz;
+        const bool slides = f2 > limit * limit;
+        const double cut = slides ? limit / std::sqrt(f2 > 0.0 ? f2 : 1.0) : 1.0;
+        ftx *= cut, fty *= cut, ftz *= cut;
+        const bool reset = slides && kt > 0.0;  // keep the spring consistent with the sliding force
+        ex = reset ? -(ftx + ct * vtx) * invKt : ex;
+        ey = reset ? -(fty + ct * vty) * invKt : ey;
+        ez = reset ? -(ftz + ct * vtz) * invKt : ez;
+        tx = inContact ? ftx : 0.0, ty = inContact ? fty : 0.0, tz = inContact ? ftz : 0.0;
+        sx = inContact ? ex : 0.0, sy = inContact ? ey : 0.0, sz = inContact ? ez : 0.0;
+        // Special contacts keep their state for the scalar path.
+        ex0[q] = isSpecial ? oldX : sx;
+        ey0[q] = isSpecial ? oldY : sy;
+        ez0[q] = isSpecial ? oldZ : sz;
+      }
+      const double total = normal - pull;
+      fx[q] = nx * total + tx, fy[q] = ny * total + ty, fz[q] = nz * total + tz;
+      wx[q] = ny * tz - nz * ty, wy[q] = nz * tx - nx * tz, wz[q] = nx * ty - ny * tx;
+      ov[q] = Uniform ? overlap : overlap / radii;  // uniform: divided once, after the max
+      op[q] = isSpecial ? prevOverlap : overlap;
+      fp[q] = isSpecial ? fp[q] : normal;
+      if constexpr (Law::kCohesion) fl[q] = isSpecial ? fl[q] : tn;
+    }
+    double maxRatio = Uniform ? 0.0 : tally.maxOverlapRatio;
+    std::uint64_t active = 0;
+#pragma omp simd reduction(max : maxRatio) reduction(+ : active)
+    for (std::size_t q = 0; q < m; ++q) {
+      maxRatio = std::max(maxRatio, ov[q]);
+      active += ov[q] > 0.0 ? 1 : 0;
+    }
+    // A division by the positive constant r_i + r_j is monotonic and correctly rounded: max(delta)/r is
+    // max(delta/r) to the bit.
+    tally.maxOverlapRatio = Uniform ? std::max(tally.maxOverlapRatio, maxRatio / uniformRadii) : maxRatio;
+    tally.activeContacts += active;
+  };
+  // The scalar path for the contacts the full pass marked; contactOf(q) is the table index of the q-th.
+  auto scalarPath = [&](std::size_t m, auto contactOf) {
+    if (!kernel_detail::anySet(special, m)) return;  // most chunks have no event
+    for (std::size_t q = 0; q < m; ++q) {
+      if (!special[q]) continue;
+      ++tally.eventContacts;
+      Vec3 f, w;
+      kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, contactOf(q), dt, uniform, events, f, w);
+      fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
+    }
+  };
+  // Adds the m contacts' forces and torques (fx ... wz) to their grains, in contact order.
+  auto scatter = [&](const std::uint32_t* prs, std::size_t m) {
+    for (std::size_t q = 0; q < m; ++q) {
+      const std::uint32_t i = prs[2 * q], j = prs[2 * q + 1];
+      const bool iLow = i < j;
+      const std::uint32_t lo = iLow ? i : j, hi = iLow ? j : i;
+      if (lo != held) {
+        flush();
+        held = lo, heldForce = Vec3{}, heldTorque = Vec3{};
+      }
+      const Vec3 f = iLow ? Vec3{fx[q], fy[q], fz[q]} : Vec3{-fx[q], -fy[q], -fz[q]};  // on grain lo
+      heldForce += f;
+      g.force[hi] -= f;
+      if constexpr (Law::kFriction) {
+        const Vec3 w{wx[q], wy[q], wz[q]};
+        if constexpr (Uniform) {
+          const Vec3 lever = w * (0.5 * uniformRadii);
+          heldTorque -= lever;
+          g.torque[hi] -= lever;
+        } else {
+          heldTorque -= w * rad[lo];
+          g.torque[hi] -= w * rad[hi];
+        }
+      }
+    }
+  };
+
+  // A light chunk's busy contacts, compacted: their chunk positions, pairs and history rows.
+  alignas(64) std::uint32_t slot[kChunk], busyPair[2 * kChunk], busyFlags[kChunk];
+  alignas(64) double busyOverlap[kChunk], busyForce[kChunk], busyX[kChunk], busyY[kChunk], busyZ[kChunk];
   std::uint32_t misplaced = 0, segmentBusy = 0;  // for KernelTally::misplacedPairs
   for (std::uint32_t c0 = seg.begin; c0 < seg.end; c0 += kChunk) {
     const std::size_t n = std::min(kChunk, seg.end - c0);
@@ -314,190 +466,52 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       busy += b;
     }
     const bool light = 4 * busy <= n;
-    bool anySpecial = false;  // some contact of the chunk takes the scalar path
     misplaced += light ? busy : n - busy;
     segmentBusy += busy;
-    if (light) {
-      // Light pass: the gaps, vectorised; the idle contacts record theirs, as the full pass would; any other
-      // (in touch now or at the last step, or cohesive) goes through the scalar path. fx holds the overlaps
-      // until then. An idle contact's normal force and spring are zero already (every path that leaves a
-      // contact with overlapPrev <= 0 zeroes them, and new candidates start so): they are not written, which
-      // halves the memory traffic of the idle majority.
-#pragma omp simd
-      for (std::size_t q = 0; q < n; ++q) {
-        const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
-        const std::size_t a = 3 * std::size_t(i), b = 3 * std::size_t(j);
-        const double dxx = x[a] - x[b], dxy = x[a + 1] - x[b + 1], dxz = x[a + 2] - x[b + 2];
-        const double radii = Uniform ? uniformRadii : rad[i] + rad[j];
-        const double overlap = radii - std::sqrt(dxx * dxx + dxy * dxy + dxz * dxz);
-        std::uint32_t need = (overlap > 0.0 ? 1u : 0u) | (op[q] > 0.0 ? 1u : 0u);
-        if constexpr (Law::kCohesion) need |= fl[q] & ContactState::kTouched;
-        special[q] = need;
-        fx[q] = overlap;
-        op[q] = need ? op[q] : overlap;
-      }
-      // The idle contacts overlap nothing: the tally (largest overlap, contacts in touch) is the special
-      // ones'. Most light chunks have none (nor anything to scatter).
-      anySpecial = kernel_detail::anySet(special, n);
-      double maxRatio = tally.maxOverlapRatio;
-      for (std::size_t q = 0; anySpecial && q < n; ++q) {
-        if (!special[q]) continue;
-        const double overlap = fx[q];
-        if (overlap > 0.0) {
-          const double radii = Uniform ? uniformRadii : rad[pr[2 * q]] + rad[pr[2 * q + 1]];
-          maxRatio = std::max(maxRatio, overlap / radii);
-          ++tally.activeContacts;
-        }
-        // The full pass's test for the scalar path (contact events, cohesion switching), for the tally.
-        bool event = Events && ((op[q] > 0.0) != (overlap > 0.0));
-        if constexpr (Law::kCohesion) {
-          const bool touched = fl[q] & ContactState::kTouched;
-          event |= touched != (overlap > 0.0 || (touched && -overlap <= range));
-        }
-        if (event) ++tally.eventContacts;
-        Vec3 f, w;
-        kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, c0 + std::uint32_t(q), dt, uniform, events,
-                                                        f, w);
-        fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
-      }
-      tally.maxOverlapRatio = maxRatio;
-    } else {
-      // Gather: the pairs' relative kinematics into the chunk's own unit-stride arrays, so that the laws'
-      // pass below has no gathers and few base pointers.
-      kernel_detail::gatherPairs<Law::kFriction, Uniform>(g, pr, n, 0.5 * uniformRadii, gathered);
-#pragma omp simd
-      for (std::size_t q = 0; q < n; ++q) {
-        const double dxx = dx[q], dxy = dy[q], dxz = dz[q];
-        const double dist = std::sqrt(dxx * dxx + dxy * dxy + dxz * dxz);
-        const double inv = 1.0 / dist;
-        const double radii = Uniform ? uniformRadii : radiiOf[q];
-        const double overlap = radii - dist;
-        const double nx = dxx * inv, ny = dxy * inv, nz = dxz * inv;
-        const bool inContact = overlap > 0.0;
-        const double prevOverlap = op[q];
-        // Flags as 0/1 integers combined bitwise: the vectoriser handles neither && and || (control flow)
-        // nor arithmetic on bool.
-        const std::uint32_t in = inContact ? 1u : 0u;
-        std::uint32_t tp = 0u, tn = 0u;
-        if constexpr (Law::kCohesion) {
-          tp = fl[q] & ContactState::kTouched;
-          tn = in | (tp & (-overlap <= range ? 1u : 0u));
-        }
-        const std::uint32_t eventBits = Events ? ((prevOverlap > 0.0 ? 1u : 0u) ^ in) : 0u;
-        special[q] = eventBits | (tn ^ tp);
-        const bool isSpecial = special[q] != 0u;
-        const bool touchedPrev = tp != 0u, touchedNow = tn != 0u;
-        // Mass coefficients.
-        double meff, cn, ct, h, scale;
-        if constexpr (Uniform) {
-          meff = uniform.effectiveMass, cn = uniform.normalDamping, ct = uniform.tangentialDamping;
-          h = uniform.halfStepPerMass, scale = uniform.implicitScale;
-        } else {
-          meff = 1.0 / massSum[q];
-          const double sm = std::sqrt(meff);
-          cn = law.normal.dampingScale * sm, ct = ctScale * sm;
-          h = 0.5 * dt / meff, scale = 1.0 / (1.0 + h * cn);
-        }
-        (void)meff;
-        const double vx = dvx[q], vy = dvy[q], vz = dvz[q];
-        const double u = vx * nx + vy * ny + vz * nz;
-        const double pull = touchedNow ? pullForce : 0.0, pullPrev = touchedPrev ? pullForce : 0.0;
-        const double spr = kn * overlap;
-        double normal;
-        if constexpr (Events)
-          normal = spr - cn * ((u + h * (spr - pull - (fp[q] - pullPrev))) * scale);
-        else
-          normal = spr - cn * u;
-        normal = inContact ? normal : 0.0;
-        double tx = 0.0, ty = 0.0, tz = 0.0, sx = 0.0, sy = 0.0, sz = 0.0;
-        if constexpr (Law::kFriction) {
-          // Relative velocity of the surfaces at the contact, its tangential part.
-          const double ox = spx[q], oy = spy[q], oz = spz[q];
-          const double rx = vx - (oy * nz - oz * ny), ry = vy - (oz * nx - ox * nz),
-                       rz = vz - (ox * ny - oy * nx);
-          const double rn = rx * nx + ry * ny + rz * nz;
-          const double vtx = rx - rn * nx, vty = ry - rn * ny, vtz = rz - rn * nz;
-          // Carry the spring into the new tangent plane (TangentialSpringCoulomb::carry), add the slip.
-          const double oldX = ex0[q], oldY = ey0[q], oldZ = ez0[q];
-          const double before = oldX * oldX + oldY * oldY + oldZ * oldZ;
-          const double p = oldX * nx + oldY * ny + oldZ * nz;
-          const double after = before - p * p;
-          // (as carry: keep 1 for a spring along n to rounding, after <= 0)
-          const double keep =
-              p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : before)) : 1.0;
-          double ex = (oldX - p * nx) * keep + vtx * dt, ey = (oldY - p * ny) * keep + vty * dt,
-                 ez = (oldZ - p * nz) * keep + vtz * dt;
-          // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
-          double ftx = -kt * ex - ct * vtx, fty = -kt * ey - ct * vty, ftz = -kt * ez - ct * vtz;
-          const double limit = mu * (normal > 0.0 ? normal : 0.0);
-          const double f2 = ftx * ftx + fty * fty + ftz * ftz;
-          const bool slides = f2 > limit * limit;
-          const double cut = slides ? limit / std::sqrt(f2 > 0.0 ? f2 : 1.0) : 1.0;
-          ftx *= cut, fty *= cut, ftz *= cut;
-          const bool reset = slides && kt > 0.0;  // keep the spring consistent with the sliding force
-          ex = reset ? -(ftx + ct * vtx) * invKt : ex;
-          ey = reset ? -(fty + ct * vty) * invKt : ey;
-          ez = reset ? -(ftz + ct * vtz) * invKt : ez;
-          tx = inContact ? ftx : 0.0, ty = inContact ? fty : 0.0, tz = inContact ? ftz : 0.0;
-          sx = inContact ? ex : 0.0, sy = inContact ? ey : 0.0, sz = inContact ? ez : 0.0;
-          // Special contacts keep their state for the scalar path.
-          ex0[q] = isSpecial ? oldX : sx;
-          ey0[q] = isSpecial ? oldY : sy;
-          ez0[q] = isSpecial ? oldZ : sz;
-        }
-        const double total = normal - pull;
-        fx[q] = nx * total + tx, fy[q] = ny * total + ty, fz[q] = nz * total + tz;
-        wx[q] = ny * tz - nz * ty, wy[q] = nz * tx - nx * tz, wz[q] = nx * ty - ny * tx;
-        ov[q] = Uniform ? overlap : overlap / radii;  // uniform: divided once, after the max
-        op[q] = isSpecial ? prevOverlap : overlap;
-        fp[q] = isSpecial ? fp[q] : normal;
-        if constexpr (Law::kCohesion) fl[q] = isSpecial ? fl[q] : tn;
-      }
-      anySpecial = kernel_detail::anySet(special, n);  // most chunks have no event
-      for (std::size_t q = 0; anySpecial && q < n; ++q) {
-        if (!special[q]) continue;
-        ++tally.eventContacts;
-        Vec3 f, w;
-        kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, c0 + std::uint32_t(q), dt, uniform, events,
-                                                        f, w);
-        fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
-      }
-      double maxRatio = Uniform ? 0.0 : tally.maxOverlapRatio;
-      std::uint64_t active = 0;
-#pragma omp simd reduction(max : maxRatio) reduction(+ : active)
-      for (std::size_t q = 0; q < n; ++q) {
-        maxRatio = std::max(maxRatio, ov[q]);
-        active += ov[q] > 0.0 ? 1 : 0;
-      }
-      // A division by the positive constant r_i + r_j is monotonic and correctly rounded: max(delta)/r is
-      // max(delta/r) to the bit.
-      tally.maxOverlapRatio = Uniform ? std::max(tally.maxOverlapRatio, maxRatio / uniformRadii) : maxRatio;
-      tally.activeContacts += active;
+    if (!light) {
+      fullPass(pr, n, op, fp, fl, ex0, ey0, ez0);
+      scalarPath(n, [&](std::size_t q) { return c0 + std::uint32_t(q); });
+      scatter(pr, n);
+      continue;
     }
-    for (std::size_t q = 0; (anySpecial || !light) && q < n; ++q) {
-      if (light && !special[q]) continue;  // an idle contact adds nothing
+    // Light pass: the gaps, vectorised; the idle contacts record theirs, as the full pass would; the others
+    // (in touch now or at the last step, or cohesive) are marked for the full path. An idle contact's normal
+    // force and spring are zero already (every path that leaves a contact with overlapPrev <= 0 zeroes them,
+    // and new candidates start so): they are not written, which halves the memory traffic of the idle
+    // majority.
+#pragma omp simd
+    for (std::size_t q = 0; q < n; ++q) {
       const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
-      const bool iLow = i < j;
-      const std::uint32_t lo = iLow ? i : j, hi = iLow ? j : i;
-      if (lo != held) {
-        flush();
-        held = lo, heldForce = Vec3{}, heldTorque = Vec3{};
-      }
-      const Vec3 f = iLow ? Vec3{fx[q], fy[q], fz[q]} : Vec3{-fx[q], -fy[q], -fz[q]};  // on grain lo
-      heldForce += f;
-      g.force[hi] -= f;
-      if constexpr (Law::kFriction) {
-        const Vec3 w{wx[q], wy[q], wz[q]};
-        if constexpr (Uniform) {
-          const Vec3 lever = w * (0.5 * uniformRadii);
-          heldTorque -= lever;
-          g.torque[hi] -= lever;
-        } else {
-          heldTorque -= w * rad[lo];
-          g.torque[hi] -= w * rad[hi];
-        }
-      }
+      const std::size_t a = 3 * std::size_t(i), b = 3 * std::size_t(j);
+      const double dxx = x[a] - x[b], dxy = x[a + 1] - x[b + 1], dxz = x[a + 2] - x[b + 2];
+      const double radii = Uniform ? uniformRadii : rad[i] + rad[j];
+      const double overlap = radii - std::sqrt(dxx * dxx + dxy * dxy + dxz * dxz);
+      std::uint32_t need = (overlap > 0.0 ? 1u : 0u) | (op[q] > 0.0 ? 1u : 0u);
+      if constexpr (Law::kCohesion) need |= fl[q] & ContactState::kTouched;
+      special[q] = need;
+      op[q] = need ? op[q] : overlap;
     }
+    if (!kernel_detail::anySet(special, n)) continue;  // nothing in touch: nothing to add
+    // The others through the full path, compacted; their rows come back before the scalar path runs (it
+    // reads the table), which leaves the special ones' as they were.
+    std::size_t m = 0;
+    for (std::size_t q = 0; q < n; ++q) {
+      if (!special[q]) continue;
+      slot[m] = std::uint32_t(q), busyPair[2 * m] = pr[2 * q], busyPair[2 * m + 1] = pr[2 * q + 1];
+      busyOverlap[m] = op[q], busyForce[m] = fp[q];
+      if constexpr (Law::kCohesion) busyFlags[m] = fl[q];
+      if constexpr (Law::kFriction) busyX[m] = ex0[q], busyY[m] = ey0[q], busyZ[m] = ez0[q];
+      ++m;
+    }
+    fullPass(busyPair, m, busyOverlap, busyForce, busyFlags, busyX, busyY, busyZ);
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::uint32_t q = slot[k];
+      op[q] = busyOverlap[k], fp[q] = busyForce[k];
+      if constexpr (Law::kCohesion) fl[q] = busyFlags[k];
+      if constexpr (Law::kFriction) ex0[q] = busyX[k], ey0[q] = busyY[k], ez0[q] = busyZ[k];
+    }
+    scalarPath(m, [&](std::size_t k) { return c0 + slot[k]; });
+    scatter(busyPair, m);
   }
   flush();
   // Less what the best layout (busy pairs first) would leave: the one chunk that holds both kinds.
