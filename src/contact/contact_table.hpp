@@ -70,6 +70,14 @@ struct ContactHistory {
     flags[k] = s.flags;
     side[k] = s.side;
   }
+  // The same without `side`, which grain-grain contacts do not use (the kernel's scalar path: one array, and
+  // a cache line per contact, fewer).
+  ContactState pairState(std::size_t k) const { return {overlapPrev[k], forcePrev[k], flags[k]}; }
+  void setPairState(std::size_t k, const ContactState& s) {
+    overlapPrev[k] = s.overlapPrev;
+    forcePrev[k] = s.forcePrev;
+    flags[k] = s.flags;
+  }
 };
 
 struct Segment {

@@ -151,16 +151,17 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
 namespace kernel_detail {
 
 // One grain-grain contact, every case (events, cohesion switching), scalar. Returns the force on i and the
-// torque lever n x F_t.
+// torque lever n x F_t. `Uniform`: every grain's radius is `uniformRadius` (the radius array is not read).
 template <class Law, bool Events, bool Uniform>
 inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, std::uint32_t c, double dt,
-                       const PairCoefficients& uniform, std::vector<EventImpulse>& events, Vec3& force,
-                       Vec3& lever) {
+                       const PairCoefficients& uniform, double uniformRadius,
+                       std::vector<EventImpulse>& events, Vec3& force, Vec3& lever) {
   const std::uint32_t i = t.pair[c][0], j = t.pair[c][1];
-  ContactState st = t.history.state(c);
+  const double ri = Uniform ? uniformRadius : g.radius[i], rj = Uniform ? uniformRadius : g.radius[j];
+  ContactState st = t.history.pairState(c);
   const Vec3 dx = g.position[i] - g.position[j];
   const double dist = std::sqrt(norm2(dx));
-  const double overlap = g.radius[i] + g.radius[j] - dist;
+  const double overlap = ri + rj - dist;
   force = lever = Vec3{};
   bool touchedNow;
   if (!active<Law, Events>(law, st, overlap, touchedNow)) {
@@ -176,12 +177,11 @@ inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, s
                                                         law.normal.dampingScale, tangentialScale(law), dt);
   const Vec3 v = g.velocity[i] - g.velocity[j];
   Vec3 relative = v;
-  if constexpr (Law::kFriction)
-    relative -= cross(g.angularVelocity[i] * g.radius[i] + g.angularVelocity[j] * g.radius[j], n);
+  if constexpr (Law::kFriction) relative -= cross(g.angularVelocity[i] * ri + g.angularVelocity[j] * rj, n);
   Vec3 spring = t.history.spring(c);
   const Interaction out =
       interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
-  t.history.setState(c, st);
+  t.history.setPairState(c, st);
   t.history.setSpring(c, spring);
   force = out.force;
   if constexpr (Law::kFriction) lever = cross(n, out.tangential);
@@ -410,7 +410,8 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       if (!special[q]) continue;
       ++tally.eventContacts;
       Vec3 f, w;
-      kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, contactOf(q), dt, uniform, events, f, w);
+      kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, contactOf(q), dt, uniform,
+                                                      0.5 * uniformRadii, events, f, w);
       fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
     }
   };
@@ -594,6 +595,9 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, 
   constexpr std::uint32_t kGroupMax = 32;
   SurfacePoint point[kGroupMax];
   bool shadowed[kGroupMax];
+  // All grains alike: their radius once (the grain-grain pass never reads the radius array, whose lines
+  // would otherwise be a cache miss per wall contact).
+  const double uniformRadius = Uniform && seg.end > seg.begin ? g.radius[t.key[seg.begin].grain] : 0.0;
   for (std::uint32_t c = seg.begin; c < seg.end;) {
     const std::uint32_t i = t.key[c].grain;
     const KernelWall& wall = walls[t.key[c].wall];
@@ -602,7 +606,7 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, 
     if (mesh)
       while (e < seg.end && e - c < kGroupMax && t.key[e].grain == i && t.key[e].wall == t.key[c].wall)
         ++e;
-    const double r = g.radius[i];
+    const double r = Uniform ? uniformRadius : g.radius[i];
     for (std::uint32_t q = c; q < e; ++q) {
       point[q - c] = closestPoint(*wall.geometry, g.position[i], t.key[q].feature, t.history.side[q]);
       shadowed[q - c] = false;

@@ -418,9 +418,17 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
     for (int part = first; part < threads; part += stride)
       for (std::uint32_t b = blockSplit_[std::size_t(part)]; b < blockSplit_[std::size_t(part) + 1]; ++b)
         timed(b, [&] {
-          for (std::uint32_t i = layout_.begin(b); i < layout_.end(b); ++i) {
-            g.force[i] = gravity * grains_.mass[i];
-            g.torque[i] = Vec3{};
+          if (uniform) {  // the mass array is not read
+            const Vec3 weight = gravity * m;
+            for (std::uint32_t i = layout_.begin(b); i < layout_.end(b); ++i) {
+              g.force[i] = weight;
+              g.torque[i] = Vec3{};
+            }
+          } else {
+            for (std::uint32_t i = layout_.begin(b); i < layout_.end(b); ++i) {
+              g.force[i] = gravity * grains_.mass[i];
+              g.torque[i] = Vec3{};
+            }
           }
           pairs(pairs_.internal[b], events_[b], tallies_[b]);
           walls(wallContacts_.perBlock[b], events_[b], tallies_[b]);
