@@ -56,6 +56,9 @@ struct KernelGrains {
   const double* inverseMass;
   Vec3* force;
   Vec3* torque;
+  // Every grain's radius, m, when all grains are alike (the kernels' `Uniform`): they then read no radius
+  // array, whose lines the vectorised pass never brings into cache.
+  double uniformRadius;
 };
 
 // What one contact does this step.
@@ -151,13 +154,13 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
 namespace kernel_detail {
 
 // One grain-grain contact, every case (events, cohesion switching), scalar. Returns the force on i and the
-// torque lever n x F_t. `Uniform`: every grain's radius is `uniformRadius` (the radius array is not read).
+// torque lever n x F_t.
 template <class Law, bool Events, bool Uniform>
 inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, std::uint32_t c, double dt,
-                       const PairCoefficients& uniform, double uniformRadius,
-                       std::vector<EventImpulse>& events, Vec3& force, Vec3& lever) {
+                       const PairCoefficients& uniform, std::vector<EventImpulse>& events, Vec3& force,
+                       Vec3& lever) {
   const std::uint32_t i = t.pair[c][0], j = t.pair[c][1];
-  const double ri = Uniform ? uniformRadius : g.radius[i], rj = Uniform ? uniformRadius : g.radius[j];
+  const double ri = Uniform ? g.uniformRadius : g.radius[i], rj = Uniform ? g.uniformRadius : g.radius[j];
   ContactState st = t.history.pairState(c);
   const Vec3 dx = g.position[i] - g.position[j];
   const double dist = std::sqrt(norm2(dx));
@@ -270,7 +273,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
     ctScale = law.tangential.dampingScale;
   }
   const double invKt = kt > 0.0 ? 1.0 / kt : 0.0;
-  const double uniformRadii = Uniform && seg.end > seg.begin ? g.radius[t.pair[seg.begin][0]] * 2.0 : 0.0;
+  const double uniformRadii = Uniform ? g.uniformRadius * 2.0 : 0.0;
   // Positions as flat (N x 3) doubles, for the light pass: the form the vectoriser turns into gathers.
   const double* __restrict x = &g.position[0].x;
   const double* __restrict rad = g.radius;
@@ -410,8 +413,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       if (!special[q]) continue;
       ++tally.eventContacts;
       Vec3 f, w;
-      kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, contactOf(q), dt, uniform,
-                                                      0.5 * uniformRadii, events, f, w);
+      kernel_detail::pairScalar<Law, Events, Uniform>(law, g, t, contactOf(q), dt, uniform, events, f, w);
       fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = w.x, wy[q] = w.y, wz[q] = w.z;
     }
   };
@@ -595,9 +597,6 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, 
   constexpr std::uint32_t kGroupMax = 32;
   SurfacePoint point[kGroupMax];
   bool shadowed[kGroupMax];
-  // All grains alike: their radius once (the grain-grain pass never reads the radius array, whose lines
-  // would otherwise be a cache miss per wall contact).
-  const double uniformRadius = Uniform && seg.end > seg.begin ? g.radius[t.key[seg.begin].grain] : 0.0;
   for (std::uint32_t c = seg.begin; c < seg.end;) {
     const std::uint32_t i = t.key[c].grain;
     const KernelWall& wall = walls[t.key[c].wall];
@@ -606,7 +605,7 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, 
     if (mesh)
       while (e < seg.end && e - c < kGroupMax && t.key[e].grain == i && t.key[e].wall == t.key[c].wall)
         ++e;
-    const double r = Uniform ? uniformRadius : g.radius[i];
+    const double r = Uniform ? g.uniformRadius : g.radius[i];
     for (std::uint32_t q = c; q < e; ++q) {
       point[q - c] = closestPoint(*wall.geometry, g.position[i], t.key[q].feature, t.history.side[q]);
       shadowed[q - c] = false;

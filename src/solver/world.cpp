@@ -374,15 +374,20 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
     events_[k].clear();
     tallies_[k] = KernelTally{};
   }
-  KernelGrains g{
-      grains_.position.data(), grains_.predictedVelocity.data(), grains_.predictedAngularVelocity.data(),
-      grains_.radius.data(),   grains_.inverseMass.data(),       grains_.force.data(),
-      grains_.torque.data()};
   const double dt = settings_.dt;
   const Vec3 gravity = settings_.gravity;
-  // All grains alike (the paper's streams): the pair coefficients are constants of the pass.
+  // All grains alike (the paper's streams): the pair coefficients, radius and weight are constants of the
+  // pass.
   const bool uniform = uniformGrains_;
   const double m = grains_.size() ? grains_.mass[0] : 1.0;
+  const KernelGrains g{grains_.position.data(),
+                       grains_.predictedVelocity.data(),
+                       grains_.predictedAngularVelocity.data(),
+                       grains_.radius.data(),
+                       grains_.inverseMass.data(),
+                       grains_.force.data(),
+                       grains_.torque.data(),
+                       uniform && grains_.size() ? grains_.radius[0] : 0.0};
   const PairCoefficients pairK =
       PairCoefficients::of(0.5 * m, pairLaw.normal.dampingScale, tangentialScale(pairLaw), dt);
   const PairCoefficients wallK =
@@ -418,18 +423,16 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
     for (int part = first; part < threads; part += stride)
       for (std::uint32_t b = blockSplit_[std::size_t(part)]; b < blockSplit_[std::size_t(part) + 1]; ++b)
         timed(b, [&] {
-          if (uniform) {  // the mass array is not read
-            const Vec3 weight = gravity * m;
+          auto start = [&](auto weightOf) {
             for (std::uint32_t i = layout_.begin(b); i < layout_.end(b); ++i) {
-              g.force[i] = weight;
+              g.force[i] = weightOf(i);
               g.torque[i] = Vec3{};
             }
-          } else {
-            for (std::uint32_t i = layout_.begin(b); i < layout_.end(b); ++i) {
-              g.force[i] = gravity * grains_.mass[i];
-              g.torque[i] = Vec3{};
-            }
-          }
+          };
+          if (uniform)  // the mass array is not read
+            start([&](std::uint32_t) { return gravity * m; });
+          else
+            start([&](std::uint32_t i) { return gravity * grains_.mass[i]; });
           pairs(pairs_.internal[b], events_[b], tallies_[b]);
           walls(wallContacts_.perBlock[b], events_[b], tallies_[b]);
         });
