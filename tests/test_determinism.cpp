@@ -82,6 +82,28 @@ TEST_CASE("a 1,000-grain settling run is bit-identical on 1 and 2 threads", "[de
   CHECK(one->tally().activeContacts > 500);  // a bed is forming: grains are in contact
 }
 
+TEST_CASE("reading the grains between steps does not change the run", "[determinism]") {
+  // Each step defers its closing half kick to the next step's fused pass (World::closeKick); a reader
+  // completes it at once instead. Both must give the same bits, with contact events (impulses applied with
+  // the closing kick) and cohesion switching on as the grains land.
+  const SceneDesc scene = parseScene(kSettle, "settle.toml");
+  auto deferred = buildWorld(scene, 1), eager = buildWorld(scene, 1);
+  std::uint64_t events = 0;
+  for (int k = 0; k < 3000; ++k) {
+    deferred->step();
+    eager->step();
+    events += eager->grains().size() > 0 ? 1 : 0;  // completes eager's kick now
+  }
+  REQUIRE(events == 3000);
+  REQUIRE(eager->tally().eventContacts > 100);  // contacts did start and end
+  const Grains &a = deferred->grains(), &b = eager->grains();
+  bool identical = a.size() == b.size();
+  for (std::size_t i = 0; i < a.size() && identical; ++i)
+    identical = a.position[i] == b.position[i] && a.velocity[i] == b.velocity[i] &&
+                a.angularVelocity[i] == b.angularVelocity[i];
+  CHECK(identical);
+}
+
 TEST_CASE("the command line writes identical trajectories for --threads 1 and 2", "[determinism][cli]") {
   const std::string dir = "determinism_cli";
   std::ofstream(dir + ".toml") << kSettle;

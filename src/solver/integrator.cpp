@@ -52,11 +52,21 @@ double forParts(long n, const std::vector<std::uint32_t>& split, int threads, st
   return worst;
 }
 
-// v += a h (half kick), vp = v + a h (or v), x += v dt, with a = f / m per grain. With the drift, also
-// returns max_i (|x_i - ref_i|^2 - trigger2_i): positive when some grain has left half its skin (read while
-// x is in registers, rather than in a pass of its own). Per grain, x and y as one two-lane value and z apart
-// (GCC's vectorisation across grains spent its time de-interleaving the x, y, z of consecutive grains).
-template <bool Drift, bool Ahead>
+// A product as rounded to double, hidden from the optimiser so that no addition fuses with it (FMA): the
+// kicks below then give the same bits whether a step's closing kick runs alone (correct) or fused with the
+// next step's opening one (closeAndPredict), whatever the compiler contracts. It emits no instruction.
+template <class T>
+inline T rounded(T v) {
+  asm("" : "+x"(v));
+  return v;
+}
+
+// Per grain, with a = f / m h: (Close: v += a, the last step's closing half kick) v += a (half kick),
+// vp = v + a (or v), x += v dt. With the drift, also returns max_i (|x_i - ref_i|^2 - trigger2_i): positive
+// when some grain has left half its skin (read while x is in registers, rather than in a pass of its own).
+// Per grain, x and y as one two-lane value and z apart (GCC's vectorisation across grains spent its time
+// de-interleaving the x, y, z of consecutive grains).
+template <bool Close, bool Drift, bool Ahead>
 [[gnu::optimize("no-tree-vectorize")]] double kickDrift(double* __restrict v, double* __restrict vp,
                                                         double* __restrict x, const double* __restrict f,
                                                         const double* __restrict inverse,
@@ -67,10 +77,13 @@ template <bool Drift, bool Ahead>
   for (long i = begin; i < end; ++i) {
     const double s = h * inverse[i];
     const long k = 3 * i;
-    const Lanes2 a = load2(f + k) * s;
-    const double az = f[k + 2] * s;
-    const Lanes2 half = load2(v + k) + a;
-    const double halfZ = v[k + 2] + az;
+    const Lanes2 a = rounded(load2(f + k) * s);
+    const double az = rounded(f[k + 2] * s);
+    Lanes2 start = load2(v + k);
+    double startZ = v[k + 2];
+    if constexpr (Close) start = start + a, startZ = startZ + az;
+    const Lanes2 half = start + a;
+    const double halfZ = startZ + az;
     store2(v + k, half), v[k + 2] = halfZ;
     store2(vp + k, Ahead ? half + a : half), vp[k + 2] = Ahead ? halfZ + az : halfZ;
     if constexpr (Drift) {
@@ -86,46 +99,64 @@ template <bool Drift, bool Ahead>
 }
 
 template <bool Drift>
-double kickDrift(bool ahead, double* v, double* vp, double* x, const double* f, const double* inverse,
-                 const double* ref, const double* trigger2, long begin, long end, double h, double dt) {
-  if (ahead) return kickDrift<Drift, true>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
-  return kickDrift<Drift, false>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
+double kickDrift(bool close, bool ahead, double* v, double* vp, double* x, const double* f,
+                 const double* inverse, const double* ref, const double* trigger2, long begin, long end,
+                 double h, double dt) {
+  if (close) {
+    if (ahead) return kickDrift<true, Drift, true>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
+    return kickDrift<true, Drift, false>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
+  }
+  if (ahead) return kickDrift<false, Drift, true>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
+  return kickDrift<false, Drift, false>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
 }
 
-}  // namespace
-
-bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads,
-             const std::vector<std::uint32_t>& split, std::size_t parallelGrains) {
+// predict, after the closing kick of the last step (close) or not.
+bool kickAndDrift(bool close, Integrator s, Grains& g, double dt, const double* trigger2, bool rotation,
+                  int threads, const std::vector<std::uint32_t>& split, std::size_t parallelGrains) {
   const long n = long(g.size());
   if (n == 0) return false;
   const double h = 0.5 * dt;
   const bool ahead = s == Integrator::Verlet;
   const double worst = forParts(n, split, threads, parallelGrains, [&](long begin, long end) {
-    return kickDrift<true>(ahead, &g.velocity[0].x, &g.predictedVelocity[0].x, &g.position[0].x,
+    return kickDrift<true>(close, ahead, &g.velocity[0].x, &g.predictedVelocity[0].x, &g.position[0].x,
                            &g.force[0].x, g.inverseMass.data(), &g.skinReference[0].x, trigger2, begin, end,
                            h, dt);
   });
   if (rotation)
     forParts(n, split, threads, parallelGrains, [&](long begin, long end) {
-      return kickDrift<false>(ahead, &g.angularVelocity[0].x, &g.predictedAngularVelocity[0].x, nullptr,
-                              &g.torque[0].x, g.inverseInertia.data(), nullptr, nullptr, begin, end, h, dt);
+      return kickDrift<false>(close, ahead, &g.angularVelocity[0].x, &g.predictedAngularVelocity[0].x,
+                              nullptr, &g.torque[0].x, g.inverseInertia.data(), nullptr, nullptr, begin, end,
+                              h, dt);
     });
   else
     g.predictedAngularVelocity = g.angularVelocity;
   return worst > 0.0;
 }
 
+}  // namespace
+
+bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads,
+             const std::vector<std::uint32_t>& split, std::size_t parallelGrains) {
+  return kickAndDrift(false, s, g, dt, trigger2, rotation, threads, split, parallelGrains);
+}
+
+bool closeAndPredict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads,
+                     const std::vector<std::uint32_t>& split, std::size_t parallelGrains) {
+  return kickAndDrift(true, s, g, dt, trigger2, rotation, threads, split, parallelGrains);
+}
+
 namespace {
 
-// v += f s per grain, s = h / m (or h / I): x and y as one two-lane value, z apart (as kickDrift).
+// v += f s per grain, s = h / m (or h / I): x and y as one two-lane value, z apart (as kickDrift), the
+// product rounded as there.
 [[gnu::optimize("no-tree-vectorize")]] void kick(double* __restrict v, const double* __restrict f,
                                                  const double* __restrict inverse, long begin, long end,
                                                  double h) {
   for (long i = begin; i < end; ++i) {
     const double s = h * inverse[i];
     const long k = 3 * i;
-    store2(v + k, load2(v + k) + load2(f + k) * s);
-    v[k + 2] += f[k + 2] * s;
+    store2(v + k, load2(v + k) + rounded(load2(f + k) * s));
+    v[k + 2] += rounded(f[k + 2] * s);
   }
 }
 

@@ -1,6 +1,8 @@
 // Time integration schemes. Each step is split around the force evaluation at t + dt:
 //   predict:  positions to t + dt, and the velocities the contact laws see there (predictedVelocity);
-//   correct:  velocities to t + dt from the new forces (and the kernels' event impulses).
+//   correct:  velocities to t + dt from the new forces (and the kernels' event impulses);
+//   closeAndPredict: one step's correct and the next one's predict, fused (World defers each step's
+//             correct until the next step or until someone reads the grains).
 // Time is an integer step count times dt.
 #pragma once
 
@@ -47,5 +49,11 @@ bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool ro
 // Kick: velocities to t + dt from the forces just computed.
 void correct(Integrator s, Grains& g, double dt, bool rotation, int threads,
              const std::vector<std::uint32_t>& split = {}, std::size_t parallelGrains = kParallelGrains);
+
+// correct() for the last step's forces, then predict(), in one pass over the grains' arrays instead of two:
+// the same bits as the two calls.
+bool closeAndPredict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads,
+                     const std::vector<std::uint32_t>& split = {},
+                     std::size_t parallelGrains = kParallelGrains);
 
 }  // namespace gd

@@ -59,6 +59,7 @@ World::~World() = default;
 GrainId World::addGrain(const Vec3& position, double radius, const Vec3& velocity,
                         const Vec3& angularVelocity) {
   if (!(radius > 0.0)) throw std::invalid_argument("grain radius must be positive");
+  closeKick();
   const std::size_t i = grains_.size();
   grains_.resize(i + 1);
   const double mass = settings_.density * 4.0 / 3.0 * kPi * radius * radius * radius;
@@ -116,6 +117,7 @@ void World::reshapeWall(std::uint32_t wall, const WallGeometry& geometry) {
 }
 
 std::size_t World::removeGrains(const std::vector<char>& remove) {
+  closeKick();
   std::vector<char> keep(grains_.size());
   std::vector<std::uint32_t> newIndex(grains_.size(), UINT32_MAX);
   std::uint32_t next = 0;
@@ -157,6 +159,7 @@ double World::contactTime() const {
 
 void World::reorderGrains(const std::vector<std::uint32_t>& order) {
   if (order.size() != grains_.size()) throw std::invalid_argument("reorderGrains: order has the wrong size");
+  closeKick();
   std::vector<std::uint32_t> newIndex(order.size());
   for (std::uint32_t k = 0; k < order.size(); ++k)
     newIndex[order[k]] = k;
@@ -167,6 +170,7 @@ void World::reorderGrains(const std::vector<std::uint32_t>& order) {
 }
 
 void World::sortGrainsSpatially() {
+  closeKick();
   const std::size_t n = grains_.size();
   if (n < 2) return;
   Vec3 lo = grains_.position[0], hi = lo;
@@ -531,14 +535,26 @@ void World::applyEvents() {
     }
 }
 
+void World::closeKick() const {
+  if (!kickPending_) return;
+  // Logically const (see the declaration); a World is never defined const.
+  World& self = const_cast<World&>(*this);
+  StageTimer t(self.profile_.integration);
+  correct(settings_.integrator, self.grains_, settings_.dt, rotation_, settings_.threads, grainSplit_,
+          settings_.parallelGrains);
+  kickPending_ = false;
+}
+
 void World::step() {
   if (!initialised_) initialise();
   const double tNext = double(steps_ + 1) * settings_.dt;
   bool moved;
   {
     StageTimer t(profile_.integration);
-    moved = predict(settings_.integrator, grains_, settings_.dt, bullet_->paths().trigger2.data(), rotation_,
-                    settings_.threads, grainSplit_, settings_.parallelGrains);
+    moved = (kickPending_ ? closeAndPredict : predict)(
+        settings_.integrator, grains_, settings_.dt, bullet_->paths().trigger2.data(), rotation_,
+        settings_.threads, grainSplit_, settings_.parallelGrains);
+    kickPending_ = false;
   }
   {
     StageTimer t(profile_.pairs);
@@ -558,12 +574,12 @@ void World::step() {
     relayoutPairs(pairs_, settings_.threads);
     ++profile_.relayouts;
   }
+  // The kernels' event impulses, then the closing half kick, deferred (closeKick).
   {
     StageTimer t(profile_.integration);
-    correct(settings_.integrator, grains_, settings_.dt, rotation_, settings_.threads, grainSplit_,
-            settings_.parallelGrains);
     applyEvents();
   }
+  kickPending_ = true;
   ++steps_;
 }
 
@@ -593,6 +609,7 @@ void getHistory(BinaryReader& in, ContactHistory& h) {
 
 void World::save(BinaryWriter& out) const {
   if (!initialised_) throw std::logic_error("World::save: no step has been taken yet");
+  closeKick();
   out.tag("world");
   out.put(steps_);
   out.put(stepOrigin_);

@@ -102,8 +102,15 @@ class World {
       step();
   }
 
-  const Grains& grains() const { return grains_; }
-  Grains& mutableGrains() { return grains_; }
+  // The grains at the last step's end (completing its deferred closing kick, if still pending).
+  const Grains& grains() const {
+    closeKick();
+    return grains_;
+  }
+  Grains& mutableGrains() {
+    closeKick();
+    return grains_;
+  }
   std::uint64_t stepCount() const { return steps_; }
   // Simulated time: an integer number of steps times dt (from the time of the checkpoint, if resumed with
   // another dt).
@@ -183,6 +190,11 @@ class World {
   // the last pass's) or their contact counts.
   void splitBlocks(int threads, bool sameBlocks);
   void applyEvents();
+  // Each step defers its closing half kick (integrator's correct) to the next step's predict, which does both
+  // in one pass over the grains (closeAndPredict); whatever reads or changes the grains between steps
+  // completes it first, here. The same bits either way. Const: it completes the last step's state, which
+  // every reader sees as already done.
+  void closeKick() const;
   double grainShell() const {
     return settings_.grainContacts.hasCohesion() ? settings_.grainContacts.cohesionRange : 0.0;
   }
@@ -218,6 +230,7 @@ class World {
   std::vector<double> blockSeconds_;  // per block, a moving average of its time in the force pass, s
   std::vector<double> passSeconds_;   // per block, its time in this force pass (scratch), s
   bool initialised_ = false;
+  mutable bool kickPending_ = false;  // the last step's closing kick is still to do (closeKick)
   bool needsPairUpdate_ = true;
   bool forceAllAabbs_ = true;
   bool rotation_ = false;
