@@ -103,3 +103,42 @@ TEST_CASE("a collision at z = -0.2 m gives the same restitution as at the origin
     CHECK(std::fabs(a.restitution - b.restitution) < 1e-9);
   }
 }
+
+TEST_CASE("grains of two sizes hitting a wall rebound with e and each its own contact time",
+          "[collision][analytic]") {
+  // Unequal grains take the kernels' general path (per-grain masses and radii). With c_n proportional to
+  // sqrt(m_eff) the restitution is a material constant, and t_c = pi / sqrt(k_n/m - gamma_n^2/4) grows as
+  // sqrt(m): against a wall, m_eff = m.
+  const double e = GENERATE(0.4, 0.88);
+  WorldSettings s = collisionSettings(e);
+  const double r[2] = {0.5 * kDiameter, 0.8 * kDiameter};
+  double tc[2];
+  for (int k = 0; k < 2; ++k)
+    tc[k] = s.wallContacts.contactTime(grainMass(2 * r[k]));
+  s.dt = tc[0] / 50.0;
+  World w(s);
+  w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  const double v = 0.1, gap = v * s.dt * 10.37;
+  for (int k = 0; k < 2; ++k)
+    w.addGrain({4e-3 * k, 0, r[k] + gap * (1 + k)}, r[k], {0, 0, -v});
+  double gapPrev[2] = {gap, 2 * gap}, tIn[2] = {-1, -1}, tOut[2] = {-1, -1};
+  for (int step = 0; step < 4000 && (tOut[0] < 0 || tOut[1] < 0); ++step) {
+    w.step();
+    for (int k = 0; k < 2; ++k) {
+      const double now = w.grains().position[k].z - r[k], t = w.time();
+      if (gapPrev[k] > 0 && now <= 0 && tIn[k] < 0) tIn[k] = t - s.dt * now / (now - gapPrev[k]);
+      if (gapPrev[k] < 0 && now >= 0 && tIn[k] >= 0 && tOut[k] < 0)
+        tOut[k] = t - s.dt * now / (now - gapPrev[k]);
+      gapPrev[k] = now;
+    }
+  }
+  for (int step = 0; step < 20; ++step)  // clear of the wall: no force acts
+    w.step();
+  for (int k = 0; k < 2; ++k) {
+    const double measured = w.grains().velocity[k].z / v;
+    INFO("grain of radius " << r[k] << " m, e = " << e << ": measured e = " << measured
+                            << ", t_c = " << tOut[k] - tIn[k] << " s (analytic " << tc[k] << " s)");
+    CHECK(std::fabs(measured / e - 1.0) < 0.005);
+    CHECK(std::fabs((tOut[k] - tIn[k]) / tc[k] - 1.0) < 0.005);
+  }
+}

@@ -191,6 +191,123 @@ inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, s
   if (Events && out.impulse != 0.0) events.push_back({i, j, n * out.impulse});
 }
 
+// Per-pass constants of lawLane: the laws' parameters (k_n, N/m; k_t, N/m; mu; c_t / sqrt(m_eff); F_coh, N;
+// l_c, m) and dt, s.
+struct LaneLaw {
+  double kn = 0.0, kt = 0.0, invKt = 0.0, mu = 0.0, ctScale = 0.0, pullForce = 0.0, range = 0.0, dt = 0.0;
+  double normalDampingScale = 0.0;  // c_n / sqrt(m_eff)
+  template <class Law>
+  static LaneLaw of(const Law& law, double dt) {
+    LaneLaw c;
+    c.kn = law.normal.stiffness;
+    c.normalDampingScale = law.normal.dampingScale;
+    if constexpr (Law::kCohesion) c.pullForce = law.cohesion.force, c.range = law.cohesion.range;
+    if constexpr (Law::kFriction) {
+      c.kt = law.tangential.stiffness;
+      c.mu = law.tangential.friction;
+      c.ctScale = law.tangential.dampingScale;
+    }
+    c.invKt = c.kt > 0.0 ? 1.0 / c.kt : 0.0;
+    c.dt = dt;
+    return c;
+  }
+};
+
+// The laws of one contact in a vectorised pass, grain-grain and grain-wall alike, for the common case (a
+// contact that stays in or out of contact, cohesion neither switching on nor off): from the overlap, m, the
+// unit normal n (from the other body to grain i), the velocity v of i relative to the other body's centre
+// (or the wall), m/s, the spin term o (w_i r_i + w_j r_j, or w_i r_i), m/s, and 1/m_i + 1/m_j (or 1/m_i),
+// 1/kg. Sets `special` for the other cases and leaves their history (op ... ez0) as it was, for the scalar
+// path; else updates it and returns the force on i (fx, fy, fz), N, and the torque lever n x F_t (wx, wy,
+// wz), N. No control flow (select, flags as 0/1 integers): it must stay vectorisable where it is inlined.
+template <class Law, bool Events, bool Uniform>
+[[gnu::always_inline]] inline void lawLane(const LaneLaw& c, const PairCoefficients& uniform, double overlap,
+                                           double nx, double ny, double nz, double vx, double vy, double vz,
+                                           [[maybe_unused]] double ox, [[maybe_unused]] double oy,
+                                           [[maybe_unused]] double oz, [[maybe_unused]] double massSum,
+                                           double& op, double& fp, [[maybe_unused]] std::uint32_t& fl,
+                                           [[maybe_unused]] double& ex0, [[maybe_unused]] double& ey0,
+                                           [[maybe_unused]] double& ez0, std::uint32_t& special, double& fx,
+                                           double& fy, double& fz, double& wx, double& wy, double& wz) {
+  const double kn = c.kn, dt = c.dt;
+  [[maybe_unused]] const double kt = c.kt, invKt = c.invKt, mu = c.mu, ctScale = c.ctScale;
+  [[maybe_unused]] const double pullForce = c.pullForce, range = c.range;
+  const bool inContact = overlap > 0.0;
+  const double prevOverlap = op;
+  // Flags as 0/1 integers combined bitwise: the vectoriser handles neither && and || (control flow)
+  // nor arithmetic on bool.
+  const std::uint32_t in = inContact ? 1u : 0u;
+  std::uint32_t tp = 0u, tn = 0u;
+  if constexpr (Law::kCohesion) {
+    tp = fl & ContactState::kTouched;
+    tn = in | (tp & (-overlap <= range ? 1u : 0u));
+  }
+  const std::uint32_t eventBits = Events ? ((prevOverlap > 0.0 ? 1u : 0u) ^ in) : 0u;
+  special = eventBits | (tn ^ tp);
+  const bool isSpecial = special != 0u;
+  const bool touchedPrev = tp != 0u, touchedNow = tn != 0u;
+  // Mass coefficients.
+  double meff, cn, ct, h, scale;
+  if constexpr (Uniform) {
+    meff = uniform.effectiveMass, cn = uniform.normalDamping, ct = uniform.tangentialDamping;
+    h = uniform.halfStepPerMass, scale = uniform.implicitScale;
+  } else {
+    meff = 1.0 / massSum;
+    const double sm = std::sqrt(meff);
+    cn = c.normalDampingScale * sm, ct = ctScale * sm;
+    h = 0.5 * dt / meff, scale = 1.0 / (1.0 + h * cn);
+  }
+  (void)meff;
+  const double u = vx * nx + vy * ny + vz * nz;
+  const double pull = touchedNow ? pullForce : 0.0, pullPrev = touchedPrev ? pullForce : 0.0;
+  const double spr = kn * overlap;
+  double normal;
+  if constexpr (Events)
+    normal = spr - cn * ((u + h * (spr - pull - (fp - pullPrev))) * scale);
+  else
+    normal = spr - cn * u;
+  normal = inContact ? normal : 0.0;
+  double tx = 0.0, ty = 0.0, tz = 0.0, sx = 0.0, sy = 0.0, sz = 0.0;
+  if constexpr (Law::kFriction) {
+    // Relative velocity of the surfaces at the contact, its tangential part.
+    const double rx = vx - (oy * nz - oz * ny), ry = vy - (oz * nx - ox * nz), rz = vz - (ox * ny - oy * nx);
+    const double rn = rx * nx + ry * ny + rz * nz;
+    const double vtx = rx - rn * nx, vty = ry - rn * ny, vtz = rz - rn * nz;
+    // Carry the spring into the new tangent plane (TangentialSpringCoulomb::carry), add the slip.
+    const double oldX = ex0, oldY = ey0, oldZ = ez0;
+    const double before = oldX * oldX + oldY * oldY + oldZ * oldZ;
+    const double p = oldX * nx + oldY * ny + oldZ * nz;
+    const double after = before - p * p;
+    // (as carry: keep 1 for a spring along n to rounding, after <= 0)
+    const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : before)) : 1.0;
+    double ex = (oldX - p * nx) * keep + vtx * dt, ey = (oldY - p * ny) * keep + vty * dt,
+           ez = (oldZ - p * nz) * keep + vtz * dt;
+    // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
+    double ftx = -kt * ex - ct * vtx, fty = -kt * ey - ct * vty, ftz = -kt * ez - ct * vtz;
+    const double limit = mu * (normal > 0.0 ? normal : 0.0);
+    const double f2 = ftx * ftx + fty * fty + ftz * ftz;
+    const bool slides = f2 > limit * limit;
+    const double cut = slides ? limit / std::sqrt(f2 > 0.0 ? f2 : 1.0) : 1.0;
+    ftx *= cut, fty *= cut, ftz *= cut;
+    const bool reset = slides && kt > 0.0;  // keep the spring consistent with the sliding force
+    ex = reset ? -(ftx + ct * vtx) * invKt : ex;
+    ey = reset ? -(fty + ct * vty) * invKt : ey;
+    ez = reset ? -(ftz + ct * vtz) * invKt : ez;
+    tx = inContact ? ftx : 0.0, ty = inContact ? fty : 0.0, tz = inContact ? ftz : 0.0;
+    sx = inContact ? ex : 0.0, sy = inContact ? ey : 0.0, sz = inContact ? ez : 0.0;
+    // Special contacts keep their state for the scalar path.
+    ex0 = isSpecial ? oldX : sx;
+    ey0 = isSpecial ? oldY : sy;
+    ez0 = isSpecial ? oldZ : sz;
+  }
+  const double total = normal - pull;
+  fx = nx * total + tx, fy = ny * total + ty, fz = nz * total + tz;
+  wx = ny * tz - nz * ty, wy = nz * tx - nx * tz, wz = nx * ty - ny * tx;
+  op = isSpecial ? prevOverlap : overlap;
+  fp = isSpecial ? fp : normal;
+  if constexpr (Law::kCohesion) fl = isSpecial ? fl : tn;
+}
+
 // Whether any of the n flags is set (a vectorised pass of its own: folding it into the laws' pass changes
 // how GCC vectorises that pass).
 inline bool anySet(const std::uint32_t* flags, std::size_t n) {
@@ -260,19 +377,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
   double *dx = gathered[0], *dy = gathered[1], *dz = gathered[2], *dvx = gathered[3], *dvy = gathered[4],
          *dvz = gathered[5], *spx = gathered[6], *spy = gathered[7], *spz = gathered[8],
          *radiiOf = gathered[9], *massSum = gathered[10];
-  const double kn = law.normal.stiffness;
-  double pullForce = 0.0, range = 0.0;
-  if constexpr (Law::kCohesion) {
-    pullForce = law.cohesion.force;
-    range = law.cohesion.range;
-  }
-  double kt = 0.0, mu = 0.0, ctScale = 0.0;
-  if constexpr (Law::kFriction) {
-    kt = law.tangential.stiffness;
-    mu = law.tangential.friction;
-    ctScale = law.tangential.dampingScale;
-  }
-  const double invKt = kt > 0.0 ? 1.0 / kt : 0.0;
+  const kernel_detail::LaneLaw c = kernel_detail::LaneLaw::of(law, dt);
   const double uniformRadii = Uniform ? g.uniformRadius * 2.0 : 0.0;
   // Positions as flat (N x 3) doubles, for the light pass: the form the vectoriser turns into gathers.
   const double* __restrict x = &g.position[0].x;
@@ -315,84 +420,10 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
       const double radii = Uniform ? uniformRadii : radiiOf[q];
       const double overlap = radii - dist;
       const double nx = dxx * inv, ny = dxy * inv, nz = dxz * inv;
-      const bool inContact = overlap > 0.0;
-      const double prevOverlap = op[q];
-      // Flags as 0/1 integers combined bitwise: the vectoriser handles neither && and || (control flow)
-      // nor arithmetic on bool.
-      const std::uint32_t in = inContact ? 1u : 0u;
-      std::uint32_t tp = 0u, tn = 0u;
-      if constexpr (Law::kCohesion) {
-        tp = fl[q] & ContactState::kTouched;
-        tn = in | (tp & (-overlap <= range ? 1u : 0u));
-      }
-      const std::uint32_t eventBits = Events ? ((prevOverlap > 0.0 ? 1u : 0u) ^ in) : 0u;
-      special[q] = eventBits | (tn ^ tp);
-      const bool isSpecial = special[q] != 0u;
-      const bool touchedPrev = tp != 0u, touchedNow = tn != 0u;
-      // Mass coefficients.
-      double meff, cn, ct, h, scale;
-      if constexpr (Uniform) {
-        meff = uniform.effectiveMass, cn = uniform.normalDamping, ct = uniform.tangentialDamping;
-        h = uniform.halfStepPerMass, scale = uniform.implicitScale;
-      } else {
-        meff = 1.0 / massSum[q];
-        const double sm = std::sqrt(meff);
-        cn = law.normal.dampingScale * sm, ct = ctScale * sm;
-        h = 0.5 * dt / meff, scale = 1.0 / (1.0 + h * cn);
-      }
-      (void)meff;
-      const double vx = dvx[q], vy = dvy[q], vz = dvz[q];
-      const double u = vx * nx + vy * ny + vz * nz;
-      const double pull = touchedNow ? pullForce : 0.0, pullPrev = touchedPrev ? pullForce : 0.0;
-      const double spr = kn * overlap;
-      double normal;
-      if constexpr (Events)
-        normal = spr - cn * ((u + h * (spr - pull - (fp[q] - pullPrev))) * scale);
-      else
-        normal = spr - cn * u;
-      normal = inContact ? normal : 0.0;
-      double tx = 0.0, ty = 0.0, tz = 0.0, sx = 0.0, sy = 0.0, sz = 0.0;
-      if constexpr (Law::kFriction) {
-        // Relative velocity of the surfaces at the contact, its tangential part.
-        const double ox = spx[q], oy = spy[q], oz = spz[q];
-        const double rx = vx - (oy * nz - oz * ny), ry = vy - (oz * nx - ox * nz),
-                     rz = vz - (ox * ny - oy * nx);
-        const double rn = rx * nx + ry * ny + rz * nz;
-        const double vtx = rx - rn * nx, vty = ry - rn * ny, vtz = rz - rn * nz;
-        // Carry the spring into the new tangent plane (TangentialSpringCoulomb::carry), add the slip.
-        const double oldX = ex0[q], oldY = ey0[q], oldZ = ez0[q];
-        const double before = oldX * oldX + oldY * oldY + oldZ * oldZ;
-        const double p = oldX * nx + oldY * ny + oldZ * nz;
-        const double after = before - p * p;
-        // (as carry: keep 1 for a spring along n to rounding, after <= 0)
-        const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : before)) : 1.0;
-        double ex = (oldX - p * nx) * keep + vtx * dt, ey = (oldY - p * ny) * keep + vty * dt,
-               ez = (oldZ - p * nz) * keep + vtz * dt;
-        // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
-        double ftx = -kt * ex - ct * vtx, fty = -kt * ey - ct * vty, ftz = -kt * ez - ct * vtz;
-        const double limit = mu * (normal > 0.0 ? normal : 0.0);
-        const double f2 = ftx * ftx + fty * fty + ftz * ftz;
-        const bool slides = f2 > limit * limit;
-        const double cut = slides ? limit / std::sqrt(f2 > 0.0 ? f2 : 1.0) : 1.0;
-        ftx *= cut, fty *= cut, ftz *= cut;
-        const bool reset = slides && kt > 0.0;  // keep the spring consistent with the sliding force
-        ex = reset ? -(ftx + ct * vtx) * invKt : ex;
-        ey = reset ? -(fty + ct * vty) * invKt : ey;
-        ez = reset ? -(ftz + ct * vtz) * invKt : ez;
-        tx = inContact ? ftx : 0.0, ty = inContact ? fty : 0.0, tz = inContact ? ftz : 0.0;
-        sx = inContact ? ex : 0.0, sy = inContact ? ey : 0.0, sz = inContact ? ez : 0.0;
-        // Special contacts keep their state for the scalar path.
-        ex0[q] = isSpecial ? oldX : sx;
-        ey0[q] = isSpecial ? oldY : sy;
-        ez0[q] = isSpecial ? oldZ : sz;
-      }
-      const double total = normal - pull;
-      fx[q] = nx * total + tx, fy[q] = ny * total + ty, fz[q] = nz * total + tz;
-      wx[q] = ny * tz - nz * ty, wy[q] = nz * tx - nx * tz, wz[q] = nx * ty - ny * tx;
+      kernel_detail::lawLane<Law, Events, Uniform>(
+          c, uniform, overlap, nx, ny, nz, dvx[q], dvy[q], dvz[q], spx[q], spy[q], spz[q], massSum[q], op[q],
+          fp[q], fl[q], ex0[q], ey0[q], ez0[q], special[q], fx[q], fy[q], fz[q], wx[q], wy[q], wz[q]);
       ov[q] = Uniform ? overlap : overlap / radii;  // uniform: divided once, after the max
-      op[q] = isSpecial ? prevOverlap : overlap;
-      fp[q] = isSpecial ? fp[q] : normal;
-      if constexpr (Law::kCohesion) fl[q] = isSpecial ? fl[q] : tn;
     }
     double maxRatio = Uniform ? 0.0 : tally.maxOverlapRatio;
     std::uint64_t active = 0;
@@ -586,14 +617,149 @@ inline void meshHandOver(WallContacts& t, std::uint32_t c, std::uint32_t e, cons
   }
 }
 
+namespace kernel_detail {
+
+// One grain-wall contact, every case (events, cohesion switching), scalar, at its closest point s (r: the
+// grain's radius, m). Updates its history; returns whether it acts (in touch, or cohesive, or ending a
+// contact), and then the force on the grain, N, and the torque lever n x F_t, N.
+template <class Law, bool Events, bool Uniform>
+inline bool wallScalar(const Law& law, const KernelGrains& g, const KernelWall& wall, ContactHistory& h,
+                       std::uint32_t q, std::uint32_t i, const SurfacePoint& s, double r, bool mesh,
+                       bool shadowed, double dt, const PairCoefficients& uniform,
+                       std::vector<EventImpulse>& events, Vec3& force, Vec3& lever) {
+  ContactState st = h.state(q);
+  const double overlap = r - s.distance;
+  bool touchedNow;
+  if (mesh) st.flags &= ~ContactState::kShadowed;
+  if (shadowed || !active<Law, Events>(law, st, overlap, touchedNow)) {
+    st.overlapPrev = shadowed ? std::min(overlap, 0.0) : overlap;
+    st.forcePrev = 0.0;
+    if (shadowed) st.flags = ContactState::kShadowed;
+    h.setState(q, st);
+    if constexpr (Law::kFriction) h.setSpring(q, Vec3{});
+    return false;
+  }
+  const Vec3& n = s.normal;
+  const PairCoefficients k = Uniform ? uniform
+                                     : PairCoefficients::of(1.0 / g.inverseMass[i], law.normal.dampingScale,
+                                                            tangentialScale(law), dt);
+  const Vec3 v = g.velocity[i] - wall.velocity;
+  Vec3 relative = v;
+  if constexpr (Law::kFriction) relative -= cross(g.angularVelocity[i] * r, n);
+  Vec3 spring = h.spring(q);
+  const Interaction out =
+      interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
+  h.setState(q, st);
+  h.setSpring(q, spring);
+  force = out.force;
+  lever = Law::kFriction ? cross(n, out.tangential) : Vec3{};
+  if (Events && out.impulse != 0.0) events.push_back({i, kNoGrain, n * out.impulse});
+  return true;
+}
+
+}  // namespace kernel_detail
+
+// wallForces without meshes: in chunks of kChunk contacts.
+template <class Law, bool Events, bool Uniform>
+void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, WallContacts& t, Segment seg,
+                double dt, const PairCoefficients& uniform, std::vector<EventImpulse>& events,
+                KernelTally& tally) {
+  constexpr std::uint32_t kChunk = 128;
+  // Rows: overlap (m), normal (3), velocity relative to the wall (3, m/s), w_i r_i (3, m/s), 1/m_i (1/kg),
+  // 2 r_i (m); then the laws' results.
+  alignas(64) double ovl[kChunk], nx[kChunk], ny[kChunk], nz[kChunk], vx[kChunk], vy[kChunk], vz[kChunk],
+      ox[kChunk], oy[kChunk], oz[kChunk], massOf[kChunk], diameter[kChunk];
+  alignas(64) double fx[kChunk], fy[kChunk], fz[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], ov[kChunk];
+  alignas(64) std::uint32_t special[kChunk];
+  const kernel_detail::LaneLaw c = kernel_detail::LaneLaw::of(law, dt);
+  const double uniformDiameter = 2.0 * g.uniformRadius;
+  ContactHistory& h = t.history;
+  for (std::uint32_t c0 = seg.begin; c0 < seg.end; c0 += kChunk) {
+    const std::size_t n = std::min(kChunk, seg.end - c0);
+    const WallKey* __restrict key = t.key.data() + c0;
+    double* __restrict op = h.overlapPrev.data() + c0;
+    double* __restrict fp = h.forcePrev.data() + c0;
+    std::uint32_t* __restrict fl = h.flags.data() + c0;
+    double* __restrict ex0 = h.springX.data() + c0;
+    double* __restrict ey0 = h.springY.data() + c0;
+    double* __restrict ez0 = h.springZ.data() + c0;
+    // Closest points and the grains' kinematics.
+    std::uint64_t crossings = 0;  // a local: the tally's field would be stored and loaded at every contact
+    for (std::size_t q = 0; q < n; ++q) {
+      const std::uint32_t i = key[q].grain;
+      const KernelWall& wall = walls[key[q].wall];
+      const double r = Uniform ? g.uniformRadius : g.radius[i];
+      const SurfacePoint s = closestPoint(*wall.geometry, g.position[i], key[q].feature, h.side[c0 + q]);
+      crossings += s.distance < 0.0 ? 1 : 0;  // then in touch: the contact acts
+      ovl[q] = r - s.distance;
+      nx[q] = s.normal.x, ny[q] = s.normal.y, nz[q] = s.normal.z;
+      const Vec3 v = g.velocity[i] - wall.velocity;
+      vx[q] = v.x, vy[q] = v.y, vz[q] = v.z;
+      if constexpr (Law::kFriction) {
+        const Vec3 o = g.angularVelocity[i] * r;
+        ox[q] = o.x, oy[q] = o.y, oz[q] = o.z;
+      }
+      if constexpr (!Uniform) massOf[q] = g.inverseMass[i], diameter[q] = 2.0 * r;
+    }
+    tally.wallCrossings += crossings;
+#pragma omp simd
+    for (std::size_t q = 0; q < n; ++q) {
+      kernel_detail::lawLane<Law, Events, Uniform>(
+          c, uniform, ovl[q], nx[q], ny[q], nz[q], vx[q], vy[q], vz[q], ox[q], oy[q], oz[q], massOf[q], op[q],
+          fp[q], fl[q], ex0[q], ey0[q], ez0[q], special[q], fx[q], fy[q], fz[q], wx[q], wy[q], wz[q]);
+      ov[q] = Uniform ? ovl[q] : ovl[q] / diameter[q];  // uniform: divided once, after the max
+    }
+    double maxRatio = Uniform ? 0.0 : tally.maxOverlapRatio;
+    std::uint64_t active = 0;
+#pragma omp simd reduction(max : maxRatio) reduction(+ : active)
+    for (std::size_t q = 0; q < n; ++q) {
+      maxRatio = std::max(maxRatio, ov[q]);
+      active += ov[q] > 0.0 ? 1 : 0;
+    }
+    tally.maxOverlapRatio =
+        Uniform ? std::max(tally.maxOverlapRatio, maxRatio / uniformDiameter) : maxRatio;  // as pairForces
+    tally.activeContacts += active;
+    // The events, scalar, from their untouched history.
+    if (kernel_detail::anySet(special, n))
+      for (std::size_t q = 0; q < n; ++q) {
+        if (!special[q]) continue;
+        ++tally.eventContacts;
+        const std::uint32_t i = key[q].grain;
+        const KernelWall& wall = walls[key[q].wall];
+        const double r = Uniform ? g.uniformRadius : g.radius[i];
+        const SurfacePoint s = closestPoint(*wall.geometry, g.position[i], key[q].feature, h.side[c0 + q]);
+        Vec3 f, lever;
+        kernel_detail::wallScalar<Law, Events, Uniform>(law, g, wall, h, c0 + std::uint32_t(q), i, s, r,
+                                                        false, false, dt, uniform, events, f, lever);
+        fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = lever.x, wy[q] = lever.y, wz[q] = lever.z;
+      }
+    // The sums, in contact order.
+    for (std::size_t q = 0; q < n; ++q) {
+      const std::uint32_t i = key[q].grain;
+      g.force[i] += Vec3{fx[q], fy[q], fz[q]};
+      if constexpr (Law::kFriction) {
+        const double r = Uniform ? g.uniformRadius : g.radius[i];
+        g.torque[i] -= Vec3{wx[q], wy[q], wz[q]} * r;
+      }
+    }
+  }
+}
+
 // Grain-wall contacts of one segment. A grain's contacts with one mesh form a group: a rim, edge or vertex
 // contact counts only if no face contact of the group covers its point, and coincident ones (an edge or
 // vertex shared by several triangles) count once, for the lowest triangle index. Mesh history is kept per
-// triangle and handed over from triangle to triangle (meshHandOver).
+// triangle and handed over from triangle to triangle (meshHandOver). Without meshes (`meshes` false) the
+// contacts go in chunks as pairForces' do: their closest points and the grains' kinematics, scalar, then the
+// laws' vectorised pass (kernel_detail::lawLane), the scalar path for the events, and the sums in contact
+// order.
 template <class Law, bool Events, bool Uniform>
 void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, WallContacts& t, Segment seg,
                 double dt, const PairCoefficients& uniform, std::vector<EventImpulse>& events,
-                KernelTally& tally) {
+                KernelTally& tally, bool meshes) {
+  if (!meshes) {
+    wallChunks<Law, Events, Uniform>(law, g, walls, t, seg, dt, uniform, events, tally);
+    return;
+  }
   constexpr std::uint32_t kGroupMax = 32;
   SurfacePoint point[kGroupMax];
   bool shadowed[kGroupMax];
@@ -615,36 +781,15 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, 
       meshHandOver(t, c, e, point, shadowed);
     }
     for (std::uint32_t q = c; q < e; ++q) {
-      ContactState st = t.history.state(q);
       const SurfacePoint& s = point[q - c];
-      const double overlap = r - s.distance;
-      bool touchedNow;
-      if (mesh) st.flags &= ~ContactState::kShadowed;
-      if (shadowed[q - c] || !kernel_detail::active<Law, Events>(law, st, overlap, touchedNow)) {
-        st.overlapPrev = shadowed[q - c] ? std::min(overlap, 0.0) : overlap;
-        st.forcePrev = 0.0;
-        if (shadowed[q - c]) st.flags = ContactState::kShadowed;
-        t.history.setState(q, st);
-        if constexpr (Law::kFriction) t.history.setSpring(q, Vec3{});
+      Vec3 f, lever;
+      if (!kernel_detail::wallScalar<Law, Events, Uniform>(law, g, wall, t.history, q, i, s, r, mesh,
+                                                           shadowed[q - c], dt, uniform, events, f, lever))
         continue;
-      }
       if (s.distance < 0.0) ++tally.wallCrossings;
-      const Vec3& n = s.normal;
-      const PairCoefficients k = Uniform
-                                     ? uniform
-                                     : PairCoefficients::of(1.0 / g.inverseMass[i], law.normal.dampingScale,
-                                                            tangentialScale(law), dt);
-      const Vec3 v = g.velocity[i] - wall.velocity;
-      Vec3 relative = v;
-      if constexpr (Law::kFriction) relative -= cross(g.angularVelocity[i] * r, n);
-      Vec3 spring = t.history.spring(q);
-      const Interaction out = kernel_detail::interact<Law, Events>(law, st, &spring, touchedNow, overlap, n,
-                                                                   dot(v, n), relative, k, dt);
-      t.history.setState(q, st);
-      t.history.setSpring(q, spring);
-      g.force[i] += out.force;
-      if constexpr (Law::kFriction) g.torque[i] -= cross(n, out.tangential) * r;
-      if (Events && out.impulse != 0.0) events.push_back({i, kNoGrain, n * out.impulse});
+      g.force[i] += f;
+      if constexpr (Law::kFriction) g.torque[i] -= lever * r;
+      const double overlap = r - s.distance;
       if (overlap > 0.0) {
         ++tally.activeContacts;
         tally.maxOverlapRatio = std::max(tally.maxOverlapRatio, overlap / (2.0 * r));

@@ -402,13 +402,17 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
     else
       pairForces<PairLaw, Events, false>(pairLaw, g, pairs_, seg, dt, pairK, events, tally);
   };
+  // Mesh walls need their contacts grouped per grain (wallForces); without them the vectorised path.
+  const bool meshes = std::any_of(walls_.begin(), walls_.end(), [](const Wall& w) {
+    return w.active && w.geometry->kind == WallKind::Mesh;
+  });
   auto walls = [&](Segment seg, std::vector<EventImpulse>& events, KernelTally& tally) {
     if (uniform)
       wallForces<WallLaw, Events, true>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK,
-                                        events, tally);
+                                        events, tally, meshes);
     else
       wallForces<WallLaw, Events, false>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK,
-                                         events, tally);
+                                         events, tally, meshes);
   };
   // Each thread takes its own run of blocks (splitBlocks), whose grains it also integrates: per block,
   // gravity, then its internal contacts, then its grains' wall contacts. Then the contacts across the even
