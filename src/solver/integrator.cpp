@@ -128,8 +128,8 @@ bool kickAndDrift(bool close, Integrator s, Grains& g, double dt, const double* 
                               nullptr, &g.torque[0].x, g.inverseInertia.data(), nullptr, nullptr, begin, end,
                               h, dt);
     });
-  else
-    g.predictedAngularVelocity = g.angularVelocity;
+  // Without rotation (no friction) no kernel reads the predicted angular velocities: they are left as they
+  // are, rather than copied at every step.
   return worst > 0.0;
 }
 

@@ -39,7 +39,8 @@ constexpr std::size_t kParallelGrains = 8192;
 
 // Drift: positions to t + dt and the predicted velocities. Returns whether some grain i has moved farther
 // than sqrt(trigger2[i]) (m^2, N of them: s_i^2/4, or +inf for grains checked otherwise) from its skin
-// reference. `rotation`: whether angular velocities evolve (torques exist). `split`: threads + 1 grain
+// reference. `rotation`: whether angular velocities evolve (torques exist; without, the predicted angular
+// velocities, which only friction reads, are left as they are). `split`: threads + 1 grain
 // indices, thread t takes grains [split[t], split[t+1]) (those of its blocks in the force pass, so that it
 // finds them in its own cache); equal parts when it does not fit. Systems of at most `parallelGrains` grains
 // run on one thread (fork and join would cost more). Results depend on neither.
