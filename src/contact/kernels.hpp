@@ -318,6 +318,22 @@ inline bool anySet(const std::uint32_t* flags, std::size_t n) {
   return any != 0;
 }
 
+// Adds n contacts' overlaps to the tally: ov holds delta / (r_i + r_j) (delta / 2 r_i against walls), or,
+// Uniform, delta itself, m, divided once after the max by `uniformDivisor` (2 r): a division by a positive
+// constant is monotonic and correctly rounded, so max(delta) / 2r is max(delta / 2r) to the bit.
+template <bool Uniform>
+inline void tallyOverlaps(const double* ov, std::size_t n, double uniformDivisor, KernelTally& tally) {
+  double maxRatio = Uniform ? 0.0 : tally.maxOverlapRatio;
+  std::uint64_t active = 0;
+#pragma omp simd reduction(max : maxRatio) reduction(+ : active)
+  for (std::size_t q = 0; q < n; ++q) {
+    maxRatio = std::max(maxRatio, ov[q]);
+    active += ov[q] > 0.0 ? 1 : 0;
+  }
+  tally.maxOverlapRatio = Uniform ? std::max(tally.maxOverlapRatio, maxRatio / uniformDivisor) : maxRatio;
+  tally.activeContacts += active;
+}
+
 // Rows of a chunk's gathered pair data: x_i - x_j (0-2, m), v_i - v_j (3-5, m/s), w_i r_i + w_j r_j (6-8,
 // m/s), r_i + r_j (9, m), 1/m_i + 1/m_j (10, 1/kg).
 constexpr int kGathered = 11;
@@ -425,17 +441,7 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
           fp[q], fl[q], ex0[q], ey0[q], ez0[q], special[q], fx[q], fy[q], fz[q], wx[q], wy[q], wz[q]);
       ov[q] = Uniform ? overlap : overlap / radii;  // uniform: divided once, after the max
     }
-    double maxRatio = Uniform ? 0.0 : tally.maxOverlapRatio;
-    std::uint64_t active = 0;
-#pragma omp simd reduction(max : maxRatio) reduction(+ : active)
-    for (std::size_t q = 0; q < m; ++q) {
-      maxRatio = std::max(maxRatio, ov[q]);
-      active += ov[q] > 0.0 ? 1 : 0;
-    }
-    // A division by the positive constant r_i + r_j is monotonic and correctly rounded: max(delta)/r is
-    // max(delta/r) to the bit.
-    tally.maxOverlapRatio = Uniform ? std::max(tally.maxOverlapRatio, maxRatio / uniformRadii) : maxRatio;
-    tally.activeContacts += active;
+    kernel_detail::tallyOverlaps<Uniform>(ov, m, uniformRadii, tally);
   };
   // The scalar path for the contacts the full pass marked; contactOf(q) is the table index of the q-th.
   auto scalarPath = [&](std::size_t m, auto contactOf) {
@@ -709,16 +715,7 @@ void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, 
           fp[q], fl[q], ex0[q], ey0[q], ez0[q], special[q], fx[q], fy[q], fz[q], wx[q], wy[q], wz[q]);
       ov[q] = Uniform ? ovl[q] : ovl[q] / diameter[q];  // uniform: divided once, after the max
     }
-    double maxRatio = Uniform ? 0.0 : tally.maxOverlapRatio;
-    std::uint64_t active = 0;
-#pragma omp simd reduction(max : maxRatio) reduction(+ : active)
-    for (std::size_t q = 0; q < n; ++q) {
-      maxRatio = std::max(maxRatio, ov[q]);
-      active += ov[q] > 0.0 ? 1 : 0;
-    }
-    tally.maxOverlapRatio =
-        Uniform ? std::max(tally.maxOverlapRatio, maxRatio / uniformDiameter) : maxRatio;  // as pairForces
-    tally.activeContacts += active;
+    kernel_detail::tallyOverlaps<Uniform>(ov, n, uniformDiameter, tally);
     // The events, scalar, from their untouched history.
     if (kernel_detail::anySet(special, n))
       for (std::size_t q = 0; q < n; ++q) {
