@@ -54,10 +54,18 @@ double forParts(long n, const std::vector<std::uint32_t>& split, int threads, st
 
 // A product as rounded to double, hidden from the optimiser so that no addition fuses with it (FMA): the
 // kicks below then give the same bits whether a step's closing kick runs alone (correct) or fused with the
-// next step's opening one (closeAndPredict), whatever the compiler contracts. It emits no instruction.
+// next step's opening one (closeAndPredict), whatever the compiler contracts. On x86 and ARM it emits no
+// instruction.
 template <class T>
 inline T rounded(T v) {
-  asm("" : "+x"(v));
+#if defined(__x86_64__) || defined(__i386__)
+  asm("" : "+x"(v));  // v stays in its SSE register
+#elif defined(__aarch64__)
+  asm("" : "+w"(v));
+#else
+  volatile T stored = v;  // elsewhere a store and a load
+  v = stored;
+#endif
   return v;
 }
 
