@@ -368,21 +368,7 @@ void BulletWorld::addGrains(const Grains& grains, std::size_t first) {
   fresh_.resize(grains.size(), 1);
   anchors_.resize(grains.size());  // empty boxes: the first placement is from the root
   paths_.resize(grains.size(), settings_.skin);
-  // Inserted in bit-reversed order of their index (spatially sorted): the first ones spread over the whole
-  // packing, so that the tree's top levels split it evenly; inserted in index order, the tree followed the
-  // sort's sweep (dense bed: pair stage 0.88 and 0.87, and a faster first search; the stream_200um window
-  // within its noise). The candidates do not depend on the tree's shape.
-  const std::size_t count = grains.size() - first;
-  unsigned bits = 0;
-  while ((std::size_t(1) << bits) < count)
-    ++bits;
-  for (std::size_t k = 0, done = 0; done < count; ++k) {
-    std::size_t reversed = 0;
-    for (unsigned b = 0; b < bits; ++b)
-      reversed |= ((k >> b) & 1u) << (bits - 1 - b);
-    const std::size_t i = first + reversed;
-    if (i >= grains.size()) continue;  // k runs over [0, 2^bits): reversed is a permutation of it
-    ++done;
+  for (std::size_t i = first; i < grains.size(); ++i) {
     auto o = std::make_unique<btCollisionObject>();
     o->setCollisionShape(sphereShape(grains.radius[i]));
     o->setUserIndex(int(i));
