@@ -671,15 +671,16 @@ void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, 
                 double dt, const PairCoefficients& uniform, std::vector<EventImpulse>& events,
                 KernelTally& tally) {
   constexpr std::uint32_t kChunk = 128;
-  // Rows: overlap (m), normal (3), velocity relative to the wall (3, m/s), w_i r_i (3, m/s), 1/m_i (1/kg),
-  // 2 r_i (m); then the laws' results.
-  alignas(64) double ovl[kChunk], nx[kChunk], ny[kChunk], nz[kChunk], vx[kChunk], vy[kChunk], vz[kChunk],
-      ox[kChunk], oy[kChunk], oz[kChunk], massOf[kChunk], diameter[kChunk];
+  // Rows: the closest point's distance (m) and normal (3), velocity relative to the wall (3, m/s), w_i r_i
+  // (3, m/s), 1/m_i (1/kg), r_i (m); then the laws' results.
+  alignas(64) double dist[kChunk], nx[kChunk], ny[kChunk], nz[kChunk], vx[kChunk], vy[kChunk], vz[kChunk],
+      ox[kChunk], oy[kChunk], oz[kChunk], massOf[kChunk], radius[kChunk];
   alignas(64) double fx[kChunk], fy[kChunk], fz[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], ov[kChunk];
   alignas(64) std::uint32_t special[kChunk];
   const kernel_detail::LaneLaw c = kernel_detail::LaneLaw::of(law, dt);
   const double uniformDiameter = 2.0 * g.uniformRadius;
   ContactHistory& h = t.history;
+  auto radiusOf = [&](std::size_t q) { return Uniform ? g.uniformRadius : radius[q]; };
   for (std::uint32_t c0 = seg.begin; c0 < seg.end; c0 += kChunk) {
     const std::size_t n = std::min(kChunk, seg.end - c0);
     const WallKey* __restrict key = t.key.data() + c0;
@@ -697,7 +698,7 @@ void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, 
       const double r = Uniform ? g.uniformRadius : g.radius[i];
       const SurfacePoint s = closestPoint(*wall.geometry, g.position[i], key[q].feature, h.side[c0 + q]);
       crossings += s.distance < 0.0 ? 1 : 0;  // then in touch: the contact acts
-      ovl[q] = r - s.distance;
+      dist[q] = s.distance;
       nx[q] = s.normal.x, ny[q] = s.normal.y, nz[q] = s.normal.z;
       const Vec3 v = g.velocity[i] - wall.velocity;
       vx[q] = v.x, vy[q] = v.y, vz[q] = v.z;
@@ -705,15 +706,16 @@ void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, 
         const Vec3 o = g.angularVelocity[i] * r;
         ox[q] = o.x, oy[q] = o.y, oz[q] = o.z;
       }
-      if constexpr (!Uniform) massOf[q] = g.inverseMass[i], diameter[q] = 2.0 * r;
+      if constexpr (!Uniform) massOf[q] = g.inverseMass[i], radius[q] = r;
     }
     tally.wallCrossings += crossings;
 #pragma omp simd
     for (std::size_t q = 0; q < n; ++q) {
+      const double overlap = radiusOf(q) - dist[q];
       kernel_detail::lawLane<Law, Events, Uniform>(
-          c, uniform, ovl[q], nx[q], ny[q], nz[q], vx[q], vy[q], vz[q], ox[q], oy[q], oz[q], massOf[q], op[q],
-          fp[q], fl[q], ex0[q], ey0[q], ez0[q], special[q], fx[q], fy[q], fz[q], wx[q], wy[q], wz[q]);
-      ov[q] = Uniform ? ovl[q] : ovl[q] / diameter[q];  // uniform: divided once, after the max
+          c, uniform, overlap, nx[q], ny[q], nz[q], vx[q], vy[q], vz[q], ox[q], oy[q], oz[q], massOf[q],
+          op[q], fp[q], fl[q], ex0[q], ey0[q], ez0[q], special[q], fx[q], fy[q], fz[q], wx[q], wy[q], wz[q]);
+      ov[q] = Uniform ? overlap : overlap / (2.0 * radius[q]);  // uniform: divided once, after the max
     }
     kernel_detail::tallyOverlaps<Uniform>(ov, n, uniformDiameter, tally);
     // The events, scalar, from their untouched history.
@@ -721,23 +723,20 @@ void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, 
       for (std::size_t q = 0; q < n; ++q) {
         if (!special[q]) continue;
         ++tally.eventContacts;
-        const std::uint32_t i = key[q].grain;
-        const KernelWall& wall = walls[key[q].wall];
-        const double r = Uniform ? g.uniformRadius : g.radius[i];
-        const SurfacePoint s = closestPoint(*wall.geometry, g.position[i], key[q].feature, h.side[c0 + q]);
+        SurfacePoint s;  // the closest point as found above (wallScalar reads its distance and normal)
+        s.distance = dist[q];
+        s.normal = {nx[q], ny[q], nz[q]};
         Vec3 f, lever;
-        kernel_detail::wallScalar<Law, Events, Uniform>(law, g, wall, h, c0 + std::uint32_t(q), i, s, r,
-                                                        false, false, dt, uniform, events, f, lever);
+        kernel_detail::wallScalar<Law, Events, Uniform>(law, g, walls[key[q].wall], h, c0 + std::uint32_t(q),
+                                                        key[q].grain, s, radiusOf(q), false, false, dt,
+                                                        uniform, events, f, lever);
         fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = lever.x, wy[q] = lever.y, wz[q] = lever.z;
       }
     // The sums, in contact order.
     for (std::size_t q = 0; q < n; ++q) {
       const std::uint32_t i = key[q].grain;
       g.force[i] += Vec3{fx[q], fy[q], fz[q]};
-      if constexpr (Law::kFriction) {
-        const double r = Uniform ? g.uniformRadius : g.radius[i];
-        g.torque[i] -= Vec3{wx[q], wy[q], wz[q]} * r;
-      }
+      if constexpr (Law::kFriction) g.torque[i] -= Vec3{wx[q], wy[q], wz[q]} * radiusOf(q);
     }
   }
 }

@@ -170,7 +170,6 @@ void World::reorderGrains(const std::vector<std::uint32_t>& order) {
 }
 
 void World::sortGrainsSpatially() {
-  closeKick();
   const std::size_t n = grains_.size();
   if (n < 2) return;
   Vec3 lo = grains_.position[0], hi = lo;
