@@ -31,22 +31,22 @@ bool parseIntegrator(const std::string& name, Integrator& out) {
 
 namespace {
 
-// Calls body(begin, end) for the parts of [0, n), one per thread: at `split` (threads + 1 grain indices from
-// 0 to n, the grains each thread's blocks of the last force pass hold, so that each thread finds its grains
-// in its own cache) or in equal parts when `split` does not fit; the whole on one thread for at most
+// Calls body(begin, end) for the parts of [0, n), one per thread: at `split` (Stepping::split) or in equal
+// parts when it is null or does not fit; the whole on one thread for at most
 // `parallelGrains` grains (results do not depend on it: every grain is updated by itself). Returns the
 // largest of the bodies' results.
 template <class Body>
-double forParts(long n, const std::vector<std::uint32_t>& split, int threads, std::size_t parallelGrains,
+double forParts(long n, const std::vector<std::uint32_t>* split, int threads, std::size_t parallelGrains,
                 Body&& body) {
   if (std::size_t(n) <= parallelGrains || threads <= 1) return body(0L, n);
-  const bool fits = split.size() == std::size_t(threads) + 1 && split.front() == 0 && long(split.back()) == n;
+  const bool fits =
+      split && split->size() == std::size_t(threads) + 1 && split->front() == 0 && long(split->back()) == n;
   double worst = -1.0;
 #pragma omp parallel num_threads(threads) reduction(max : worst)
   {
     const int t = omp_get_thread_num(), T = omp_get_num_threads();
     long begin = n * t / T, end = n * (t + 1) / T;
-    if (fits && T == threads) begin = split[std::size_t(t)], end = split[std::size_t(t) + 1];
+    if (fits && T == threads) begin = (*split)[std::size_t(t)], end = (*split)[std::size_t(t) + 1];
     worst = std::max(worst, body(begin, end));
   }
   return worst;
@@ -69,116 +69,134 @@ inline T rounded(T v) {
   return v;
 }
 
-// Per grain, with a = f / m h: (Close: v += a, the last step's closing half kick) v += a (half kick),
-// vp = v + a (or v), x += v dt. With the drift, also returns max_i (|x_i - ref_i|^2 - trigger2_i): positive
-// when some grain has left half its skin (read while x is in registers, rather than in a pass of its own).
-// Per grain, x and y as one two-lane value and z apart (GCC's vectorisation across grains spent its time
-// de-interleaving the x, y, z of consecutive grains).
-template <bool Close, bool Drift, bool Ahead>
-[[gnu::optimize("no-tree-vectorize")]] double kickDrift(double* __restrict v, double* __restrict vp,
-                                                        double* __restrict x, const double* __restrict f,
-                                                        const double* __restrict inverse,
-                                                        const double* __restrict ref,
-                                                        const double* __restrict trigger2, long begin,
-                                                        long end, double h, double dt) {
+// Calls f with std::true_type or std::false_type for b: a run-time flag as a template argument.
+template <class F>
+decltype(auto) branch(bool b, F&& f) {
+  return b ? f(std::true_type{}) : f(std::false_type{});
+}
+
+// The arrays one pass reads and writes, as flat (N x 3) doubles, and the per-grain constants (null when the
+// grains are alike: then invMass0 and invInertia0, the first grain's, serve every grain).
+struct Arrays {
+  double *v, *vp, *x, *w, *wp;
+  const double *f, *t, *inverseMass, *inverseInertia, *ref, *trigger2;
+  double invMass0, invInertia0;
+  static Arrays of(Grains& g, const double* trigger2, bool uniform) {
+    return {&g.velocity[0].x,
+            &g.predictedVelocity[0].x,
+            &g.position[0].x,
+            &g.angularVelocity[0].x,
+            &g.predictedAngularVelocity[0].x,
+            &g.force[0].x,
+            &g.torque[0].x,
+            uniform ? nullptr : g.inverseMass.data(),
+            uniform ? nullptr : g.inverseInertia.data(),
+            &g.skinReference[0].x,
+            trigger2,
+            g.inverseMass[0],
+            g.inverseInertia[0]};
+  }
+};
+
+// One grain's half kick of u (3 doubles) by a = rounded(q s): (Close: u += a, the last step's closing half
+// kick) u += a, up = u + a (Ahead) or u. Returns the new u. x and y as one two-lane value, z apart (GCC's
+// vectorisation across grains spent its time de-interleaving the x, y, z of consecutive grains).
+template <bool Close, bool Ahead>
+inline void halfKicks(double* __restrict u, double* __restrict up, const double* __restrict q, double s,
+                      Lanes2& half, double& halfZ) {
+  const Lanes2 a = rounded(load2(q) * s);
+  const double az = rounded(q[2] * s);
+  Lanes2 start = load2(u);
+  double startZ = u[2];
+  if constexpr (Close) start = start + a, startZ = startZ + az;
+  half = start + a, halfZ = startZ + az;
+  store2(u, half), u[2] = halfZ;
+  store2(up, Ahead ? half + a : half), up[2] = Ahead ? halfZ + az : halfZ;
+}
+
+// Per grain, with a = f / m h and alpha = t / I h: the half kicks of v and (Rotation) w, then x += v dt.
+// Also returns max_i (|x_i - ref_i|^2 - trigger2_i): positive when some grain has left half its skin (read
+// while x is in registers, rather than in a pass of its own). One pass over both sets of arrays.
+template <bool Close, bool Ahead, bool Rotation, bool Uniform>
+[[gnu::optimize("no-tree-vectorize")]] double kickDrift(const Arrays& A, long begin, long end, double h,
+                                                        double dt) {
+  double* __restrict x = A.x;
+  const double* __restrict ref = A.ref;
+  const double* __restrict trigger2 = A.trigger2;
+  const double sm0 = h * A.invMass0, si0 = h * A.invInertia0;
   double worst = -1.0;
   for (long i = begin; i < end; ++i) {
-    const double s = h * inverse[i];
     const long k = 3 * i;
-    const Lanes2 a = rounded(load2(f + k) * s);
-    const double az = rounded(f[k + 2] * s);
-    Lanes2 start = load2(v + k);
-    double startZ = v[k + 2];
-    if constexpr (Close) start = start + a, startZ = startZ + az;
-    const Lanes2 half = start + a;
-    const double halfZ = startZ + az;
-    store2(v + k, half), v[k + 2] = halfZ;
-    store2(vp + k, Ahead ? half + a : half), vp[k + 2] = Ahead ? halfZ + az : halfZ;
-    if constexpr (Drift) {
-      const Lanes2 xy = load2(x + k) + half * dt;
-      const double z = x[k + 2] + halfZ * dt;
-      store2(x + k, xy), x[k + 2] = z;
-      const Lanes2 e = xy - load2(ref + k);
-      const double ez = z - ref[k + 2];
-      worst = std::max(worst, e[0] * e[0] + e[1] * e[1] + ez * ez - trigger2[i]);
+    Lanes2 half;
+    double halfZ;
+    halfKicks<Close, Ahead>(A.v + k, A.vp + k, A.f + k, Uniform ? sm0 : h * A.inverseMass[i], half, halfZ);
+    if constexpr (Rotation) {
+      Lanes2 spin;
+      double spinZ;
+      halfKicks<Close, Ahead>(A.w + k, A.wp + k, A.t + k, Uniform ? si0 : h * A.inverseInertia[i], spin,
+                              spinZ);
     }
+    const Lanes2 xy = load2(x + k) + half * dt;
+    const double z = x[k + 2] + halfZ * dt;
+    store2(x + k, xy), x[k + 2] = z;
+    const Lanes2 e = xy - load2(ref + k);
+    const double ez = z - ref[k + 2];
+    worst = std::max(worst, e[0] * e[0] + e[1] * e[1] + ez * ez - trigger2[i]);
   }
   return worst;
 }
 
-template <bool Drift>
-double kickDrift(bool close, bool ahead, double* v, double* vp, double* x, const double* f,
-                 const double* inverse, const double* ref, const double* trigger2, long begin, long end,
-                 double h, double dt) {
-  if (close) {
-    if (ahead) return kickDrift<true, Drift, true>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
-    return kickDrift<true, Drift, false>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
+// v += f s per grain (and w += t s, Rotation), s = h / m (h / I): as halfKicks' closing kick alone.
+template <bool Rotation, bool Uniform>
+[[gnu::optimize("no-tree-vectorize")]] void kick(const Arrays& A, long begin, long end, double h) {
+  const double sm0 = h * A.invMass0, si0 = h * A.invInertia0;
+  for (long i = begin; i < end; ++i) {
+    const long k = 3 * i;
+    const double sm = Uniform ? sm0 : h * A.inverseMass[i];
+    store2(A.v + k, load2(A.v + k) + rounded(load2(A.f + k) * sm));
+    A.v[k + 2] += rounded(A.f[k + 2] * sm);
+    if constexpr (Rotation) {
+      const double si = Uniform ? si0 : h * A.inverseInertia[i];
+      store2(A.w + k, load2(A.w + k) + rounded(load2(A.t + k) * si));
+      A.w[k + 2] += rounded(A.t[k + 2] * si);
+    }
   }
-  if (ahead) return kickDrift<false, Drift, true>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
-  return kickDrift<false, Drift, false>(v, vp, x, f, inverse, ref, trigger2, begin, end, h, dt);
 }
 
-// predict, after the closing kick of the last step (close) or not.
-bool kickAndDrift(bool close, Integrator s, Grains& g, double dt, const double* trigger2, bool rotation,
-                  int threads, const std::vector<std::uint32_t>& split, std::size_t parallelGrains) {
+}  // namespace
+
+bool advance(const Stepping& s, Grains& g, const double* trigger2, bool closeLast) {
   const long n = long(g.size());
   if (n == 0) return false;
-  const double h = 0.5 * dt;
-  const bool ahead = s == Integrator::Verlet;
-  const double worst = forParts(n, split, threads, parallelGrains, [&](long begin, long end) {
-    return kickDrift<true>(close, ahead, &g.velocity[0].x, &g.predictedVelocity[0].x, &g.position[0].x,
-                           &g.force[0].x, g.inverseMass.data(), &g.skinReference[0].x, trigger2, begin, end,
-                           h, dt);
-  });
-  if (rotation)
-    forParts(n, split, threads, parallelGrains, [&](long begin, long end) {
-      return kickDrift<false>(close, ahead, &g.angularVelocity[0].x, &g.predictedAngularVelocity[0].x,
-                              nullptr, &g.torque[0].x, g.inverseInertia.data(), nullptr, nullptr, begin, end,
-                              h, dt);
-    });
+  const double h = 0.5 * s.dt, dt = s.dt;
+  const Arrays A = Arrays::of(g, trigger2, s.uniform);
   // Without rotation (no friction) no kernel reads the predicted angular velocities: they are left as they
   // are, rather than copied at every step.
+  const double worst = branch(closeLast, [&](auto close) {
+    return branch(s.scheme == Integrator::Verlet, [&](auto ahead) {
+      return branch(s.rotation, [&](auto rotation) {
+        return branch(s.uniform, [&](auto uniform) {
+          return forParts(n, s.split, s.threads, s.parallelGrains, [&](long begin, long end) {
+            return kickDrift<close, ahead, rotation, uniform>(A, begin, end, h, dt);
+          });
+        });
+      });
+    });
+  });
   return worst > 0.0;
 }
 
-}  // namespace
-
-bool predict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads,
-             const std::vector<std::uint32_t>& split, std::size_t parallelGrains) {
-  return kickAndDrift(false, s, g, dt, trigger2, rotation, threads, split, parallelGrains);
-}
-
-bool closeAndPredict(Integrator s, Grains& g, double dt, const double* trigger2, bool rotation, int threads,
-                     const std::vector<std::uint32_t>& split, std::size_t parallelGrains) {
-  return kickAndDrift(true, s, g, dt, trigger2, rotation, threads, split, parallelGrains);
-}
-
-namespace {
-
-// v += f s per grain, s = h / m (or h / I): x and y as one two-lane value, z apart (as kickDrift), the
-// product rounded as there.
-[[gnu::optimize("no-tree-vectorize")]] void kick(double* __restrict v, const double* __restrict f,
-                                                 const double* __restrict inverse, long begin, long end,
-                                                 double h) {
-  for (long i = begin; i < end; ++i) {
-    const double s = h * inverse[i];
-    const long k = 3 * i;
-    store2(v + k, load2(v + k) + rounded(load2(f + k) * s));
-    v[k + 2] += rounded(f[k + 2] * s);
-  }
-}
-
-}  // namespace
-
-void correct(Integrator, Grains& g, double dt, bool rotation, int threads,
-             const std::vector<std::uint32_t>& split, std::size_t parallelGrains) {
+void correct(const Stepping& s, Grains& g) {
   const long n = long(g.size());
   if (n == 0) return;
-  const double h = 0.5 * dt;
-  forParts(n, split, threads, parallelGrains, [&](long begin, long end) {
-    kick(&g.velocity[0].x, &g.force[0].x, g.inverseMass.data(), begin, end, h);
-    if (rotation) kick(&g.angularVelocity[0].x, &g.torque[0].x, g.inverseInertia.data(), begin, end, h);
-    return 0.0;
+  const Arrays A = Arrays::of(g, nullptr, s.uniform);
+  branch(s.rotation, [&](auto rotation) {
+    branch(s.uniform, [&](auto uniform) {
+      forParts(n, s.split, s.threads, s.parallelGrains, [&](long begin, long end) {
+        kick<rotation, uniform>(A, begin, end, 0.5 * s.dt);
+        return 0.0;
+      });
+    });
   });
 }
 

@@ -538,13 +538,19 @@ void World::applyEvents() {
     }
 }
 
+Stepping World::stepping() const {
+  Stepping s;
+  s.scheme = settings_.integrator, s.dt = settings_.dt, s.rotation = rotation_, s.uniform = uniformGrains_;
+  s.threads = settings_.threads, s.split = &grainSplit_, s.parallelGrains = settings_.parallelGrains;
+  return s;
+}
+
 void World::closeKick() const {
   if (!kickPending_) return;
   // Logically const (see the declaration); a World is never defined const.
   World& self = const_cast<World&>(*this);
   StageTimer t(self.profile_.integration);
-  correct(settings_.integrator, self.grains_, settings_.dt, rotation_, settings_.threads, grainSplit_,
-          settings_.parallelGrains);
+  correct(stepping(), self.grains_);
   kickPending_ = false;
 }
 
@@ -554,9 +560,7 @@ void World::step() {
   bool moved;
   {
     StageTimer t(profile_.integration);
-    moved = (kickPending_ ? closeAndPredict : predict)(
-        settings_.integrator, grains_, settings_.dt, bullet_->paths().trigger2.data(), rotation_,
-        settings_.threads, grainSplit_, settings_.parallelGrains);
+    moved = advance(stepping(), grains_, bullet_->paths().trigger2.data(), kickPending_);
     kickPending_ = false;
   }
   {

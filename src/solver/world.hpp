@@ -190,11 +190,13 @@ class World {
   // the last pass's) or their contact counts.
   void splitBlocks(int threads, bool sameBlocks);
   void applyEvents();
-  // Each step defers its closing half kick (integrator's correct) to the next step's predict, which does both
-  // in one pass over the grains (closeAndPredict); whatever reads or changes the grains between steps
+  // Each step defers its closing half kick (integrator's correct) to the next step's advance, which does both
+  // in one pass over the grains (advance); whatever reads or changes the grains between steps
   // completes it first, here. The same bits either way. Const: it completes the last step's state, which
   // every reader sees as already done.
   void closeKick() const;
+  // The integrator's settings for this world (solver/integrator.hpp).
+  Stepping stepping() const;
   double grainShell() const {
     return settings_.grainContacts.hasCohesion() ? settings_.grainContacts.cohesionRange : 0.0;
   }
