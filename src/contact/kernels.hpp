@@ -153,8 +153,39 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
 
 namespace kernel_detail {
 
-// One grain-grain contact, every case (events, cohesion switching), scalar. Returns the force on i and the
-// torque lever n x F_t.
+// The laws of one contact, every case (events, cohesion switching), scalar, grain-grain and grain-wall alike:
+// from its state st and spring (in and out), the overlap, m, the unit normal n (from the other body to grain
+// i), the velocity v of i relative to the other body's centre (or the wall), m/s, the spin term o (w_i r_i +
+// w_j r_j, or w_i r_i), m/s, and 1/m_i + 1/m_j (or 1/m_i), 1/kg. Returns whether the contact acts (in
+// touch, or cohesive, or ending a contact), and then the force on i, N, the torque lever n x F_t, N, and the
+// event impulse on i along n, N s.
+template <class Law, bool Events, bool Uniform>
+inline bool scalarLaws(const Law& law, ContactState& st, Vec3& spring, double overlap, const Vec3& n,
+                       const Vec3& v, [[maybe_unused]] const Vec3& o, double massSum, double dt,
+                       const PairCoefficients& uniform, Vec3& force, Vec3& lever, double& impulse) {
+  force = lever = Vec3{};
+  impulse = 0.0;
+  bool touchedNow;
+  if (!active<Law, Events>(law, st, overlap, touchedNow)) {
+    st.overlapPrev = overlap;
+    st.forcePrev = 0.0;
+    spring = Vec3{};
+    return false;
+  }
+  const PairCoefficients k =
+      Uniform ? uniform
+              : PairCoefficients::of(1.0 / massSum, law.normal.dampingScale, tangentialScale(law), dt);
+  Vec3 relative = v;
+  if constexpr (Law::kFriction) relative -= cross(o, n);
+  const Interaction out =
+      interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
+  force = out.force;
+  if constexpr (Law::kFriction) lever = cross(n, out.tangential);
+  impulse = out.impulse;
+  return true;
+}
+
+// One grain-grain contact through scalarLaws: the force on i and the torque lever n x F_t.
 template <class Law, bool Events, bool Uniform>
 inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, std::uint32_t c, double dt,
                        const PairCoefficients& uniform, std::vector<EventImpulse>& events, Vec3& force,
@@ -162,33 +193,19 @@ inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, s
   const std::uint32_t i = t.pair[c][0], j = t.pair[c][1];
   const double ri = Uniform ? g.uniformRadius : g.radius[i], rj = Uniform ? g.uniformRadius : g.radius[j];
   ContactState st = t.history.pairState(c);
+  Vec3 spring = Law::kFriction ? t.history.spring(c) : Vec3{};
   const Vec3 dx = g.position[i] - g.position[j];
   const double dist = std::sqrt(norm2(dx));
-  const double overlap = ri + rj - dist;
-  force = lever = Vec3{};
-  bool touchedNow;
-  if (!active<Law, Events>(law, st, overlap, touchedNow)) {
-    t.history.overlapPrev[c] = overlap;
-    t.history.forcePrev[c] = 0.0;
-    if constexpr (Law::kFriction) t.history.setSpring(c, Vec3{});
-    return;
-  }
   const Vec3 n = dx * (1.0 / dist);
-  const PairCoefficients k = Uniform
-                                 ? uniform
-                                 : PairCoefficients::of(1.0 / (g.inverseMass[i] + g.inverseMass[j]),
-                                                        law.normal.dampingScale, tangentialScale(law), dt);
-  const Vec3 v = g.velocity[i] - g.velocity[j];
-  Vec3 relative = v;
-  if constexpr (Law::kFriction) relative -= cross(g.angularVelocity[i] * ri + g.angularVelocity[j] * rj, n);
-  Vec3 spring = t.history.spring(c);
-  const Interaction out =
-      interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
+  Vec3 o{};
+  if constexpr (Law::kFriction) o = g.angularVelocity[i] * ri + g.angularVelocity[j] * rj;
+  double impulse;
+  scalarLaws<Law, Events, Uniform>(law, st, spring, ri + rj - dist, n, g.velocity[i] - g.velocity[j], o,
+                                   Uniform ? 0.0 : g.inverseMass[i] + g.inverseMass[j], dt, uniform, force,
+                                   lever, impulse);
   t.history.setPairState(c, st);
-  t.history.setSpring(c, spring);
-  force = out.force;
-  if constexpr (Law::kFriction) lever = cross(n, out.tangential);
-  if (Events && out.impulse != 0.0) events.push_back({i, j, n * out.impulse});
+  if constexpr (Law::kFriction) t.history.setSpring(c, spring);
+  if (Events && impulse != 0.0) events.push_back({i, j, n * impulse});
 }
 
 // Per-pass constants of lawLane: the laws' parameters (k_n, N/m; k_t, N/m; mu; c_t / sqrt(m_eff); F_coh, N;
@@ -625,9 +642,9 @@ inline void meshHandOver(WallContacts& t, std::uint32_t c, std::uint32_t e, cons
 
 namespace kernel_detail {
 
-// One grain-wall contact, every case (events, cohesion switching), scalar, at its closest point s (r: the
-// grain's radius, m). Updates its history; returns whether it acts (in touch, or cohesive, or ending a
-// contact), and then the force on the grain, N, and the torque lever n x F_t, N.
+// One grain-wall contact through scalarLaws, at its closest point s (r: the grain's radius, m). Updates its
+// history; returns whether it acts, and then the force on the grain, N, and the torque lever n x F_t, N. A
+// shadowed mesh contact (another triangle of the mesh is nearer) is idle and keeps only its flag.
 template <class Law, bool Events, bool Uniform>
 inline bool wallScalar(const Law& law, const KernelGrains& g, const KernelWall& wall, ContactHistory& h,
                        std::uint32_t q, std::uint32_t i, const SurfacePoint& s, double r, bool mesh,
@@ -635,32 +652,27 @@ inline bool wallScalar(const Law& law, const KernelGrains& g, const KernelWall& 
                        std::vector<EventImpulse>& events, Vec3& force, Vec3& lever) {
   ContactState st = h.state(q);
   const double overlap = r - s.distance;
-  bool touchedNow;
   if (mesh) st.flags &= ~ContactState::kShadowed;
-  if (shadowed || !active<Law, Events>(law, st, overlap, touchedNow)) {
-    st.overlapPrev = shadowed ? std::min(overlap, 0.0) : overlap;
+  if (shadowed) {
+    st.overlapPrev = std::min(overlap, 0.0);
     st.forcePrev = 0.0;
-    if (shadowed) st.flags = ContactState::kShadowed;
+    st.flags = ContactState::kShadowed;
     h.setState(q, st);
     if constexpr (Law::kFriction) h.setSpring(q, Vec3{});
+    force = lever = Vec3{};
     return false;
   }
-  const Vec3& n = s.normal;
-  const PairCoefficients k = Uniform ? uniform
-                                     : PairCoefficients::of(1.0 / g.inverseMass[i], law.normal.dampingScale,
-                                                            tangentialScale(law), dt);
-  const Vec3 v = g.velocity[i] - wall.velocity;
-  Vec3 relative = v;
-  if constexpr (Law::kFriction) relative -= cross(g.angularVelocity[i] * r, n);
-  Vec3 spring = h.spring(q);
-  const Interaction out =
-      interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
+  Vec3 spring = Law::kFriction ? h.spring(q) : Vec3{};
+  Vec3 o{};
+  if constexpr (Law::kFriction) o = g.angularVelocity[i] * r;
+  double impulse;
+  const bool acts =
+      scalarLaws<Law, Events, Uniform>(law, st, spring, overlap, s.normal, g.velocity[i] - wall.velocity, o,
+                                       Uniform ? 0.0 : g.inverseMass[i], dt, uniform, force, lever, impulse);
   h.setState(q, st);
-  h.setSpring(q, spring);
-  force = out.force;
-  lever = Law::kFriction ? cross(n, out.tangential) : Vec3{};
-  if (Events && out.impulse != 0.0) events.push_back({i, kNoGrain, n * out.impulse});
-  return true;
+  if constexpr (Law::kFriction) h.setSpring(q, spring);
+  if (Events && impulse != 0.0) events.push_back({i, kNoGrain, s.normal * impulse});
+  return acts;
 }
 
 }  // namespace kernel_detail
