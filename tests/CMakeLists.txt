@@ -16,6 +16,7 @@ add_executable(graindrop_tests
   test_render.cpp
   test_hard_cases.cpp
   test_analysis.cpp
+  test_kernels.cpp
 )
 target_link_libraries(graindrop_tests PRIVATE graindrop_scene Catch2::Catch2)
 target_compile_definitions(graindrop_tests PRIVATE

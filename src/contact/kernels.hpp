@@ -15,6 +15,10 @@
 #include <limits>
 #include <vector>
 
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+#include <immintrin.h>
+#endif
+
 #include "collision/wall_geometry.hpp"
 #include "contact/contact_table.hpp"
 #include "contact/laws.hpp"
@@ -355,14 +359,67 @@ inline void tallyOverlaps(const double* ov, std::size_t n, double uniformDivisor
 // m/s), r_i + r_j (9, m), 1/m_i + 1/m_j (10, 1/kg).
 constexpr int kGathered = 11;
 
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+#pragma GCC diagnostic push
+// GCC 12 reports its own _mm512_undefined_pd (inside the 256- to 512-bit widening) as maybe uninitialised.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+// Eight 4-lane values (x, y, z, 0) as three 8-lane rows x, y, z, stored at rx, ry, rz (64-byte aligned).
+[[gnu::always_inline]] inline void transposeStore(const __m256d (&a)[8], double* rx, double* ry, double* rz) {
+  const __m512d a01 = _mm512_mask_broadcast_f64x4(_mm512_zextpd256_pd512(a[0]), 0xF0, a[1]);
+  const __m512d a23 = _mm512_mask_broadcast_f64x4(_mm512_zextpd256_pd512(a[2]), 0xF0, a[3]);
+  const __m512d a45 = _mm512_mask_broadcast_f64x4(_mm512_zextpd256_pd512(a[4]), 0xF0, a[5]);
+  const __m512d a67 = _mm512_mask_broadcast_f64x4(_mm512_zextpd256_pd512(a[6]), 0xF0, a[7]);
+  // Per 128-bit lane: [x0 x2 z0 z2 x1 x3 z1 z3] and [y0 y2 . . y1 y3 . .], likewise for 4-7.
+  const __m512d lo0 = _mm512_unpacklo_pd(a01, a23), hi0 = _mm512_unpackhi_pd(a01, a23);
+  const __m512d lo1 = _mm512_unpacklo_pd(a45, a67), hi1 = _mm512_unpackhi_pd(a45, a67);
+  const __m512i first = _mm512_setr_epi64(0, 4, 1, 5, 8, 12, 9, 13);
+  const __m512i second = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
+  _mm512_store_pd(rx, _mm512_permutex2var_pd(lo0, first, lo1));
+  _mm512_store_pd(ry, _mm512_permutex2var_pd(hi0, first, hi1));
+  _mm512_store_pd(rz, _mm512_permutex2var_pd(lo0, second, lo1));
+}
+
+// gatherPairs for eight pairs from q (a multiple of 8), all grains alike: per pair, each difference (or sum)
+// of the two grains' 3-vectors as one 4-lane operation (the fourth lane masked off), then eight of them
+// transposed into the rows. The same operations, hence the same bits, as the scalar loop.
+template <bool Friction, std::size_t Chunk>
+[[gnu::always_inline]] inline void gatherEight(const KernelGrains& g, const std::uint32_t* pr, std::size_t q,
+                                               double uniformRadius, double (&rows)[kGathered][Chunk]) {
+  constexpr __mmask8 xyz = 0x7;
+  __m256d d[8], v[8], o[8];
+  const __m256d r = _mm256_set1_pd(uniformRadius);
+  for (int k = 0; k < 8; ++k) {
+    const std::uint32_t i = pr[2 * (q + k)], j = pr[2 * (q + k) + 1];
+    d[k] = _mm256_sub_pd(_mm256_maskz_loadu_pd(xyz, &g.position[i].x),
+                         _mm256_maskz_loadu_pd(xyz, &g.position[j].x));
+    v[k] = _mm256_sub_pd(_mm256_maskz_loadu_pd(xyz, &g.velocity[i].x),
+                         _mm256_maskz_loadu_pd(xyz, &g.velocity[j].x));
+    if constexpr (Friction)
+      o[k] = _mm256_mul_pd(_mm256_add_pd(_mm256_maskz_loadu_pd(xyz, &g.angularVelocity[i].x),
+                                         _mm256_maskz_loadu_pd(xyz, &g.angularVelocity[j].x)),
+                           r);
+  }
+  transposeStore(d, &rows[0][q], &rows[1][q], &rows[2][q]);
+  transposeStore(v, &rows[3][q], &rows[4][q], &rows[5][q]);
+  if constexpr (Friction) transposeStore(o, &rows[6][q], &rows[7][q], &rows[8][q]);
+}
+#pragma GCC diagnostic pop
+#endif
+
 // Fills the rows for the n pairs `pr`. A scalar loop on purpose (x and y in pairs): each grain's x, y, z are
 // contiguous, and GCC's vectorisation of it assembles every lane from single loads (about three times the
-// instructions).
+// instructions). With AVX-512 and all grains alike, eight pairs at a time by gatherEight.
 template <bool Friction, bool Uniform, std::size_t Chunk>
 [[gnu::optimize("no-tree-vectorize")]] void gatherPairs(const KernelGrains& g, const std::uint32_t* pr,
                                                         std::size_t n, double uniformRadius,
                                                         double (&rows)[kGathered][Chunk]) {
-  for (std::size_t q = 0; q < n; ++q) {
+  std::size_t q0 = 0;
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+  if constexpr (Uniform)
+    for (; q0 + 8 <= n; q0 += 8)
+      gatherEight<Friction>(g, pr, q0, uniformRadius, rows);
+#endif
+  for (std::size_t q = q0; q < n; ++q) {
     const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
     const Lanes2 d = xyOf(g.position[i]) - xyOf(g.position[j]);
     const Lanes2 v = xyOf(g.velocity[i]) - xyOf(g.velocity[j]);

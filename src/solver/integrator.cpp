@@ -54,7 +54,7 @@ double forParts(long n, const std::vector<std::uint32_t>* split, int threads, st
 
 // A product as rounded to double, hidden from the optimiser so that no addition fuses with it (FMA): the
 // kicks below then give the same bits whether a step's closing kick runs alone (correct) or fused with the
-// next step's opening one (closeAndPredict), whatever the compiler contracts. On x86 and ARM it emits no
+// next step's opening one (advance), whatever the compiler contracts. On x86 and ARM it emits no
 // instruction.
 template <class T>
 inline T rounded(T v) {
