@@ -88,11 +88,13 @@ TEST_CASE("reading the grains between steps does not change the run", "[determin
   // the closing kick) and cohesion switching on as the grains land.
   const SceneDesc scene = parseScene(kSettle, "settle.toml");
   auto deferred = buildWorld(scene, 1), eager = buildWorld(scene, 1);
+  std::uint64_t events = 0;
   for (int k = 0; k < 3000; ++k) {
     deferred->step();
     eager->step();
-    (void)eager->grains();  // completes eager's kick now
+    events += eager->grains().size() > 0 ? 1 : 0;  // completes eager's kick now
   }
+  REQUIRE(events == 3000);
   REQUIRE(eager->tally().eventContacts > 100);  // contacts did start and end
   const Grains &a = deferred->grains(), &b = eager->grains();
   bool identical = a.size() == b.size();
