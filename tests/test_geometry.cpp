@@ -331,6 +331,45 @@ TEST_CASE("a grain resting on an edge shared by two mesh triangles feels one con
   }
 }
 
+TEST_CASE("facets of no area in an STL file add no surface", "[geometry][mesh]") {
+  // The square of two facets, plus a facet with three collinear corners standing up from its centre and one
+  // with a repeated corner: exported files carry such slivers, and their normal would be arbitrary.
+  const std::string path = "square_with_slivers.stl";
+  {
+    std::ofstream stl(path);
+    stl << "solid square\n"
+           "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n"
+           "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 1 0\nvertex -1 1 0\nendloop\nendfacet\n"
+           "facet normal 1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 1\nvertex 0 0 2\nendloop\nendfacet\n"
+           "facet normal 0 0 1\nouter loop\nvertex 1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n"
+           "endsolid square\n";
+  }
+  auto mesh = loadStl(path, 1e-3);
+  CHECK(mesh->triangles.size() == 2);
+  // A grain resting 50 um beside the standing sliver (closer than its radius) rests on the square alone:
+  // overlap m g / k_n, as on a plane.
+  WorldSettings s = collisionSettings(0.61);
+  s.gravity = {0, 0, -9.81};
+  s.dt = s.grainContacts.contactTime(0.5 * grainMass()) / 50.0;
+  const double r = 100e-6, m = grainMass();
+  World w(s);
+  w.addWall(meshWall(mesh));
+  w.addGrain({50e-6, 0.0, r}, r);
+  for (int k = 0; k < 20000; ++k)
+    w.step();
+  const Vec3 p = w.grains().position[0];
+  INFO("grain at (" << p.x << ", " << p.y << ", " << p.z << ") m");
+  CHECK(std::fabs(p.x - 50e-6) < 1e-9);
+  CHECK(std::fabs((r - p.z) / (m * 9.81 / 500.0) - 1.0) < 1e-3);
+  // A file of slivers only has no surface at all.
+  {
+    std::ofstream stl(path);
+    stl << "solid sliver\nfacet normal 1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 1\nvertex 0 0 2\n"
+           "endloop\nendfacet\nendsolid sliver\n";
+  }
+  CHECK_THROWS_WITH(loadStl(path), Catch::Contains(path) && Catch::Contains("no triangles"));
+}
+
 TEST_CASE(
     "a grain bouncing on a triangle mesh: restitution and contact time analytic, on a face and on a "
     "shared edge",

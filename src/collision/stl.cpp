@@ -1,5 +1,6 @@
 #include "collision/stl.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -80,7 +81,18 @@ std::shared_ptr<TriangleMesh> loadStl(const std::string& path, double scale, con
       }
     }
   }
-  if (mesh->triangles.empty()) throw std::runtime_error(path + ": no triangles in STL file");
+  // Facets of no area (collinear or repeated corners, common in exported files) add no surface, but their
+  // normal would be arbitrary: dropped. "No area": the triangle's height below 1e-6 of its longest edge,
+  // a margin above the rounding of a binary file's float corners.
+  auto flat = [&](const std::array<std::uint32_t, 3>& t) {
+    const Vec3 &a = mesh->vertices[t[0]], &b = mesh->vertices[t[1]], &c = mesh->vertices[t[2]];
+    const double longest2 = std::max({norm2(b - a), norm2(c - b), norm2(a - c)});
+    const double twiceArea = norm(cross(b - a, c - a));
+    return !(twiceArea > 1e-6 * longest2);  // height = twiceArea / longest
+  };
+  mesh->triangles.erase(std::remove_if(mesh->triangles.begin(), mesh->triangles.end(), flat),
+                        mesh->triangles.end());
+  if (mesh->triangles.empty()) throw std::runtime_error(path + ": no triangles with an area in STL file");
   mesh->computeNormals();
   return mesh;
 }

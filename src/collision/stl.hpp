@@ -9,7 +9,8 @@
 namespace gd {
 
 // Reads `path`; coordinates are multiplied by `scale` (e.g. 1e-3 for a file in millimetres) and then
-// translated by `offset`. Throws std::runtime_error naming the file on a malformed or empty file.
+// translated by `offset`. Facets of no area (height below 1e-6 of the longest edge) are dropped. Throws
+// std::runtime_error naming the file on a malformed file or one without a facet of some area.
 std::shared_ptr<TriangleMesh> loadStl(const std::string& path, double scale = 1.0, const Vec3& offset = {});
 
 }  // namespace gd
