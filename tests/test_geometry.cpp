@@ -301,30 +301,42 @@ TEST_CASE("a hard impact on a thin plate is held back and reported, never tunnel
   CHECK(withinLimit(name, "crossings not reported", w.tally().wallCrossings > 0 ? 0.0 : 1.0, 0.0));
 }
 
-TEST_CASE("a grain resting on an edge shared by two mesh triangles feels one contact", "[geometry][mesh]") {
-  const std::string path = "square.stl";
-  {
-    std::ofstream stl(path);
-    stl << "solid square\n"
-           "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n"
-           "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 1 0\nvertex -1 1 0\nendloop\nendfacet\n"
-           "endsolid square\n";
-  }
-  auto mesh = loadStl(path, 1e-3);
-  REQUIRE(mesh->triangles.size() == 2);
-  REQUIRE(mesh->vertices.size() == 4);
+namespace {
+
+// The square (-1 mm, 1 mm)^2 at z = 0 as two ASCII STL facets (in mm), then the facets `extra`.
+void writeSquareStl(const std::string& path, const std::string& extra = "") {
+  std::ofstream stl(path);
+  stl << "solid square\n"
+         "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n"
+         "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 1 0\nvertex -1 1 0\nendloop\nendfacet\n"
+      << extra << "endsolid square\n";
+}
+
+// A grain of radius r left at `at` on the mesh under gravity for 20,000 steps of t_c/50: where it rests.
+Vec3 restOnMesh(const std::shared_ptr<TriangleMesh>& mesh, const Vec3& at, double r) {
   WorldSettings s = collisionSettings(0.61);
   s.gravity = {0, 0, -9.81};
   s.dt = s.grainContacts.contactTime(0.5 * grainMass()) / 50.0;
+  World w(s);
+  w.addWall(meshWall(mesh));
+  w.addGrain(at, r);
+  for (int k = 0; k < 20000; ++k)
+    w.step();
+  return w.grains().position[0];
+}
+
+}  // namespace
+
+TEST_CASE("a grain resting on an edge shared by two mesh triangles feels one contact", "[geometry][mesh]") {
+  const std::string path = "square.stl";
+  writeSquareStl(path);
+  auto mesh = loadStl(path, 1e-3);
+  REQUIRE(mesh->triangles.size() == 2);
+  REQUIRE(mesh->vertices.size() == 4);
   const double r = 100e-6, m = grainMass();
   // Exactly over the shared diagonal, just beside it, and over the shared corner vertex.
   for (Vec3 at : {Vec3{0.2e-3, 0.2e-3, r}, Vec3{0.2e-3, 0.2e-3 + 1e-6, r}, Vec3{-1e-3, -1e-3, r}}) {
-    World w(s);
-    w.addWall(meshWall(mesh));
-    w.addGrain(at, r);
-    for (int k = 0; k < 20000; ++k)
-      w.step();
-    const double overlap = r - w.grains().position[0].z;
+    const double overlap = r - restOnMesh(mesh, at, r).z;
     INFO("at (" << at.x << ", " << at.y << "): resting overlap " << overlap
                 << " m, one contact gives m g / k = " << m * 9.81 / 500.0 << " m");
     CHECK(std::fabs(overlap / (m * 9.81 / 500.0) - 1.0) < 1e-3);
@@ -332,32 +344,19 @@ TEST_CASE("a grain resting on an edge shared by two mesh triangles feels one con
 }
 
 TEST_CASE("facets of no area in an STL file add no surface", "[geometry][mesh]") {
-  // The square of two facets, plus a facet with three collinear corners standing up from its centre and one
-  // with a repeated corner: exported files carry such slivers, and their normal would be arbitrary.
+  // The square, plus a facet with three collinear corners standing up from its centre and one with a
+  // repeated corner: exported files carry such slivers, and their normal would be arbitrary.
   const std::string path = "square_with_slivers.stl";
-  {
-    std::ofstream stl(path);
-    stl << "solid square\n"
-           "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n"
-           "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 1 0\nvertex -1 1 0\nendloop\nendfacet\n"
-           "facet normal 1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 1\nvertex 0 0 2\nendloop\nendfacet\n"
-           "facet normal 0 0 1\nouter loop\nvertex 1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n"
-           "endsolid square\n";
-  }
+  writeSquareStl(
+      path,
+      "facet normal 1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 1\nvertex 0 0 2\nendloop\nendfacet\n"
+      "facet normal 0 0 1\nouter loop\nvertex 1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n");
   auto mesh = loadStl(path, 1e-3);
   CHECK(mesh->triangles.size() == 2);
   // A grain resting 50 um beside the standing sliver (closer than its radius) rests on the square alone:
   // overlap m g / k_n, as on a plane.
-  WorldSettings s = collisionSettings(0.61);
-  s.gravity = {0, 0, -9.81};
-  s.dt = s.grainContacts.contactTime(0.5 * grainMass()) / 50.0;
   const double r = 100e-6, m = grainMass();
-  World w(s);
-  w.addWall(meshWall(mesh));
-  w.addGrain({50e-6, 0.0, r}, r);
-  for (int k = 0; k < 20000; ++k)
-    w.step();
-  const Vec3 p = w.grains().position[0];
+  const Vec3 p = restOnMesh(mesh, {50e-6, 0.0, r}, r);
   INFO("grain at (" << p.x << ", " << p.y << ", " << p.z << ") m");
   CHECK(std::fabs(p.x - 50e-6) < 1e-9);
   CHECK(std::fabs((r - p.z) / (m * 9.81 / 500.0) - 1.0) < 1e-3);
