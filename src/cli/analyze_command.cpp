@@ -197,7 +197,7 @@ RunResult analyzeRun(const std::string& run, const AnalyzeOptions& o) {
   writeFileAtomically(dir + "/separation_tracks.csv", tr.str());
 
   // Per-run numbers: capture speed and effective restitution (paper eqs. 4-5), the regime.
-  const double m = parameter("density") * kPi / 6.0 * std::pow(s.diameter, 3);
+  const double m = parameter("density") * sphereVolume(s.diameter);
   InteractionParameters law;
   law.restitution = parameter("restitution"), law.cohesionForce = parameter("cohesion_force");
   law.cohesionRange = s.cohesionRange;

@@ -39,7 +39,7 @@ void HopperController::addWalls(World& world) {
   // The base: a plate whose hole is closed (the plug) until the hopper opens; then the same wall gets its
   // aperture, so no grain ever sees two coincident surfaces.
   plugWall_ = world.addWall(plateWall({0, 0, 0}, {0, 0, 1}, 0.0, R + grainDiameter_));
-  mass_ = world.settings().density * kPi / 6.0 * grainDiameter_ * grainDiameter_ * grainDiameter_;
+  mass_ = world.settings().density * sphereVolume(grainDiameter_);
 }
 
 std::uint64_t HopperController::stepsPerAction(const World& world) const {

@@ -518,7 +518,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     if (n <= 0) h.error("grains", "missing or non-positive N_hop");
     d.grains = std::uint64_t(n);
     // Default height: the settled bed (packing fraction ~0.6) plus room to rain grains in.
-    const double bed = double(d.grains) * kPi / 6.0 * std::pow(scene.diameter, 3) /
+    const double bed = double(d.grains) * sphereVolume(scene.diameter) /
                        (0.6 * kPi * 0.25 * d.diameter * d.diameter);
     d.height = h.number("height", Quantity::Length, 1.3 * bed + 10.0 * scene.diameter);
     h.positive("height", d.height);
@@ -656,7 +656,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   double dmin = scene.diameter;
   for (const auto& g : scene.grains)
     dmin = std::min(dmin, g.diameter);
-  const double mass = scene.density * kPi / 6.0 * dmin * dmin * dmin;
+  const double mass = scene.density * sphereVolume(dmin);
   const double tc = scene.grainContacts.contactTime(0.5 * mass);
   scene.dt = hasDt ? dt : ratio * tc;
   scene.dtOverTc = scene.dt / tc;

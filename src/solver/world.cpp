@@ -62,7 +62,7 @@ GrainId World::addGrain(const Vec3& position, double radius, const Vec3& velocit
   closeKick();
   const std::size_t i = grains_.size();
   grains_.resize(i + 1);
-  const double mass = settings_.density * 4.0 / 3.0 * kPi * radius * radius * radius;
+  const double mass = settings_.density * sphereVolume(2.0 * radius);
   grains_.position[i] = position;
   grains_.velocity[i] = velocity;
   grains_.angularVelocity[i] = angularVelocity;
