@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
+#include "reference_oblique.hpp"
 #include "support.hpp"
 
 using namespace gd;
@@ -129,4 +130,35 @@ TEST_CASE("carrying the tangential spring into a new tangent plane is a rotation
     CHECK(norm(out) <= 1e-3 * norm(along));
   }
   CHECK(degenerate > 0);  // the case was met
+}
+
+TEST_CASE("an oblique impact on a plane rebounds with the reference's spin and slip at dt = t_c/50",
+          "[friction][collision][reference]") {
+  // The spring advances by the trapezoid rule (its stored value is xi + u dt/2): the rebound spin was 2.5 %
+  // off at t_c/50 (v_t / v_n = 0.5) when it advanced by u dt with the predicted u. From sticking (small
+  // angles) to sliding throughout (large ones). What is left, at most 0.5 % where the contact sticks, is the
+  // tangential dashpot's jump at the contact's start and end, which no event impulse corrects.
+  WorldSettings s = collisionSettings(0.61);
+  s.gravity = {0, 0, 0};
+  s.wallContacts.friction = 0.5;
+  const double m = grainMass(), r = 0.5 * kDiameter, vn = 0.1;
+  const double tc = s.wallContacts.contactTime(m);
+  s.dt = tc / 50.0;
+  const ObliqueImpact reference{
+      s.wallContacts.normalStiffness, s.wallContacts.tangentialStiffness, m, r, 0.61, 0.5};
+  for (const double tangent : {0.1, 0.5, 1.0, 3.0}) {
+    const ObliqueImpact::Rebound expected = reference.rebound(tangent * vn, -vn);
+    World w(s);
+    w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+    w.addGrain({0, 0, r + 0.37 * vn * s.dt}, r, {tangent * vn, 0, -vn});  // touches within the first step
+    while (w.time() < 3.0 * tc)
+      w.step();
+    const Vec3 v = w.grains().velocity[0], spin = w.grains().angularVelocity[0];
+    INFO("v_t / v_n = " << tangent << ": v_x " << v.x << " (reference " << expected.vx << "), w_y " << spin.y
+                        << " (reference " << expected.wy << "), v_z " << v.z << " (reference " << expected.vz
+                        << ")");
+    CHECK(std::fabs(v.x / expected.vx - 1.0) < 0.006);
+    CHECK(std::fabs(spin.y / expected.wy - 1.0) < 0.006);
+    CHECK(std::fabs(v.z / expected.vz - 1.0) < 0.005);
+  }
 }

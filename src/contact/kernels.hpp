@@ -121,11 +121,13 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
       normal = law.normal.force(overlap, u, cn);
     }
     if constexpr (Law::kFriction) {
+      // With events (scheme "verlet", predicted velocities at t + dt) the stored spring is xi + vt dt/2, so
+      // that xi advances by the trapezoid rule (TangentialSpringCoulomb::kHalfSlip); else xi itself.
       const Vec3 vt = relative - n * dot(relative, n);
-      const Vec3 slip = vt * (onset ? dt * (1.0 - before) : dt);
+      const Vec3 slip = vt * (onset ? dt * (1.0 - before) : (Events ? 0.5 : 1.0) * dt);
       Vec3 xi = TangentialSpringCoulomb::carry(*spring, n, slip);
       out.tangential = law.tangential.force(xi, vt, k.tangentialDamping, normal);
-      *spring = xi;
+      *spring = Events ? xi + vt * (0.5 * dt) : xi;
     }
   } else {
     if constexpr (Events) {
@@ -301,8 +303,9 @@ template <class Law, bool Events, bool Uniform>
     const double after = before - p * p;
     // (as carry: keep 1 for a spring along n to rounding, after <= 0)
     const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : before)) : 1.0;
-    double ex = (oldX - p * nx) * keep + vtx * dt, ey = (oldY - p * ny) * keep + vty * dt,
-           ez = (oldZ - p * nz) * keep + vtz * dt;
+    const double slipTime = Events ? 0.5 * dt : dt;  // the stored spring is xi + vt dt/2 with events (interact)
+    double ex = (oldX - p * nx) * keep + vtx * slipTime, ey = (oldY - p * ny) * keep + vty * slipTime,
+           ez = (oldZ - p * nz) * keep + vtz * slipTime;
     // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
     double ftx = -kt * ex - ct * vtx, fty = -kt * ey - ct * vty, ftz = -kt * ez - ct * vtz;
     const double limit = mu * (normal > 0.0 ? normal : 0.0);
@@ -315,7 +318,9 @@ template <class Law, bool Events, bool Uniform>
     ey = reset ? -(fty + ct * vty) * invKt : ey;
     ez = reset ? -(ftz + ct * vtz) * invKt : ez;
     tx = inContact ? ftx : 0.0, ty = inContact ? fty : 0.0, tz = inContact ? ftz : 0.0;
-    sx = inContact ? ex : 0.0, sy = inContact ? ey : 0.0, sz = inContact ? ez : 0.0;
+    const double ahead = Events ? 0.5 * dt : 0.0;
+    sx = inContact ? ex + vtx * ahead : 0.0, sy = inContact ? ey + vty * ahead : 0.0;
+    sz = inContact ? ez + vtz * ahead : 0.0;
     // Special contacts keep their state for the scalar path.
     ex0 = isSpecial ? oldX : sx;
     ey0 = isSpecial ? oldY : sy;
