@@ -122,7 +122,7 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
     }
     if constexpr (Law::kFriction) {
       // With events (scheme "verlet", predicted velocities at t + dt) the stored spring is xi + vt dt/2, so
-      // that xi advances by the trapezoid rule (TangentialSpringCoulomb::kHalfSlip); else xi itself.
+      // that xi advances by the trapezoid rule (docs/model.md, "Time integration"); else xi itself.
       const Vec3 vt = relative - n * dot(relative, n);
       const Vec3 slip = vt * (onset ? dt * (1.0 - before) : (Events ? 0.5 : 1.0) * dt);
       Vec3 xi = TangentialSpringCoulomb::carry(*spring, n, slip);
@@ -303,7 +303,8 @@ template <class Law, bool Events, bool Uniform>
     const double after = before - p * p;
     // (as carry: keep 1 for a spring along n to rounding, after <= 0)
     const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : before)) : 1.0;
-    const double slipTime = Events ? 0.5 * dt : dt;  // the stored spring is xi + vt dt/2 with events (interact)
+    // With events the stored spring is xi + vt dt/2 (interact).
+    const double slipTime = Events ? 0.5 * dt : dt;
     double ex = (oldX - p * nx) * keep + vtx * slipTime, ey = (oldY - p * ny) * keep + vty * slipTime,
            ez = (oldZ - p * nz) * keep + vtz * slipTime;
     // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
@@ -413,7 +414,8 @@ template <bool Friction, std::size_t Chunk>
 
 // Fills the rows for the n pairs `pr`. A scalar loop on purpose (x and y in pairs): each grain's x, y, z are
 // contiguous, and GCC's vectorisation of it assembles every lane from single loads (about three times the
-// instructions). With AVX-512 and all grains alike, eight pairs at a time by gatherEight.
+// instructions). With AVX-512 and all grains alike, eight pairs at a time by gatherEight (`rows` 64-byte
+// aligned).
 template <bool Friction, bool Uniform, std::size_t Chunk>
 [[gnu::optimize("no-tree-vectorize")]] void gatherPairs(const KernelGrains& g, const std::uint32_t* pr,
                                                         std::size_t n, double uniformRadius,

@@ -99,8 +99,8 @@ struct Arrays {
 };
 
 // One grain's half kick of u (3 doubles) by a = rounded(q s): (Close: u += a, the last step's closing half
-// kick) u += a, up = u + a (Ahead) or u. Returns the new u. x and y as one two-lane value, z apart (GCC's
-// vectorisation across grains spent its time de-interleaving the x, y, z of consecutive grains).
+// kick) u += a, up = u + a (Ahead) or u; the new u also in (half, halfZ). x and y as one two-lane value, z
+// apart (GCC's vectorisation across grains spent its time de-interleaving the x, y, z of consecutive grains).
 template <bool Close, bool Ahead>
 inline void halfKicks(double* __restrict u, double* __restrict up, const double* __restrict q, double s,
                       Lanes2& half, double& halfZ) {
