@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "reference_normal_1d.hpp"
+
 namespace gd::test {
 
 struct ObliqueImpact {
@@ -19,11 +21,7 @@ struct ObliqueImpact {
   };
 
   // Damping coefficient c = gamma m for restitution e (gamma_t = gamma_n), kg/s.
-  double damping() const {
-    if (restitution >= 1.0) return 0.0;
-    const double l = std::log(restitution), w0 = std::sqrt(stiffness / mass);
-    return mass * 2.0 * w0 * (-l) / std::sqrt(M_PI * M_PI + l * l);
-  }
+  double damping() const { return mass * NormalContact1D{stiffness, mass, restitution, 0.0, 0.0}.gamma(); }
 
   Rebound rebound(double vx0, double vz0) const {  // vz0 < 0: towards the plane
     const double c = damping(), inertia = 0.4 * mass * radius * radius;

@@ -121,13 +121,13 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
       normal = law.normal.force(overlap, u, cn);
     }
     if constexpr (Law::kFriction) {
-      // With events (scheme "verlet", predicted velocities at t + dt) the stored spring is xi + vt dt/2, so
-      // that xi advances by the trapezoid rule (docs/model.md, "Time integration"); else xi itself.
+      // The stored spring runs TangentialSpringCoulomb::lead ahead of xi.
+      const double lead = TangentialSpringCoulomb::lead<Events>(dt);
       const Vec3 vt = relative - n * dot(relative, n);
-      const Vec3 slip = vt * (onset ? dt * (1.0 - before) : (Events ? 0.5 : 1.0) * dt);
+      const Vec3 slip = vt * (onset ? dt * (1.0 - before) : dt - lead);
       Vec3 xi = TangentialSpringCoulomb::carry(*spring, n, slip);
       out.tangential = law.tangential.force(xi, vt, k.tangentialDamping, normal);
-      *spring = Events ? xi + vt * (0.5 * dt) : xi;
+      *spring = Events ? xi + vt * lead : xi;
     }
   } else {
     if constexpr (Events) {
@@ -303,8 +303,8 @@ template <class Law, bool Events, bool Uniform>
     const double after = before - p * p;
     // (as carry: keep 1 for a spring along n to rounding, after <= 0)
     const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : before)) : 1.0;
-    // With events the stored spring is xi + vt dt/2 (interact).
-    const double slipTime = Events ? 0.5 * dt : dt;
+    // The stored spring runs TangentialSpringCoulomb::lead ahead of xi.
+    const double lead = TangentialSpringCoulomb::lead<Events>(dt), slipTime = dt - lead;
     double ex = (oldX - p * nx) * keep + vtx * slipTime, ey = (oldY - p * ny) * keep + vty * slipTime,
            ez = (oldZ - p * nz) * keep + vtz * slipTime;
     // Spring-dashpot force, truncated at mu F_n (TangentialSpringCoulomb::force).
@@ -319,9 +319,8 @@ template <class Law, bool Events, bool Uniform>
     ey = reset ? -(fty + ct * vty) * invKt : ey;
     ez = reset ? -(ftz + ct * vtz) * invKt : ez;
     tx = inContact ? ftx : 0.0, ty = inContact ? fty : 0.0, tz = inContact ? ftz : 0.0;
-    const double ahead = Events ? 0.5 * dt : 0.0;
-    sx = inContact ? ex + vtx * ahead : 0.0, sy = inContact ? ey + vty * ahead : 0.0;
-    sz = inContact ? ez + vtz * ahead : 0.0;
+    if constexpr (Events) ex += vtx * lead, ey += vty * lead, ez += vtz * lead;  // stored, lead ahead
+    sx = inContact ? ex : 0.0, sy = inContact ? ey : 0.0, sz = inContact ? ez : 0.0;
     // Special contacts keep their state for the scalar path.
     ex0 = isSpecial ? oldX : sx;
     ey0 = isSpecial ? oldY : sy;

@@ -138,6 +138,15 @@ struct TangentialSpringCoulomb {
   double dampingScale;  // c_t / sqrt(m_eff), sqrt(N/m)
   double friction;      // mu
 
+  // How far in time, s, the stored spring runs ahead of xi: it holds xi + v_t lead. With event correction
+  // (scheme "verlet", predicted velocities at t + dt) lead = dt/2, so that xi advances by the trapezoid rule,
+  // xi(t + dt) = stored + v_t(t + dt) dt/2; without (LAMMPS's scheme, half-step velocities) lead = 0 and the
+  // slip is v_t dt.
+  template <bool Events>
+  static constexpr double lead(double dt) {
+    return Events ? 0.5 * dt : 0.0;
+  }
+
   // Rotates the stored displacement into the tangent plane of n, then adds this step's slip. Projecting out
   // p = xi.n shortens xi by sqrt(1 - q), q = p^2/|xi|^2, which is restored (a rigidly rotating pair keeps
   // its spring) whenever the normal turned by more than 1e-5 rad in the step; below that the shortening,

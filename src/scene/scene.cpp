@@ -518,8 +518,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     if (n <= 0) h.error("grains", "missing or non-positive N_hop");
     d.grains = std::uint64_t(n);
     // Default height: the settled bed (packing fraction ~0.6) plus room to rain grains in.
-    const double bed = double(d.grains) * sphereVolume(scene.diameter) /
-                       (0.6 * kPi * 0.25 * d.diameter * d.diameter);
+    const double bed =
+        double(d.grains) * sphereVolume(scene.diameter) / (0.6 * kPi * 0.25 * d.diameter * d.diameter);
     d.height = h.number("height", Quantity::Length, 1.3 * bed + 10.0 * scene.diameter);
     h.positive("height", d.height);
     if (d.height < bed + 5.0 * scene.diameter)

@@ -98,20 +98,25 @@ struct Arrays {
   }
 };
 
-// One grain's half kick of u (3 doubles) by a = rounded(q s): (Close: u += a, the last step's closing half
-// kick) u += a, up = u + a (Ahead) or u; the new u also in (half, halfZ). x and y as one two-lane value, z
-// apart (GCC's vectorisation across grains spent its time de-interleaving the x, y, z of consecutive grains).
+// The kick of one grain's 3-vector: rounded(q s), x and y as one two-lane value, z apart (GCC's
+// vectorisation across grains spent its time de-interleaving the x, y, z of consecutive grains).
+struct Kick {
+  Lanes2 xy;
+  double z;
+  static Kick of(const double* __restrict q, double s) { return {rounded(load2(q) * s), rounded(q[2] * s)}; }
+};
+
+// One grain's half kicks of u by a = Kick::of(q, s): (Close: u += a, the last step's closing half kick)
+// u += a, up = u + a (Ahead) or u. Returns the new u.
 template <bool Close, bool Ahead>
-inline void halfKicks(double* __restrict u, double* __restrict up, const double* __restrict q, double s,
-                      Lanes2& half, double& halfZ) {
-  const Lanes2 a = rounded(load2(q) * s);
-  const double az = rounded(q[2] * s);
-  Lanes2 start = load2(u);
-  double startZ = u[2];
-  if constexpr (Close) start = start + a, startZ = startZ + az;
-  half = start + a, halfZ = startZ + az;
-  store2(u, half), u[2] = halfZ;
-  store2(up, Ahead ? half + a : half), up[2] = Ahead ? halfZ + az : halfZ;
+inline Kick halfKicks(double* __restrict u, double* __restrict up, const double* __restrict q, double s) {
+  const Kick a = Kick::of(q, s);
+  Kick half{load2(u), u[2]};
+  if constexpr (Close) half.xy = half.xy + a.xy, half.z = half.z + a.z;
+  half.xy = half.xy + a.xy, half.z = half.z + a.z;
+  store2(u, half.xy), u[2] = half.z;
+  store2(up, Ahead ? half.xy + a.xy : half.xy), up[2] = Ahead ? half.z + a.z : half.z;
+  return half;
 }
 
 // Per grain, with a = f / m h and alpha = t / I h: the half kicks of v and (Rotation) w, then x += v dt.
@@ -127,17 +132,12 @@ template <bool Close, bool Ahead, bool Rotation, bool Uniform>
   double worst = -1.0;
   for (long i = begin; i < end; ++i) {
     const long k = 3 * i;
-    Lanes2 half;
-    double halfZ;
-    halfKicks<Close, Ahead>(A.v + k, A.vp + k, A.f + k, Uniform ? sm0 : h * A.inverseMass[i], half, halfZ);
-    if constexpr (Rotation) {
-      Lanes2 spin;
-      double spinZ;
-      halfKicks<Close, Ahead>(A.w + k, A.wp + k, A.t + k, Uniform ? si0 : h * A.inverseInertia[i], spin,
-                              spinZ);
-    }
-    const Lanes2 xy = load2(x + k) + half * dt;
-    const double z = x[k + 2] + halfZ * dt;
+    const Kick half =
+        halfKicks<Close, Ahead>(A.v + k, A.vp + k, A.f + k, Uniform ? sm0 : h * A.inverseMass[i]);
+    if constexpr (Rotation)
+      halfKicks<Close, Ahead>(A.w + k, A.wp + k, A.t + k, Uniform ? si0 : h * A.inverseInertia[i]);
+    const Lanes2 xy = load2(x + k) + half.xy * dt;
+    const double z = x[k + 2] + half.z * dt;
     store2(x + k, xy), x[k + 2] = z;
     const Lanes2 e = xy - load2(ref + k);
     const double ez = z - ref[k + 2];
@@ -146,20 +146,15 @@ template <bool Close, bool Ahead, bool Rotation, bool Uniform>
   return worst;
 }
 
-// v += f s per grain (and w += t s, Rotation), s = h / m (h / I): as halfKicks' closing kick alone.
+// v += f s per grain (and w += t s, Rotation), s = h / m (h / I): halfKicks' closing kick alone.
 template <bool Rotation, bool Uniform>
 [[gnu::optimize("no-tree-vectorize")]] void kick(const Arrays& A, long begin, long end, double h) {
   const double sm0 = h * A.invMass0, si0 = h * A.invInertia0;
+  auto add = [](double* __restrict u, const Kick& a) { store2(u, load2(u) + a.xy), u[2] += a.z; };
   for (long i = begin; i < end; ++i) {
     const long k = 3 * i;
-    const double sm = Uniform ? sm0 : h * A.inverseMass[i];
-    store2(A.v + k, load2(A.v + k) + rounded(load2(A.f + k) * sm));
-    A.v[k + 2] += rounded(A.f[k + 2] * sm);
-    if constexpr (Rotation) {
-      const double si = Uniform ? si0 : h * A.inverseInertia[i];
-      store2(A.w + k, load2(A.w + k) + rounded(load2(A.t + k) * si));
-      A.w[k + 2] += rounded(A.t[k + 2] * si);
-    }
+    add(A.v + k, Kick::of(A.f + k, Uniform ? sm0 : h * A.inverseMass[i]));
+    if constexpr (Rotation) add(A.w + k, Kick::of(A.t + k, Uniform ? si0 : h * A.inverseInertia[i]));
   }
 }
 

@@ -191,7 +191,7 @@ class World {
   void splitBlocks(int threads, bool sameBlocks);
   void applyEvents();
   // Each step defers its closing half kick (integrator's correct) to the next step's advance, which does both
-  // in one pass over the grains (advance); whatever reads or changes the grains between steps
+  // in one pass over the grains; whatever reads or changes the grains between steps
   // completes it first, here. The same bits either way. Const: it completes the last step's state, which
   // every reader sees as already done.
   void closeKick() const;
