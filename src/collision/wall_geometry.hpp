@@ -23,9 +23,9 @@ namespace gd {
 enum class WallKind : std::uint8_t { Plane, Cylinder, Plate, Mesh };
 
 struct TriangleMesh {
-  std::vector<Vec3> vertices;                         // (V x 3) m
+  std::vector<Vec3> vertices;                           // (V x 3) m
   std::vector<std::array<std::uint32_t, 3>> triangles;  // (T x 3) vertex indices
-  std::vector<Vec3> normals;                          // (T x 3) unit, from the vertex winding
+  std::vector<Vec3> normals;                            // (T x 3) unit, from the vertex winding
   void computeNormals();
 };
 
@@ -33,14 +33,14 @@ struct TriangleMesh {
 // translation (moving walls).
 struct WallGeometry {
   WallKind kind = WallKind::Plane;
-  Vec3 point;              // plane: on the plane; cylinder: centre of its bottom rim; plate: hole centre (m)
-  Vec3 axis{0, 0, 1};      // plane: unit normal (free side); cylinder: unit axis; plate: unit normal
-  double radius = 0.0;     // cylinder radius, or plate hole radius (m)
+  Vec3 point;           // plane: on the plane; cylinder: centre of its bottom rim; plate: hole centre (m)
+  Vec3 axis{0, 0, 1};   // plane: unit normal (free side); cylinder: unit axis; plate: unit normal
+  double radius = 0.0;  // cylinder radius, or plate hole radius (m)
   double outerRadius = std::numeric_limits<double>::infinity();  // plate outer radius (m)
   double length = std::numeric_limits<double>::infinity();       // cylinder length along its axis (m)
-  double thickness = 0.0;  // plate thickness (m)
-  std::shared_ptr<const TriangleMesh> mesh;  // mesh walls
-  Vec3 offset;             // current translation (m)
+  double thickness = 0.0;                                        // plate thickness (m)
+  std::shared_ptr<const TriangleMesh> mesh;                      // mesh walls
+  Vec3 offset;                                                   // current translation (m)
 };
 
 // Where a grain centre sees the wall: distance from the surface (negative once the centre has passed it)
@@ -93,7 +93,8 @@ inline Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const
   const double vb = d5 * d2 - d1 * d6;
   if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return a + ac * (d2 / (d2 - d6));
   const double va = d3 * d6 - d5 * d4;
-  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0)
+    return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
   face = true;
   const double denom = 1.0 / (va + vb + vc);
   return a + ab * (vb * denom) + ac * (vc * denom);
@@ -122,20 +123,15 @@ inline int sideOf(const WallGeometry& w, const Vec3& centre, std::uint32_t featu
   return 1;
 }
 
-// Closest point of the wall (of triangle `feature` for meshes) to `centre`, seen from `side`.
-inline SurfacePoint closestPoint(const WallGeometry& w, const Vec3& centre, std::uint32_t feature, int side) {
+// The curved and faceted walls of closestPoint (every kind but the plane).
+inline SurfacePoint closestCurvedPoint(const WallGeometry& w, const Vec3& centre, std::uint32_t feature,
+                                       int side) {
   const Vec3 origin = w.point + w.offset;
   const Vec3 d = centre - origin;
   const double sgn = side >= 0 ? 1.0 : -1.0;
   switch (w.kind) {
-    case WallKind::Plane: {
-      // Half-space: the solid lies behind the plane, so the distance is signed.
-      SurfacePoint s;
-      s.distance = dot(d, w.axis);
-      s.normal = w.axis;
-      s.point = centre - w.axis * s.distance;
-      return s;
-    }
+    case WallKind::Plane:
+      break;
     case WallKind::Cylinder: {
       const double h = dot(d, w.axis);
       double rho;
@@ -184,6 +180,19 @@ inline SurfacePoint closestPoint(const WallGeometry& w, const Vec3& centre, std:
     }
   }
   return {};
+}
+
+// Closest point of the wall (of triangle `feature` for meshes) to `centre`, seen from `side`. The plane, the
+// most common wall, inline: in the wall kernel's loop the call cost more than the dot product.
+[[gnu::always_inline]] inline SurfacePoint closestPoint(const WallGeometry& w, const Vec3& centre,
+                                                        std::uint32_t feature, int side) {
+  if (w.kind != WallKind::Plane) return closestCurvedPoint(w, centre, feature, side);
+  // Half-space: the solid lies behind the plane, so the distance is signed.
+  SurfacePoint s;
+  s.distance = dot(centre - (w.point + w.offset), w.axis);
+  s.normal = w.axis;
+  s.point = centre - w.axis * s.distance;
+  return s;
 }
 
 }  // namespace gd
