@@ -41,6 +41,7 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 add_library(graindrop_engine STATIC
   src/core/grains.cpp
   src/collision/bullet_world.cpp
+  src/collision/node_pool.cpp
   src/collision/stl.cpp
   src/contact/contact_table.cpp
   src/solver/integrator.cpp

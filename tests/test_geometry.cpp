@@ -4,14 +4,20 @@
 // tunnel through.
 #include <btBulletCollisionCommon.h>
 
+#include <BulletCollision/BroadphaseCollision/btDbvt.h>
+
 #include <algorithm>
 #include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <set>
+#include <utility>
+#include <vector>
 
 #include "collision/bullet_world.hpp"
+#include "collision/node_pool.hpp"
 #include "collision/stl.hpp"
 #include "support.hpp"
 
@@ -242,6 +248,33 @@ TEST_CASE("free-fall paths: grains in flight keep every pair within reach over t
   CHECK(c.flying > 1000);  // faster than skin/skinTime = 0.2 m/s
   CHECK(c.within > 4000);
   CHECK(c.missing == 0);
+}
+
+TEST_CASE("Bullet's tree nodes come from the node pool, and every other block frees as before",
+          "[geometry][broadphase]") {
+  installDbvtNodePool();
+  auto aligned = [](const void* p, std::size_t a) { return std::uintptr_t(p) % a == 0; };
+  void* a = btAlignedAlloc(sizeof(btDbvtNode), 16);
+  void* b = btAlignedAlloc(sizeof(btDbvtNode), 16);
+  REQUIRE((a && b && a != b));
+  CHECK((inDbvtNodePool(a) && inDbvtNodePool(b)));
+  CHECK((aligned(a, 16) && aligned(b, 16)));
+  btAlignedFree(b);
+  void* c = btAlignedAlloc(sizeof(btDbvtNode), 16);
+  CHECK(c == b);  // a freed slot is the next one given
+  // Blocks of other sizes and alignments: from malloc, aligned, writable, freed without fault (a sanitizer
+  // build checks the frees).
+  for (const auto& [size, alignment] : std::vector<std::pair<std::size_t, int>>{
+           {1, 16}, {sizeof(btDbvtNode), 64}, {1000, 16}, {std::size_t(1) << 20, 16}}) {
+    auto* p = static_cast<unsigned char*>(btAlignedAlloc(int(size), alignment));
+    REQUIRE(p);
+    CHECK(!inDbvtNodePool(p));
+    CHECK(aligned(p, std::size_t(alignment)));
+    std::fill(p, p + size, 0xab);
+    btAlignedFree(p);
+  }
+  btAlignedFree(a);
+  btAlignedFree(c);
 }
 
 TEST_CASE("a grain and a wall closing in on each other are found before they touch",

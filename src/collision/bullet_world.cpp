@@ -11,6 +11,7 @@
 #include <new>
 #include <stdexcept>
 
+#include "collision/node_pool.hpp"
 #include "core/permute.hpp"
 
 namespace gd {
@@ -291,6 +292,7 @@ BulletWorld::BulletWorld(const PairFinderSettings& settings) : settings_(setting
   // would make every 100 um grain overlap every other. Grain scale: the skin is our margin.
   gContactBreakingThreshold = settings.grainShell + settings.skin;
   gDbvtMargin = 0.05 * settings.skin;
+  installDbvtNodePool();
   impl_ = std::make_unique<Impl>();
   registerExactWallAlgorithms(impl_->dispatcher);
 }
