@@ -130,7 +130,7 @@ inline SurfacePoint closestCurvedPoint(const WallGeometry& w, const Vec3& centre
   const Vec3 d = centre - origin;
   const double sgn = side >= 0 ? 1.0 : -1.0;
   switch (w.kind) {
-    case WallKind::Plane:
+    case WallKind::Plane:  // closestPoint's own, inline
       break;
     case WallKind::Cylinder: {
       const double h = dot(d, w.axis);
