@@ -5,8 +5,9 @@
 
 Runs `BINARY run SCENE --quiet --out DIR [run options...]` for the reference and the new binary in turn,
 --repeat times, with --pause seconds before each run, and prints the minimum and the median of each stage of
-summary.json's profile (pairs, forces, integration) and of the wall time, then the new/ref ratios. The final
-kinetic energy of both is printed too: a change meant to be bit-identical must show the same digits.
+summary.json's profile (pairs, forces, integration) and of the wall time, then the new/ref ratios: of the
+minima, of the medians, and the median of each repetition's own ratio. The final kinetic energy of both is
+printed too: a change meant to be bit-identical must show the same digits.
 
 On this project's VM the speed swings by tens of per cent between minutes, so compare only binaries timed in
 the same invocation. To keep a reference binary: `cp build/graindrop /tmp/graindrop_ref` before rebuilding.
@@ -44,7 +45,10 @@ def main():
     for key in ("wall",) + STAGES:
         lo = min(column("new", key)) / min(column("ref", key))
         med = statistics.median(column("new", key)) / statistics.median(column("ref", key))
-        print(f"new/ref {key}: {lo:.3f} (minima), {med:.3f} (medians)")
+        # Each repetition's own ratio (its two runs a few seconds apart): a drift of the VM's speed over the
+        # repetitions cancels in it.
+        paired = statistics.median(n / r for n, r in zip(column("new", key), column("ref", key)))
+        print(f"new/ref {key}: {lo:.3f} (minima), {med:.3f} (medians), {paired:.3f} (median of the pairs)")
 
 
 if __name__ == "__main__":
