@@ -336,13 +336,19 @@ TEST_CASE("a hard impact on a thin plate is held back and reported, never tunnel
 
 namespace {
 
+// An ASCII STL file of the given facets.
+void writeStl(const std::string& path, const std::string& facets) {
+  std::ofstream stl(path);
+  stl << "solid test\n" << facets << "endsolid test\n";
+}
+
 // The square (-1 mm, 1 mm)^2 at z = 0 as two ASCII STL facets (in mm), then the facets `extra`.
 void writeSquareStl(const std::string& path, const std::string& extra = "") {
-  std::ofstream stl(path);
-  stl << "solid square\n"
-         "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n"
-         "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 1 0\nvertex -1 1 0\nendloop\nendfacet\n"
-      << extra << "endsolid square\n";
+  writeStl(
+      path,
+      "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n"
+      "facet normal 0 0 1\nouter loop\nvertex -1 -1 0\nvertex 1 1 0\nvertex -1 1 0\nendloop\nendfacet\n" +
+          extra);
 }
 
 // A grain of radius r left at `at` on the mesh under gravity for 20,000 steps of t_c/50: where it rests.
@@ -380,10 +386,12 @@ TEST_CASE("facets of no area in an STL file add no surface", "[geometry][mesh]")
   // The square, plus a facet with three collinear corners standing up from its centre and one with a
   // repeated corner: exported files carry such slivers, and their normal would be arbitrary.
   const std::string path = "square_with_slivers.stl";
-  writeSquareStl(
-      path,
-      "facet normal 1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 1\nvertex 0 0 2\nendloop\nendfacet\n"
-      "facet normal 0 0 1\nouter loop\nvertex 1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\nendfacet\n");
+  const std::string standing =
+      "facet normal 1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 1\nvertex 0 0 2\nendloop\nendfacet\n";
+  writeSquareStl(path,
+                 standing +
+                     "facet normal 0 0 1\nouter loop\nvertex 1 -1 0\nvertex 1 -1 0\nvertex 1 1 0\nendloop\n"
+                     "endfacet\n");
   auto mesh = loadStl(path, 1e-3);
   CHECK(mesh->triangles.size() == 2);
   // A grain resting 50 um beside the standing sliver (closer than its radius) rests on the square alone:
@@ -394,11 +402,7 @@ TEST_CASE("facets of no area in an STL file add no surface", "[geometry][mesh]")
   CHECK(std::fabs(p.x - 50e-6) < 1e-9);
   CHECK(std::fabs((r - p.z) / (m * 9.81 / 500.0) - 1.0) < 1e-3);
   // A file of slivers only has no surface at all.
-  {
-    std::ofstream stl(path);
-    stl << "solid sliver\nfacet normal 1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 1\nvertex 0 0 2\n"
-           "endloop\nendfacet\nendsolid sliver\n";
-  }
+  writeStl(path, standing);
   CHECK_THROWS_WITH(loadStl(path), Catch::Contains(path) && Catch::Contains("no triangles"));
 }
 

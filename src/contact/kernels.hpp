@@ -755,7 +755,10 @@ void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, 
   const kernel_detail::LaneLaw c = kernel_detail::LaneLaw::of(law, dt);
   const double uniformDiameter = 2.0 * g.uniformRadius;
   ContactHistory& h = t.history;
-  auto radiusOf = [&](std::size_t q) { return Uniform ? g.uniformRadius : radius[q]; };
+  // The radius by value, not through g: read through the captured reference, GCC 12 left the laws' pass
+  // below scalar (check with -fopt-info-vec).
+  const double ownRadius = g.uniformRadius;
+  auto radiusOf = [ownRadius, &radius](std::size_t q) { return Uniform ? ownRadius : radius[q]; };
   for (std::uint32_t c0 = seg.begin; c0 < seg.end; c0 += kChunk) {
     const std::size_t n = std::min(kChunk, seg.end - c0);
     const WallKey* __restrict key = t.key.data() + c0;
@@ -784,12 +787,9 @@ void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, 
       if constexpr (!Uniform) massOf[q] = g.inverseMass[i], radius[q] = r;
     }
     tally.wallCrossings += crossings;
-    // The radius through a local, not radiusOf: through the lambda's captured reference GCC 12 leaves this
-    // loop scalar (check with -fopt-info-vec).
-    const double ownRadius = g.uniformRadius;
 #pragma omp simd
     for (std::size_t q = 0; q < n; ++q) {
-      const double overlap = (Uniform ? ownRadius : radius[q]) - dist[q];
+      const double overlap = radiusOf(q) - dist[q];
       kernel_detail::lawLane<Law, Events, Uniform>(
           c, uniform, overlap, nx[q], ny[q], nz[q], vx[q], vy[q], vz[q], ox[q], oy[q], oz[q], massOf[q],
           op[q], fp[q], fl[q], ex0[q], ey0[q], ez0[q], special[q], fx[q], fy[q], fz[q], wx[q], wy[q], wz[q]);
