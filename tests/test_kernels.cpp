@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <random>
+#include <utility>
 
 #include "contact/kernels.hpp"
 
@@ -15,6 +16,10 @@ TEST_CASE("the gathered pair rows are the pairs' differences and spin sums, exac
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   auto vec = [&] { return Vec3{0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng)}; };
   std::vector<Vec3> x(kGrains), v(kGrains), w(kGrains), f(kGrains), t(kGrains);
+  // Storage past the last grain, for the path that loads four doubles per grain (KernelGrains::spare): the
+  // fourth double, the next grain's x or that storage, must not reach the rows.
+  for (auto* a : {&x, &v, &w})
+    a->reserve(kGrains + 1);
   std::vector<double> radius(kGrains), inverseMass(kGrains);
   for (std::size_t i = 0; i < kGrains; ++i) {
     x[i] = vec(), v[i] = vec(), w[i] = vec() * 1e3;
@@ -30,10 +35,11 @@ TEST_CASE("the gathered pair rows are the pairs' differences and spin sums, exac
     pairs.push_back(i), pairs.push_back(j);
   }
   const std::size_t n = pairs.size() / 2;
-  for (const bool uniform : {true, false}) {
+  for (const auto& [uniform, spare] :
+       {std::pair{true, false}, std::pair{true, true}, std::pair{false, false}}) {
     const double r0 = radius[0];
-    const KernelGrains g{x.data(),           v.data(), w.data(), radius.data(),
-                         inverseMass.data(), f.data(), t.data(), uniform ? r0 : 0.0};
+    const KernelGrains g{x.data(), v.data(), w.data(),           radius.data(), inverseMass.data(),
+                         f.data(), t.data(), uniform ? r0 : 0.0, spare};
     alignas(64) double rows[kernel_detail::kGathered][kChunk] = {};
     if (uniform)
       kernel_detail::gatherPairs<true, true, kChunk>(g, pairs.data(), n, r0, rows);
@@ -64,7 +70,7 @@ TEST_CASE("the gathered pair rows are the pairs' differences and spin sums, exac
         exact =
             exact && rows[9][q] == radius[i] + radius[j] && rows[10][q] == inverseMass[i] + inverseMass[j];
     }
-    INFO("uniform " << uniform);
+    INFO("uniform " << uniform << ", spare " << spare);
     CHECK(exact);
   }
 }

@@ -63,6 +63,10 @@ struct KernelGrains {
   // Every grain's radius, m, when all grains are alike (the kernels' `Uniform`): they then read no radius
   // array, whose lines the vectorised pass never brings into cache.
   double uniformRadius;
+  // Whether position, velocity and angularVelocity each have storage for one more Vec3 past the last grain
+  // (Grains::keepSpare): gatherEight then loads a grain's (x, y, z) as four doubles, the fourth unused,
+  // which measured faster than the masked three-lane load it takes otherwise.
+  bool spare = false;
 };
 
 // What one contact does this step.
@@ -384,25 +388,29 @@ constexpr int kGathered = 11;
   _mm512_store_pd(rz, _mm512_permutex2var_pd(lo0, second, lo1));
 }
 
+// A grain's (x, y, z) in lanes 0-2; lane 3 is never used: with Spare, whatever follows (the next grain's x,
+// or the array's spare storage, KernelGrains::spare), else zero from a masked load.
+template <bool Spare>
+[[gnu::always_inline]] inline __m256d loadXyz(const Vec3& a) {
+  if constexpr (Spare) return _mm256_loadu_pd(&a.x);
+  return _mm256_maskz_loadu_pd(0x7, &a.x);
+}
+
 // gatherPairs for eight pairs from q (a multiple of 8), all grains alike: per pair, each difference (or sum)
-// of the two grains' 3-vectors as one 4-lane operation (the fourth lane masked off), then eight of them
+// of the two grains' 3-vectors as one 4-lane operation (the fourth lane unused), then eight of them
 // transposed into the rows. The same operations, hence the same bits, as the scalar loop.
-template <bool Friction, std::size_t Chunk>
+template <bool Friction, bool Spare, std::size_t Chunk>
 [[gnu::always_inline]] inline void gatherEight(const KernelGrains& g, const std::uint32_t* pr, std::size_t q,
                                                double uniformRadius, double (&rows)[kGathered][Chunk]) {
-  constexpr __mmask8 xyz = 0x7;
   __m256d d[8], v[8], o[8];
   const __m256d r = _mm256_set1_pd(uniformRadius);
   for (int k = 0; k < 8; ++k) {
     const std::uint32_t i = pr[2 * (q + k)], j = pr[2 * (q + k) + 1];
-    d[k] = _mm256_sub_pd(_mm256_maskz_loadu_pd(xyz, &g.position[i].x),
-                         _mm256_maskz_loadu_pd(xyz, &g.position[j].x));
-    v[k] = _mm256_sub_pd(_mm256_maskz_loadu_pd(xyz, &g.velocity[i].x),
-                         _mm256_maskz_loadu_pd(xyz, &g.velocity[j].x));
+    d[k] = _mm256_sub_pd(loadXyz<Spare>(g.position[i]), loadXyz<Spare>(g.position[j]));
+    v[k] = _mm256_sub_pd(loadXyz<Spare>(g.velocity[i]), loadXyz<Spare>(g.velocity[j]));
     if constexpr (Friction)
-      o[k] = _mm256_mul_pd(_mm256_add_pd(_mm256_maskz_loadu_pd(xyz, &g.angularVelocity[i].x),
-                                         _mm256_maskz_loadu_pd(xyz, &g.angularVelocity[j].x)),
-                           r);
+      o[k] = _mm256_mul_pd(
+          _mm256_add_pd(loadXyz<Spare>(g.angularVelocity[i]), loadXyz<Spare>(g.angularVelocity[j])), r);
   }
   transposeStore(d, &rows[0][q], &rows[1][q], &rows[2][q]);
   transposeStore(v, &rows[3][q], &rows[4][q], &rows[5][q]);
@@ -421,9 +429,14 @@ template <bool Friction, bool Uniform, std::size_t Chunk>
                                                         double (&rows)[kGathered][Chunk]) {
   std::size_t q0 = 0;
 #if defined(__AVX512F__) && defined(__AVX512VL__)
-  if constexpr (Uniform)
-    for (; q0 + 8 <= n; q0 += 8)
-      gatherEight<Friction>(g, pr, q0, uniformRadius, rows);
+  if constexpr (Uniform) {
+    if (g.spare)
+      for (; q0 + 8 <= n; q0 += 8)
+        gatherEight<Friction, true>(g, pr, q0, uniformRadius, rows);
+    else
+      for (; q0 + 8 <= n; q0 += 8)
+        gatherEight<Friction, false>(g, pr, q0, uniformRadius, rows);
+  }
 #endif
   for (std::size_t q = q0; q < n; ++q) {
     const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
@@ -578,6 +591,12 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
     // Idle contacts (apart at the last step and never touched: no force, nothing to carry) are most of a
     // dense packing's candidates (~70 % in a settled hopper). The layout puts them at the end of each segment
     // (table_detail::layoutPairs), and a chunk that was mostly idle at the last step takes the light pass.
+    // The next chunk's overlaps and pairs, which the next count reads first, are fetched while this chunk
+    // computes (measured: forces 0.98 of the time without, on the dense bed; its other rows gained nothing).
+    for (std::size_t l = 0, next = std::size_t(c0) + kChunk; next + l < seg.end && l < kChunk; l += 8) {
+      __builtin_prefetch(overlapPrev + next + l);
+      __builtin_prefetch(pair + 2 * (next + l));  // 8 pairs, 8 overlaps: a line each
+    }
     std::uint32_t busy = 0;
 #pragma omp simd reduction(+ : busy)
     for (std::size_t q = 0; q < n; ++q) {

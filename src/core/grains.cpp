@@ -5,7 +5,7 @@
 namespace gd {
 
 void Grains::permute(const std::vector<std::uint32_t>& order) {
-  forEachArray([&order](auto& a) { a = permuted(a, order); });
+  forEachArray([&order](auto& a) { a = permuted(a, order, 1); });
 }
 
 void Grains::compact(const std::vector<char>& keep) {
@@ -15,6 +15,7 @@ void Grains::compact(const std::vector<char>& keep) {
       if (keep[i]) a[out++] = a[i];
     a.resize(out);
   });
+  keepSpare();
 }
 
 }  // namespace gd

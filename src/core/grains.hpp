@@ -49,6 +49,16 @@ struct Grains {
 
   void resize(std::size_t n) {
     forEachArray([n](auto& a) { a.resize(n); });
+    keepSpare();
+  }
+
+  // Gives every array storage for one more entry past the last grain, if it has none, so that a kernel may
+  // load a grain's (x, y, z) as four doubles (KernelGrains::spare). resize, permute and compact call it;
+  // whatever else sets an array's size must too, or the kernels take their masked loads.
+  void keepSpare() {
+    forEachArray([](auto& a) {
+      if (a.capacity() <= a.size()) a.reserve(a.size() + a.size() / 2 + 1);
+    });
   }
 
   // Applies `order` (new index k takes old index order[k]) to every array.

@@ -253,6 +253,7 @@ void World::initialise() {
   updatePairs(true, time());
   grains_.predictedVelocity = grains_.velocity;
   grains_.predictedAngularVelocity = grains_.angularVelocity;
+  grains_.keepSpare();
   computeForces();
   for (auto& e : events_)
     e.clear();
@@ -383,6 +384,7 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
   // pass.
   const bool uniform = uniformGrains_;
   const double m = grains_.size() ? grains_.mass[0] : 1.0;
+  const auto spareStorage = [](const std::vector<Vec3>& a) { return a.capacity() > a.size(); };
   const KernelGrains g{grains_.position.data(),
                        grains_.predictedVelocity.data(),
                        grains_.predictedAngularVelocity.data(),
@@ -390,7 +392,9 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
                        grains_.inverseMass.data(),
                        grains_.force.data(),
                        grains_.torque.data(),
-                       uniform && grains_.size() ? grains_.radius[0] : 0.0};
+                       uniform && grains_.size() ? grains_.radius[0] : 0.0,
+                       spareStorage(grains_.position) && spareStorage(grains_.predictedVelocity) &&
+                           spareStorage(grains_.predictedAngularVelocity)};
   const PairCoefficients pairK =
       PairCoefficients::of(0.5 * m, pairLaw.normal.dampingScale, tangentialScale(pairLaw), dt);
   const PairCoefficients wallK =
@@ -685,6 +689,7 @@ void World::load(BinaryReader& in) {
   profile_.spatialSorts = in.get<std::uint64_t>();
   in.expect("grains");
   grains_.forEachArray([&in](auto& a) { in.getVector(a); });
+  grains_.keepSpare();
   std::vector<char> fresh;
   in.getVector(fresh);
   in.expect("walls");
