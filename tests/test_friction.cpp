@@ -115,6 +115,15 @@ TEST_CASE("carrying the tangential spring into a new tangent plane is a rotation
   const Vec3 xi = TangentialSpringCoulomb::carry({2e-9, 0.0, 0.0}, n, {0, 0, 0});
   CHECK(std::fabs(dot(xi, n)) < 1e-24);
   CHECK(norm(xi) == Approx(2e-9).epsilon(1e-14));
+  // At any turn, through the series (up to kSeriesTurn) or the square root beyond it, the length is kept to
+  // rounding.
+  for (const double turn : {1e-8, 3e-6, 1e-4, 3e-3, 0.0099, 0.0101, 0.05, 0.3, 1.2}) {
+    const Vec3 m{std::sin(turn), 0.0, std::cos(turn)};
+    const Vec3 carried = TangentialSpringCoulomb::carry({2e-9, 0.0, 0.0}, m, {0, 0, 0});
+    INFO("turn " << turn << " rad");
+    CHECK(std::fabs(dot(carried, m)) < 1e-24);
+    CHECK(std::fabs(norm(carried) / 2e-9 - 1.0) < 1e-15);
+  }
   // A spring along the normal to rounding, where |xi|^2 - (xi.n)^2 rounds to zero or below: nothing is left
   // to restore, and nothing may turn into NaN.
   int degenerate = 0;

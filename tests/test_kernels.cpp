@@ -74,3 +74,73 @@ TEST_CASE("the gathered pair rows are the pairs' differences and spin sums, exac
     CHECK(exact);
   }
 }
+
+TEST_CASE(
+    "the vectorised laws agree with the scalar ones, and leave a sharply turned spring to the scalar path",
+    "[kernels][friction]") {
+  // Steady contacts (in touch now and at the last step, no cohesion): lawLane must give scalarLaws' force,
+  // lever and carried spring to rounding, except for a normal that turned by more than kSeriesTurn in the
+  // step, which it marks for the scalar path with its state untouched.
+  using Law = ContactLaw<TangentialSpringCoulomb, NoCohesion>;
+  InteractionParameters ip;
+  const Law law{{ip.normalStiffness, ip.normalDamping()},
+                {ip.tangentialStiffness, ip.tangentialDamping(), ip.friction},
+                {}};
+  const double dt = 2e-7, m = 2500.0 * sphereVolume(100e-6);
+  const PairCoefficients k =
+      PairCoefficients::of(0.5 * m, law.normal.dampingScale, law.tangential.dampingScale, dt);
+  const kernel_detail::LaneLaw c = kernel_detail::LaneLaw::of(law, dt);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), logTurn(-7.0, -0.5), logSpring(-10.0, -6.5);
+  auto unit = [&] {
+    const Vec3 a{u(rng), u(rng), u(rng)};
+    return a * (1.0 / norm(a));
+  };
+  int sent = 0, kept = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const Vec3 n = unit();
+    // The last step's normal, turned from n by `turn` about an axis perpendicular to n; the stored spring
+    // lies in its tangent plane.
+    const double turn = std::pow(10.0, logTurn(rng));
+    const Vec3 axis = cross(n, unit()) * (1.0 / norm(cross(n, unit())));
+    const Vec3 side = cross(axis, n);
+    const Vec3 nOld = n * std::cos(turn) + side * std::sin(turn);
+    Vec3 inPlane = cross(nOld, unit());
+    inPlane = inPlane * (std::pow(10.0, logSpring(rng)) / norm(inPlane));
+    const double overlap = 1e-7 * (1.0 + u(rng)) + 1e-9, previous = overlap * (1.0 + 0.01 * u(rng));
+    const Vec3 v = Vec3{u(rng), u(rng), u(rng)} * 1e-2, o = Vec3{u(rng), u(rng), u(rng)} * 1e-2;
+    ContactState st;
+    st.overlapPrev = previous, st.forcePrev = ip.normalStiffness * previous;
+    double op = st.overlapPrev, fp = st.forcePrev, ex = inPlane.x, ey = inPlane.y, ez = inPlane.z;
+    std::uint32_t fl = 0, special = 0;
+    double fx, fy, fz, wx, wy, wz;
+    kernel_detail::lawLane<Law, true, true>(c, k, overlap, n.x, n.y, n.z, v.x, v.y, v.z, o.x, o.y, o.z, 0.0,
+                                            op, fp, fl, ex, ey, ez, special, fx, fy, fz, wx, wy, wz);
+    // How far the spring leaves the new tangent plane: q = (xi.n)^2 / |xi|^2 (sin^2 of the turn at most).
+    const double q = dot(inPlane, n) * dot(inPlane, n) / norm2(inPlane);
+    if (q > TangentialSpringCoulomb::kSeriesLimit * 1.001) {
+      INFO("turn " << turn << " rad, q " << q);
+      CHECK(special != 0);
+      CHECK((op == st.overlapPrev && fp == st.forcePrev && ex == inPlane.x && ey == inPlane.y &&
+             ez == inPlane.z));
+      ++sent;
+      continue;
+    }
+    if (q > TangentialSpringCoulomb::kSeriesLimit * 0.999) continue;  // the limit itself, to rounding
+    Vec3 spring = inPlane, force, lever;
+    double impulse;
+    kernel_detail::scalarLaws<Law, true, true>(law, st, spring, overlap, n, v, o, 0.0, dt, k, force, lever,
+                                               impulse);
+    const double fScale = norm(force), sScale = norm(spring);
+    INFO("turn " << turn << " rad, q " << q << ", spring " << norm(inPlane) << " m");
+    CHECK(special == 0);
+    CHECK(norm(Vec3{fx, fy, fz} - force) <= 1e-13 * fScale);
+    CHECK(norm(Vec3{wx, wy, wz} - lever) <= 1e-13 * fScale);
+    CHECK(norm(Vec3{ex, ey, ez} - spring) <= 1e-13 * sScale);
+    CHECK(op == st.overlapPrev);
+    CHECK(std::abs(fp - st.forcePrev) <= 1e-13 * std::abs(st.forcePrev));
+    ++kept;
+  }
+  CHECK(sent > 20);  // both kinds were met
+  CHECK(kept > 200);
+}

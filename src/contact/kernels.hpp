@@ -270,7 +270,19 @@ template <class Law, bool Events, bool Uniform>
     tn = in | (tp & (-overlap <= range ? 1u : 0u));
   }
   const std::uint32_t eventBits = Events ? ((prevOverlap > 0.0 ? 1u : 0u) ^ in) : 0u;
-  special = eventBits | (tn ^ tp);
+  // The stored spring's part along the new normal, p, and q = p^2 / |xi|^2 (TangentialSpringCoulomb::carry):
+  // a normal that turned by more than TangentialSpringCoulomb::kSeriesTurn in the step goes to the scalar
+  // path, so that this one restores the spring's length by the series alone.
+  [[maybe_unused]] double oldX = 0.0, oldY = 0.0, oldZ = 0.0, p = 0.0, q = 0.0;
+  std::uint32_t turned = 0u;
+  if constexpr (Law::kFriction) {
+    oldX = ex0, oldY = ey0, oldZ = ez0;
+    const double before = oldX * oldX + oldY * oldY + oldZ * oldZ;
+    p = oldX * nx + oldY * ny + oldZ * nz;
+    q = p * p / (before > 0.0 ? before : 1.0);
+    turned = q > TangentialSpringCoulomb::kSeriesLimit ? 1u : 0u;
+  }
+  special = eventBits | (tn ^ tp) | turned;
   const bool isSpecial = special != 0u;
   const bool touchedPrev = tp != 0u, touchedNow = tn != 0u;
   // Mass coefficients.
@@ -301,12 +313,7 @@ template <class Law, bool Events, bool Uniform>
     const double rn = rx * nx + ry * ny + rz * nz;
     const double vtx = rx - rn * nx, vty = ry - rn * ny, vtz = rz - rn * nz;
     // Carry the spring into the new tangent plane (TangentialSpringCoulomb::carry), add the slip.
-    const double oldX = ex0, oldY = ey0, oldZ = ez0;
-    const double before = oldX * oldX + oldY * oldY + oldZ * oldZ;
-    const double p = oldX * nx + oldY * ny + oldZ * nz;
-    const double after = before - p * p;
-    // (as carry: keep 1 for a spring along n to rounding, after <= 0)
-    const double keep = p * p > 1e-10 * before ? std::sqrt(before / (after > 0.0 ? after : before)) : 1.0;
+    const double keep = TangentialSpringCoulomb::restoreSeries(q);
     // The stored spring runs TangentialSpringCoulomb::lead ahead of xi.
     const double lead = TangentialSpringCoulomb::lead<Events>(dt), slipTime = dt - lead;
     double ex = (oldX - p * nx) * keep + vtx * slipTime, ey = (oldY - p * ny) * keep + vty * slipTime,

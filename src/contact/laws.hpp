@@ -149,15 +149,23 @@ struct TangentialSpringCoulomb {
 
   // Rotates the stored displacement into the tangent plane of n, then adds this step's slip. Projecting out
   // p = xi.n shortens xi by sqrt(1 - q), q = p^2/|xi|^2, which is restored (a rigidly rotating pair keeps
-  // its spring) whenever the normal turned by more than 1e-5 rad in the step; below that the shortening,
-  // under 5e-11 per step, is left, which saves a division in the common case. A spring along n to rounding
-  // (|xi|^2 - p^2 <= 0) has nothing left to restore.
+  // its spring). Up to q = kSeriesLimit (a normal turned by up to kSeriesTurn in the step, far beyond the
+  // ~1e-4 rad of a sliding contact's step) by the series of 1/sqrt(1 - q), which is exact there to rounding
+  // and which the vectorised pass (kernel_detail::lawLane) shares; beyond it by the square root. A spring
+  // along n to rounding (|xi|^2 - p^2 <= 0) has nothing left to restore.
+  static constexpr double kSeriesLimit = 1e-4;  // q; the series' first term left out, 35 q^4 / 128 < 3e-17
+  static constexpr double kSeriesTurn = 1e-2;   // rad, sqrt(kSeriesLimit)
+  static constexpr double restoreSeries(double q) { return 1.0 + q * (0.5 + q * (0.375 + q * 0.3125)); }
   static Vec3 carry(Vec3 xi, const Vec3& n, const Vec3& slip) {
     const double before = norm2(xi);
     const double p = dot(xi, n);
     const double after = before - p * p;
+    const double q = before > 0.0 ? p * p / before : 0.0;
     xi -= n * p;
-    if (p * p > 1e-10 * before && after > 0.0) xi *= std::sqrt(before / after);
+    if (q <= kSeriesLimit)
+      xi *= restoreSeries(q);
+    else if (after > 0.0)
+      xi *= std::sqrt(before / after);
     return xi + slip;
   }
 
