@@ -110,6 +110,7 @@ def main():
     # repetitions of the ratio within one repetition (runs a minute apart).
     pairs = {
         "graindrop 1 thread / LAMMPS 1 thread": (one, L),
+        "graindrop verlet_halfstep (LAMMPS's own scheme) 1 thread / LAMMPS 1 thread": (half, L),
         "graindrop 2 threads / graindrop 1 thread": (two, one),
         "no friction, no cohesion / friction + cohesion (1 thread)": (bare, full),
         "no friction, no cohesion / friction (1 thread)": (bare, one),
