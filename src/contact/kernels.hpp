@@ -405,8 +405,9 @@ template <bool Spare>
 
 // gatherPairs for eight pairs from q (a multiple of 8), all grains alike: per pair, each difference (or sum)
 // of the two grains' 3-vectors as one 4-lane operation (the fourth lane unused), then eight of them
-// transposed into the rows. The same operations, hence the same bits, as the scalar loop.
-template <bool Friction, bool Spare, std::size_t Chunk>
+// transposed into the rows. The same operations, hence the same bits, as the scalar loop. Without Motion,
+// the positions' rows alone (gatherSeparations).
+template <bool Friction, bool Spare, std::size_t Chunk, bool Motion = true>
 [[gnu::always_inline]] inline void gatherEight(const KernelGrains& g, const std::uint32_t* pr, std::size_t q,
                                                double uniformRadius, double (&rows)[kGathered][Chunk]) {
   __m256d d[8], v[8], o[8];
@@ -414,12 +415,14 @@ template <bool Friction, bool Spare, std::size_t Chunk>
   for (int k = 0; k < 8; ++k) {
     const std::uint32_t i = pr[2 * (q + k)], j = pr[2 * (q + k) + 1];
     d[k] = _mm256_sub_pd(loadXyz<Spare>(g.position[i]), loadXyz<Spare>(g.position[j]));
+    if constexpr (!Motion) continue;
     v[k] = _mm256_sub_pd(loadXyz<Spare>(g.velocity[i]), loadXyz<Spare>(g.velocity[j]));
     if constexpr (Friction)
       o[k] = _mm256_mul_pd(
           _mm256_add_pd(loadXyz<Spare>(g.angularVelocity[i]), loadXyz<Spare>(g.angularVelocity[j])), r);
   }
   transposeStore(d, &rows[0][q], &rows[1][q], &rows[2][q]);
+  if constexpr (!Motion) return;
   transposeStore(v, &rows[3][q], &rows[4][q], &rows[5][q]);
   if constexpr (Friction) transposeStore(o, &rows[6][q], &rows[7][q], &rows[8][q]);
 }
@@ -468,6 +471,35 @@ template <bool Friction, bool Uniform, std::size_t Chunk>
   }
 }
 
+// Fills rows 0-2 with the n pairs `pr`'s x_i - x_j, m (the light pass's gaps). With AVX-512, all grains
+// alike and spare storage (KernelGrains::spare), eight pairs at a time by gatherEight's positions alone:
+// force stage 0.907 and 0.908 of the vectoriser's hardware gathers on the stream_small window, 0.999 and
+// 0.937 on the dense bed (4 and 6 runs); the same bits but for GCC's contraction (`-ffp-contract=off`
+// builds agree).
+template <bool Uniform, std::size_t Chunk>
+[[gnu::always_inline]] inline void gatherSeparations(const KernelGrains& g,
+                                                     const std::uint32_t* __restrict pr, std::size_t n,
+                                                     double (&rows)[kGathered][Chunk]) {
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+  if (Uniform && g.spare) {
+    std::size_t q0 = 0;
+    for (; q0 + 8 <= n; q0 += 8)
+      gatherEight<false, true, Chunk, false>(g, pr, q0, 0.0, rows);
+    for (std::size_t q = q0; q < n; ++q) {
+      const Vec3 d = g.position[pr[2 * q]] - g.position[pr[2 * q + 1]];
+      rows[0][q] = d.x, rows[1][q] = d.y, rows[2][q] = d.z;
+    }
+    return;
+  }
+#endif
+  const double* __restrict x = &g.position[0].x;  // flat (N x 3): the form the vectoriser turns into gathers
+#pragma omp simd
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::size_t a = 3 * std::size_t(pr[2 * q]), b = 3 * std::size_t(pr[2 * q + 1]);
+    rows[0][q] = x[a] - x[b], rows[1][q] = x[a + 1] - x[b + 1], rows[2][q] = x[a + 2] - x[b + 2];
+  }
+}
+
 }  // namespace kernel_detail
 
 // Grain-grain contacts of one segment; scatters forces and torques (each grain belongs to one task).
@@ -495,8 +527,6 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
          *radiiOf = gathered[9], *massSum = gathered[10];
   const kernel_detail::LaneLaw c = kernel_detail::LaneLaw::of(law, dt);
   const double uniformRadii = Uniform ? g.uniformRadius * 2.0 : 0.0;
-  // Positions as flat (N x 3) doubles, for the light pass: the form the vectoriser turns into gathers.
-  const double* __restrict x = &g.position[0].x;
   const double* __restrict rad = g.radius;
   const std::uint32_t* __restrict pair = t.pair.empty() ? nullptr : t.pair[0].data();  // (P x 2)
   double* __restrict overlapPrev = t.history.overlapPrev.data();
@@ -625,12 +655,11 @@ void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment 
     // force and spring are zero already (every path that leaves a contact with overlapPrev <= 0 zeroes them,
     // and new candidates start so): they are not written, which halves the memory traffic of the idle
     // majority.
+    kernel_detail::gatherSeparations<Uniform>(g, pr, n, gathered);
 #pragma omp simd
     for (std::size_t q = 0; q < n; ++q) {
-      const std::uint32_t i = pr[2 * q], j = pr[2 * q + 1];
-      const std::size_t a = 3 * std::size_t(i), b = 3 * std::size_t(j);
-      const double dxx = x[a] - x[b], dxy = x[a + 1] - x[b + 1], dxz = x[a + 2] - x[b + 2];
-      const double radii = Uniform ? uniformRadii : rad[i] + rad[j];
+      const double dxx = dx[q], dxy = dy[q], dxz = dz[q];
+      const double radii = Uniform ? uniformRadii : rad[pr[2 * q]] + rad[pr[2 * q + 1]];
       const double overlap = radii - std::sqrt(dxx * dxx + dxy * dxy + dxz * dxz);
       std::uint32_t need = (overlap > 0.0 ? 1u : 0u) | (op[q] > 0.0 ? 1u : 0u);
       if constexpr (Law::kCohesion) need |= fl[q] & ContactState::kTouched;
