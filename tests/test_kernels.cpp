@@ -102,7 +102,8 @@ TEST_CASE(
     // The last step's normal, turned from n by `turn` about an axis perpendicular to n; the stored spring
     // lies in its tangent plane.
     const double turn = std::pow(10.0, logTurn(rng));
-    const Vec3 axis = cross(n, unit()) * (1.0 / norm(cross(n, unit())));
+    const Vec3 across = cross(n, unit());
+    const Vec3 axis = across * (1.0 / norm(across));
     const Vec3 side = cross(axis, n);
     const Vec3 nOld = n * std::cos(turn) + side * std::sin(turn);
     Vec3 inPlane = cross(nOld, unit());

@@ -271,8 +271,9 @@ template <class Law, bool Events, bool Uniform>
   }
   const std::uint32_t eventBits = Events ? ((prevOverlap > 0.0 ? 1u : 0u) ^ in) : 0u;
   // The stored spring's part along the new normal, p, and q = p^2 / |xi|^2 (TangentialSpringCoulomb::carry):
-  // a normal that turned by more than TangentialSpringCoulomb::kSeriesTurn in the step goes to the scalar
-  // path, so that this one restores the spring's length by the series alone.
+  // a spring that leaves the new tangent plane by more than TangentialSpringCoulomb::kSeriesTurn (the normal
+  // turned that far towards it in the step) goes to the scalar path, so that this pass restores the spring's
+  // length by the series alone.
   [[maybe_unused]] double oldX = 0.0, oldY = 0.0, oldZ = 0.0, p = 0.0, q = 0.0;
   std::uint32_t turned = 0u;
   if constexpr (Law::kFriction) {
