@@ -481,21 +481,16 @@ template <bool Uniform, std::size_t Chunk>
 [[gnu::always_inline]] inline void gatherSeparations(const KernelGrains& g,
                                                      const std::uint32_t* __restrict pr, std::size_t n,
                                                      double (&rows)[kGathered][Chunk]) {
+  std::size_t q0 = 0;
 #if defined(__AVX512F__) && defined(__AVX512VL__)
-  if (Uniform && g.spare) {
-    std::size_t q0 = 0;
+  if (Uniform && g.spare)
     for (; q0 + 8 <= n; q0 += 8)
       gatherEight<false, true, Chunk, false>(g, pr, q0, 0.0, rows);
-    for (std::size_t q = q0; q < n; ++q) {
-      const Vec3 d = g.position[pr[2 * q]] - g.position[pr[2 * q + 1]];
-      rows[0][q] = d.x, rows[1][q] = d.y, rows[2][q] = d.z;
-    }
-    return;
-  }
 #endif
-  const double* __restrict x = &g.position[0].x;  // flat (N x 3): the form the vectoriser turns into gathers
+  // The rest: positions as flat (N x 3) doubles, the form the vectoriser turns into gathers.
+  const double* __restrict x = &g.position[0].x;
 #pragma omp simd
-  for (std::size_t q = 0; q < n; ++q) {
+  for (std::size_t q = q0; q < n; ++q) {
     const std::size_t a = 3 * std::size_t(pr[2 * q]), b = 3 * std::size_t(pr[2 * q + 1]);
     rows[0][q] = x[a] - x[b], rows[1][q] = x[a + 1] - x[b + 1], rows[2][q] = x[a + 2] - x[b + 2];
   }

@@ -159,12 +159,11 @@ struct TangentialSpringCoulomb {
   static Vec3 carry(Vec3 xi, const Vec3& n, const Vec3& slip) {
     const double before = norm2(xi);
     const double p = dot(xi, n);
-    const double after = before - p * p;
     const double q = before > 0.0 ? p * p / before : 0.0;
     xi -= n * p;
     if (q <= kSeriesLimit)
       xi *= restoreSeries(q);
-    else if (after > 0.0)
+    else if (const double after = before - p * p; after > 0.0)
       xi *= std::sqrt(before / after);
     return xi + slip;
   }

@@ -13,9 +13,8 @@ void Grains::compact(const std::vector<char>& keep) {
     std::size_t out = 0;
     for (std::size_t i = 0; i < a.size(); ++i)
       if (keep[i]) a[out++] = a[i];
-    a.resize(out);
+    a.resize(out);  // shrinks: the spare storage stays
   });
-  keepSpare();
 }
 
 }  // namespace gd

@@ -53,8 +53,9 @@ struct Grains {
   }
 
   // Gives every array storage for one more entry past the last grain, if it has none, so that a kernel may
-  // load a grain's (x, y, z) as four doubles (KernelGrains::spare). resize, permute and compact call it;
-  // whatever else sets an array's size must too, or the kernels take their masked loads.
+  // load a grain's (x, y, z) as four doubles (KernelGrains::spare). resize calls it and permute keeps such
+  // storage (compact only shrinks); whatever else sets an array's size must call it too, or the kernels take
+  // their masked loads.
   void keepSpare() {
     forEachArray([](auto& a) {
       if (a.capacity() <= a.size()) a.reserve(a.size() + a.size() / 2 + 1);
