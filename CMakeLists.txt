@@ -21,8 +21,11 @@ find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wno-unknown-pragmas)
-# sqrt without errno, so that the contact kernels vectorise (graindrop never reads errno).
-add_compile_options(-fno-math-errno)
+# sqrt without errno, so that the contact kernels vectorise (graindrop never reads errno), and arithmetic
+# that never traps (graindrop enables no floating-point exception): GCC moves work used under a condition
+# into that branch, and without masked arithmetic (AVX2) it may then not speculate it back, which left the
+# laws' passes scalar. Neither option changes a value: no reassociation, no finite-math assumption.
+add_compile_options(-fno-math-errno -fno-trapping-math)
 if(GRAINDROP_WERROR)
   add_compile_options(-Werror)
 endif()
