@@ -1,6 +1,6 @@
 // The contact kernels' building blocks against direct computation: the gather of the pairs' relative
-// kinematics (kernel_detail::gatherPairs, whose eight-pair vector path and scalar loop must agree with the
-// plain differences to the bit).
+// kinematics (kernel_detail::gatherPairs, whose vector path, in groups of eight pairs with AVX-512 and of
+// four with AVX2, and scalar loop must agree with the plain differences to the bit).
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <random>
@@ -25,7 +25,7 @@ TEST_CASE("the gathered pair rows are the pairs' differences and spin sums, exac
     x[i] = vec(), v[i] = vec(), w[i] = vec() * 1e3;
     radius[i] = 1e-4 * (1.0 + 0.5 * u(rng)), inverseMass[i] = 1e8 * (2.0 + u(rng));
   }
-  // 45 pairs: five groups of eight and a remainder, with the arrays' last grain among them.
+  // 45 pairs: groups of eight (or four) and a remainder, with the arrays' last grain among them.
   std::vector<std::uint32_t> pairs;
   std::uniform_int_distribution<std::uint32_t> pick(0, kGrains - 1);
   for (int q = 0; q < 45; ++q) {

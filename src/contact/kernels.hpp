@@ -15,7 +15,7 @@
 #include <limits>
 #include <vector>
 
-#if defined(__AVX512F__) && defined(__AVX512VL__)
+#if defined(__AVX2__)
 #include <immintrin.h>
 #endif
 
@@ -64,7 +64,7 @@ struct KernelGrains {
   // array, whose lines the vectorised pass never brings into cache.
   double uniformRadius;
   // Whether position, velocity and angularVelocity each have storage for one more Vec3 past the last grain
-  // (Grains::keepSpare): gatherEight then loads a grain's (x, y, z) as four doubles, the fourth unused,
+  // (Grains::keepSpare): gatherGroup then loads a grain's (x, y, z) as four doubles, the fourth unused,
   // which measured faster than the masked three-lane load it takes otherwise.
   bool spare = false;
 };
@@ -376,10 +376,14 @@ inline void tallyOverlaps(const double* ov, std::size_t n, double uniformDivisor
 // m/s), r_i + r_j (9, m), 1/m_i + 1/m_j (10, 1/kg).
 constexpr int kGathered = 11;
 
-#if defined(__AVX512F__) && defined(__AVX512VL__)
+#if defined(__AVX2__)
 #pragma GCC diagnostic push
 // GCC 12 reports its own _mm512_undefined_pd (inside the 256- to 512-bit widening) as maybe uninitialised.
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+// Pairs per group of gatherGroup: one 8-lane row store per 3-vector component.
+constexpr std::size_t kGroup = 8;
+
 // Eight 4-lane values (x, y, z, 0) as three 8-lane rows x, y, z, stored at rx, ry, rz (64-byte aligned).
 [[gnu::always_inline]] inline void transposeStore(const __m256d (&a)[8], double* rx, double* ry, double* rz) {
   const __m512d a01 = _mm512_mask_broadcast_f64x4(_mm512_zextpd256_pd512(a[0]), 0xF0, a[1]);
@@ -395,25 +399,38 @@ constexpr int kGathered = 11;
   _mm512_store_pd(ry, _mm512_permutex2var_pd(hi0, first, hi1));
   _mm512_store_pd(rz, _mm512_permutex2var_pd(lo0, second, lo1));
 }
+#else
+constexpr std::size_t kGroup = 4;  // AVX2: one 4-lane row store per component
+
+// Four 4-lane values (x, y, z, .) as three 4-lane rows x, y, z, stored at rx, ry, rz (32-byte aligned).
+[[gnu::always_inline]] inline void transposeStore(const __m256d (&a)[4], double* rx, double* ry, double* rz) {
+  // [x0 x1 z0 z1], [y0 y1 . .], [x2 x3 z2 z3], [y2 y3 . .], then the 128-bit halves recombined.
+  const __m256d lo01 = _mm256_unpacklo_pd(a[0], a[1]), hi01 = _mm256_unpackhi_pd(a[0], a[1]);
+  const __m256d lo23 = _mm256_unpacklo_pd(a[2], a[3]), hi23 = _mm256_unpackhi_pd(a[2], a[3]);
+  _mm256_store_pd(rx, _mm256_permute2f128_pd(lo01, lo23, 0x20));
+  _mm256_store_pd(ry, _mm256_permute2f128_pd(hi01, hi23, 0x20));
+  _mm256_store_pd(rz, _mm256_permute2f128_pd(lo01, lo23, 0x31));
+}
+#endif
 
 // A grain's (x, y, z) in lanes 0-2; lane 3 is never used: with Spare, whatever follows (the next grain's x,
 // or the array's spare storage, KernelGrains::spare), else zero from a masked load.
 template <bool Spare>
 [[gnu::always_inline]] inline __m256d loadXyz(const Vec3& a) {
   if constexpr (Spare) return _mm256_loadu_pd(&a.x);
-  return _mm256_maskz_loadu_pd(0x7, &a.x);
+  return _mm256_maskload_pd(&a.x, _mm256_setr_epi64x(-1, -1, -1, 0));
 }
 
-// gatherPairs for eight pairs from q (a multiple of 8), all grains alike: per pair, each difference (or sum)
-// of the two grains' 3-vectors as one 4-lane operation (the fourth lane unused), then eight of them
+// gatherPairs for kGroup pairs from q (a multiple of kGroup), all grains alike: per pair, each difference
+// (or sum) of the two grains' 3-vectors as one 4-lane operation (the fourth lane unused), then the group
 // transposed into the rows. The same operations, hence the same bits, as the scalar loop. Without Motion,
 // the positions' rows alone (gatherSeparations).
 template <bool Friction, bool Spare, std::size_t Chunk, bool Motion = true>
-[[gnu::always_inline]] inline void gatherEight(const KernelGrains& g, const std::uint32_t* pr, std::size_t q,
+[[gnu::always_inline]] inline void gatherGroup(const KernelGrains& g, const std::uint32_t* pr, std::size_t q,
                                                double uniformRadius, double (&rows)[kGathered][Chunk]) {
-  __m256d d[8], v[8], o[8];
+  __m256d d[kGroup], v[kGroup], o[kGroup];
   const __m256d r = _mm256_set1_pd(uniformRadius);
-  for (int k = 0; k < 8; ++k) {
+  for (std::size_t k = 0; k < kGroup; ++k) {
     const std::uint32_t i = pr[2 * (q + k)], j = pr[2 * (q + k) + 1];
     d[k] = _mm256_sub_pd(loadXyz<Spare>(g.position[i]), loadXyz<Spare>(g.position[j]));
     if constexpr (!Motion) continue;
@@ -432,21 +449,21 @@ template <bool Friction, bool Spare, std::size_t Chunk, bool Motion = true>
 
 // Fills the rows for the n pairs `pr`. A scalar loop on purpose (x and y in pairs): each grain's x, y, z are
 // contiguous, and GCC's vectorisation of it assembles every lane from single loads (about three times the
-// instructions). With AVX-512 and all grains alike, eight pairs at a time by gatherEight (`rows` 64-byte
-// aligned).
+// instructions). With AVX2 and all grains alike, kGroup pairs at a time (eight with AVX-512, else four) by
+// gatherGroup (`rows` 64-byte aligned).
 template <bool Friction, bool Uniform, std::size_t Chunk>
 [[gnu::optimize("no-tree-vectorize")]] void gatherPairs(const KernelGrains& g, const std::uint32_t* pr,
                                                         std::size_t n, double uniformRadius,
                                                         double (&rows)[kGathered][Chunk]) {
   std::size_t q0 = 0;
-#if defined(__AVX512F__) && defined(__AVX512VL__)
+#if defined(__AVX2__)
   if constexpr (Uniform) {
     if (g.spare)
-      for (; q0 + 8 <= n; q0 += 8)
-        gatherEight<Friction, true>(g, pr, q0, uniformRadius, rows);
+      for (; q0 + kGroup <= n; q0 += kGroup)
+        gatherGroup<Friction, true>(g, pr, q0, uniformRadius, rows);
     else
-      for (; q0 + 8 <= n; q0 += 8)
-        gatherEight<Friction, false>(g, pr, q0, uniformRadius, rows);
+      for (; q0 + kGroup <= n; q0 += kGroup)
+        gatherGroup<Friction, false>(g, pr, q0, uniformRadius, rows);
   }
 #endif
   for (std::size_t q = q0; q < n; ++q) {
@@ -472,20 +489,20 @@ template <bool Friction, bool Uniform, std::size_t Chunk>
   }
 }
 
-// Fills rows 0-2 with the n pairs `pr`'s x_i - x_j, m (the light pass's gaps). With AVX-512, all grains
-// alike and spare storage (KernelGrains::spare), eight pairs at a time by gatherEight's positions alone:
-// force stage 0.907 and 0.908 of the vectoriser's hardware gathers on the stream_small window, 0.999 and
-// 0.937 on the dense bed (4 and 6 runs); the same bits but for GCC's contraction (`-ffp-contract=off`
+// Fills rows 0-2 with the n pairs `pr`'s x_i - x_j, m (the light pass's gaps). With AVX2, all grains
+// alike and spare storage (KernelGrains::spare), kGroup pairs at a time by gatherGroup's positions alone:
+// with AVX-512, force stage 0.907 and 0.908 of the vectoriser's hardware gathers on the stream_small window,
+// 0.999 and 0.937 on the dense bed (4 and 6 runs); the same bits but for GCC's contraction (`-ffp-contract=off`
 // builds agree).
 template <bool Uniform, std::size_t Chunk>
 [[gnu::always_inline]] inline void gatherSeparations(const KernelGrains& g,
                                                      const std::uint32_t* __restrict pr, std::size_t n,
                                                      double (&rows)[kGathered][Chunk]) {
   std::size_t q0 = 0;
-#if defined(__AVX512F__) && defined(__AVX512VL__)
+#if defined(__AVX2__)
   if (Uniform && g.spare)
-    for (; q0 + 8 <= n; q0 += 8)
-      gatherEight<false, true, Chunk, false>(g, pr, q0, 0.0, rows);
+    for (; q0 + kGroup <= n; q0 += kGroup)
+      gatherGroup<false, true, Chunk, false>(g, pr, q0, 0.0, rows);
 #endif
   // The rest: positions as flat (N x 3) doubles, the form the vectoriser turns into gathers.
   const double* __restrict x = &g.position[0].x;
