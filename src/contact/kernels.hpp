@@ -530,7 +530,7 @@ template <bool Uniform, std::size_t Chunk>
 template <class Law, bool Events, bool Uniform>
 void pairForces(const Law& law, const KernelGrains& g, PairContacts& t, Segment seg, double dt,
                 const PairCoefficients& uniform, std::vector<EventImpulse>& events, KernelTally& tally) {
-  constexpr std::uint32_t kChunk = 128;
+  constexpr std::uint32_t kChunk = 64;
   alignas(64) double fx[kChunk], fy[kChunk], fz[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], ov[kChunk];
   alignas(64) std::uint32_t special[kChunk];
   // The full pass's gathered relative kinematics (kernel_detail::gatherPairs).
