@@ -378,7 +378,8 @@ constexpr int kGathered = 11;
 
 #if defined(__AVX2__)
 #pragma GCC diagnostic push
-// GCC 12 reports its own _mm512_undefined_pd (inside the 256- to 512-bit widening) as maybe uninitialised.
+// GCC 12 reports its own _mm512_undefined_pd (inside AVX-512's 256- to 512-bit widening) as maybe
+// uninitialised.
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #if defined(__AVX512F__) && defined(__AVX512VL__)
 // Pairs per group of gatherGroup: one 8-lane row store per 3-vector component.
@@ -492,8 +493,8 @@ template <bool Friction, bool Uniform, std::size_t Chunk>
 // Fills rows 0-2 with the n pairs `pr`'s x_i - x_j, m (the light pass's gaps). With AVX2, all grains
 // alike and spare storage (KernelGrains::spare), kGroup pairs at a time by gatherGroup's positions alone:
 // with AVX-512, force stage 0.907 and 0.908 of the vectoriser's hardware gathers on the stream_small window,
-// 0.999 and 0.937 on the dense bed (4 and 6 runs); the same bits but for GCC's contraction (`-ffp-contract=off`
-// builds agree).
+// 0.999 and 0.937 on the dense bed (4 and 6 runs); the same bits but for GCC's contraction
+// (`-ffp-contract=off` builds agree).
 template <bool Uniform, std::size_t Chunk>
 [[gnu::always_inline]] inline void gatherSeparations(const KernelGrains& g,
                                                      const std::uint32_t* __restrict pr, std::size_t n,
