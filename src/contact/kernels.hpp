@@ -377,11 +377,11 @@ inline void tallyOverlaps(const double* ov, std::size_t n, double uniformDivisor
 constexpr int kGathered = 11;
 
 #if defined(__AVX2__)
-#pragma GCC diagnostic push
-// GCC 12 reports its own _mm512_undefined_pd (inside AVX-512's 256- to 512-bit widening) as maybe
-// uninitialised.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #if defined(__AVX512F__) && defined(__AVX512VL__)
+#pragma GCC diagnostic push
+// GCC 12 reports its own _mm512_undefined_pd (inside the 256- to 512-bit widening) as maybe uninitialised
+// where gatherGroup inlines transposeStore.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 // Pairs per group of gatherGroup: one 8-lane row store per 3-vector component.
 constexpr std::size_t kGroup = 8;
 
@@ -445,7 +445,9 @@ template <bool Friction, bool Spare, std::size_t Chunk, bool Motion = true>
   transposeStore(v, &rows[3][q], &rows[4][q], &rows[5][q]);
   if constexpr (Friction) transposeStore(o, &rows[6][q], &rows[7][q], &rows[8][q]);
 }
+#if defined(__AVX512F__) && defined(__AVX512VL__)
 #pragma GCC diagnostic pop
+#endif
 #endif
 
 // Fills the rows for the n pairs `pr`. A scalar loop on purpose (x and y in pairs): each grain's x, y, z are
