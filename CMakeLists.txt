@@ -53,6 +53,25 @@ add_library(graindrop_engine STATIC
 target_include_directories(graindrop_engine PUBLIC src)
 # PkgConfig::BULLET carries -DBT_USE_DOUBLE_PRECISION; its headers are system headers (no warnings).
 target_link_libraries(graindrop_engine PUBLIC PkgConfig::BULLET OpenMP::OpenMP_CXX)
+# GCC's vectorisation report of the sources that hold `#pragma omp simd` loops, one file each in
+# build/vectorisation, which the test kernels_vectorised reads (tests/check_vectorised.py): a flag or a
+# compiler that leaves a contact law's pass scalar fails the tests. GCC appends to such a file, so the
+# engine's compiles run through scripts/fresh-report, which removes it first. Only for GCC's Release builds
+# for this machine (-march=native): the sanitizers' instrumentation and -O0 change what vectorises, and a
+# generic x86-64 build leaves the laws' passes scalar (the kernels are written for AVX2 or wider).
+set(GRAINDROP_VECTOR_REPORT_DIR ${CMAKE_BINARY_DIR}/vectorisation)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_BUILD_TYPE STREQUAL "Release" AND GRAINDROP_NATIVE
+   AND NOT GRAINDROP_SANITIZE)
+  set(GRAINDROP_VECTOR_REPORT ON)
+  file(MAKE_DIRECTORY ${GRAINDROP_VECTOR_REPORT_DIR})
+  foreach(source src/solver/world.cpp)  # instantiates the contact kernels (src/contact/kernels.hpp)
+    get_filename_component(name ${source} NAME)
+    set_property(SOURCE ${source} APPEND PROPERTY COMPILE_OPTIONS
+                 -fopt-info-vec-optimized-missed=${GRAINDROP_VECTOR_REPORT_DIR}/${name}.txt)
+  endforeach()
+  set_property(TARGET graindrop_engine PROPERTY CXX_COMPILER_LAUNCHER
+               ${PROJECT_SOURCE_DIR}/scripts/fresh-report ${CMAKE_CXX_COMPILER_LAUNCHER})
+endif()
 
 # ---- Analysis and the offscreen renderer (they read snapshots; the engine never includes them) ----------
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)

@@ -29,3 +29,11 @@ if(GRAINDROP_SANITIZE)
 else()
   catch_discover_tests(graindrop_tests)
 endif()
+
+# Every `#pragma omp simd` loop of the engine vectorised in this build (GCC's report, CMakeLists.txt).
+if(GRAINDROP_VECTOR_REPORT)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  add_test(NAME kernels_vectorised
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_vectorised.py
+                   --report-dir ${GRAINDROP_VECTOR_REPORT_DIR} --source-dir ${PROJECT_SOURCE_DIR})
+endif()
