@@ -82,16 +82,23 @@ void HopperController::rain(World& world, std::uint64_t count) {
         }
     return true;
   };
+  // Up to 20 tries per grain, and none once kFullAfter tries in a row have failed: the region is full for
+  // this action (random sequential addition near its limit), and trying on would cost 20 tries for each grain
+  // of the whole deficit at every action while the bed fills (stream_200um: 84 % of the run's time).
+  constexpr std::uint64_t kFullAfter = 1000;
   const std::uint64_t attempts = 20 * count;
-  std::uint64_t placed = 0;
-  for (std::uint64_t a = 0; a < attempts && placed < count; ++a) {
+  std::uint64_t placed = 0, missed = 0;
+  for (std::uint64_t a = 0; a < attempts && placed < count && missed < kFullAfter; ++a) {
     // Uniform in the disc and in height.
     const double rho = R * std::sqrt(rng_.uniform()), phi = 2.0 * kPi * rng_.uniform();
     const Vec3 p{rho * std::cos(phi), rho * std::sin(phi), rng_.uniform(bottom, top)};
-    if (!free(p)) continue;
+    if (!free(p)) {
+      ++missed;
+      continue;
+    }
     world.addGrain(p, r, {0, 0, -d_.rainSpeed});
     cells[key(p)].push_back(p);
-    ++placed;
+    ++placed, missed = 0;
   }
   inserted_ += placed;
 }
