@@ -196,6 +196,15 @@ TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][c
   };
   INFO("pair updates: straight " << updates(ja) << ", halves " << updates(jh) << " + " << updates(jb));
   CHECK(updates(ja) == updates(jh) + updates(jb));
+  // The fill and settle's wall time: within the straight run, which opened the plug; none in the resumed
+  // one, which started open.
+  const auto number = [](const std::string& j, const std::string& k) {
+    return j.substr(j.find(':', j.find('"' + k + '"')) + 2, 24);
+  };
+  INFO("opened at wall " << number(ja, "opened_at_wall_s") << " of " << number(ja, "wall_time_s"));
+  CHECK(std::stod(number(ja, "opened_at_wall_s")) > 0.0);
+  CHECK(std::stod(number(ja, "opened_at_wall_s")) < std::stod(number(ja, "wall_time_s")));
+  CHECK(number(jb, "opened_at_wall_s").rfind("null", 0) == 0);
 }
 
 TEST_CASE("the force pass's time is shared between hopper and stream by each block's grains", "[hopper]") {

@@ -152,10 +152,14 @@ def main():
     projection = dict(develop_s=0.2 * two["wall_s_per_simulated_s"], per_stream_second_s=two["wall_s_per_simulated_s"])
     if fill:
         # The fill ran at its own thread count; scale it to 2 threads by the full stream's own 1 -> 2 speed-up.
+        # Its wall time to the opening as it measured it (opened_at_wall_s), else (older summaries) the run's
+        # mean wall time per simulated second, which misses how differently filling and streaming cost.
         speedup = costs["1"]["wall_s_per_simulated_s"] / two["wall_s_per_simulated_s"]
-        projection.update(fill_simulated_s=fill["hopper"]["opened_at_s"], fill_threads=fill["threads"],
-                          fill_wall_s=fill["wall_time_s"] * fill["hopper"]["opened_at_s"] / fill["simulated_time"]
-                          / (speedup if fill["threads"] == 1 else 1.0))
+        h = fill["hopper"]
+        measured = h.get("opened_at_wall_s") is not None
+        wall = h["opened_at_wall_s"] if measured else fill["wall_time_s"] * h["opened_at_s"] / fill["simulated_time"]
+        projection.update(fill_simulated_s=h["opened_at_s"], fill_threads=fill["threads"], fill_measured=measured,
+                          fill_wall_s=wall / (speedup if fill["threads"] == 1 else 1.0))
     doc = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), machine=provenance.machine(),
                commit=provenance.commit(), command=" ".join(["bench/stream/run.py"] + sys.argv[1:]),
                checkpoint=os.path.relpath(a.checkpoint, ROOT), window_s=a.window, repeat=a.repeat, skin_m=SKIN,
@@ -209,7 +213,8 @@ def main():
           "| part | simulated (s) | wall time |", "|---|---:|---:|"]
     p = projection
     if "fill_wall_s" in p:
-        L.append(f"| fill and settle (from the fill run, {p['fill_threads']} thread(s), scaled to 2) | "
+        how = "its wall time to the opening" if p.get("fill_measured") else "its mean rate, not measured to the opening"
+        L.append(f"| fill and settle (from the fill run, {how}, {p['fill_threads']} thread(s), scaled to 2) | "
                  f"{p['fill_simulated_s']:.3f} | {p['fill_wall_s'] / 60:.0f} min |")
     L += [f"| first grains fall to 20 cm | 0.2 | {p['develop_s'] / 60:.0f} min |",
           f"| each further second of steady stream | 1.0 | {p['per_stream_second_s'] / 3600:.1f} h |", "",

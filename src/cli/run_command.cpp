@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -87,8 +88,10 @@ struct RunStart {
   std::uint64_t step = 0, pairUpdates = 0, spatialSorts = 0, relayouts = 0;
 };
 
+// openedWall: s of wall time from the run's start to the plug's removal (NaN: not removed in this run).
 std::string summaryJson(const SceneDesc& scene, World& world, const HopperController* hopper, double wallTime,
-                        double stepTime, bool interrupted, int threads, const RunStart& from) {
+                        double stepTime, double openedWall, bool interrupted, int threads,
+                        const RunStart& from) {
   const Grains& g = world.grains();
   const StageProfile& p = world.profile();
   double meanHeight = 0.0;
@@ -134,6 +137,7 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   if (hopper) {
     j.key("hopper").begin();
     j.field("phase", hopper->phaseName()).field("opened_at_s", hopper->openedAt());
+    j.field("opened_at_wall_s", openedWall);  // the fill and settle's cost, when this run did them
     j.field("grains_in_hopper", hopper->grainsInHopper(world));
     j.field("grains_in_stream", std::uint64_t(g.size()) - hopper->grainsInHopper(world));
     j.field("inserted", hopper->inserted()).field("removed_by_sink", hopper->removed());
@@ -285,8 +289,12 @@ int runCommand(const RunOptions& options) {
     const auto stepStart = clock::now();
     const double outputBefore = world->profile().output;
     double stepTime = 0.0;
+    const bool openBefore = hopper && hopper->openedAt() >= 0.0;
+    double openedWall = std::numeric_limits<double>::quiet_NaN();
     while (world->stepCount() < total) {
       if (hopper) hopper->beforeStep(*world);
+      if (hopper && !openBefore && std::isnan(openedWall) && hopper->openedAt() >= 0.0)
+        openedWall = std::chrono::duration<double>(clock::now() - start).count();
       world->step();
       if (hopper) hopper->afterStep(*world);
       const std::uint64_t s = world->stepCount(), done = s - first;
@@ -315,7 +323,7 @@ int runCommand(const RunOptions& options) {
     if (hopper) writeStreamCsv(outDir + "/stream.csv", *hopper);
     const double wallTime = std::chrono::duration<double>(clock::now() - start).count();
     writeFileAtomically(outDir + "/summary.json", summaryJson(scene, *world, hopper.get(), wallTime, stepTime,
-                                                              interrupted, threads, from));
+                                                              openedWall, interrupted, threads, from));
   } catch (const std::exception& e) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
     return 1;
