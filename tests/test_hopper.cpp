@@ -187,20 +187,18 @@ TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][c
   };
   const std::string ja = read("ckpt_full/summary.json"), jh = read("ckpt_half/summary.json"),
                     jb = read("ckpt_resumed/summary.json");
+  const auto number = [](const std::string& j, const std::string& k) {  // the text of key k's value
+    return j.substr(j.find(':', j.find('"' + k + '"')) + 2, 24);
+  };
   const auto crossings = [](const std::string& j) { return j.substr(j.find("\"aperture_crossings\""), 40); };
   CHECK(crossings(ja) == crossings(jb));
   // The pair finder resumes too (skin references and each grain's skin): the broadphase is consulted at the
   // same steps, so the two halves' pair updates add up to the straight run's.
-  const auto updates = [](const std::string& j) {
-    return std::stol(j.substr(j.find(':', j.find("\"pair_updates\"")) + 1));
-  };
+  const auto updates = [&](const std::string& j) { return std::stol(number(j, "pair_updates")); };
   INFO("pair updates: straight " << updates(ja) << ", halves " << updates(jh) << " + " << updates(jb));
   CHECK(updates(ja) == updates(jh) + updates(jb));
   // The fill and settle's wall time: within the straight run, which opened the plug; none in the resumed
   // one, which started open.
-  const auto number = [](const std::string& j, const std::string& k) {
-    return j.substr(j.find(':', j.find('"' + k + '"')) + 2, 24);
-  };
   INFO("opened at wall " << number(ja, "opened_at_wall_s") << " of " << number(ja, "wall_time_s"));
   CHECK(std::stod(number(ja, "opened_at_wall_s")) > 0.0);
   CHECK(std::stod(number(ja, "opened_at_wall_s")) < std::stod(number(ja, "wall_time_s")));

@@ -84,7 +84,7 @@ void HopperController::rain(World& world, std::uint64_t count) {
   };
   // Up to 20 tries per grain, and none once kFullAfter tries in a row have failed: the region is full for
   // this action (random sequential addition near its limit), and trying on would cost 20 tries for each grain
-  // of the whole deficit at every action while the bed fills (stream_200um: 84 % of the run's time).
+  // of the whole deficit at every action while the bed fills (84 % of stream_200um's first 2 ms, perf).
   constexpr std::uint64_t kFullAfter = 1000;
   const std::uint64_t attempts = 20 * count;
   std::uint64_t placed = 0, missed = 0;
