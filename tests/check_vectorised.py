@@ -110,19 +110,18 @@ def main():
     failed = 0
     for path, first, last in loops:
         inside = [e for e in entries if e[0] == path and first <= e[1] <= last]
-        lines = {e[1] for e in inside if e[2] == "optimized" and "loop vectorized" in e[3]}
-        done = sum(1 for e in inside if e[2] == "optimized" and "loop vectorized" in e[3])
+        vectorised = [e for e in inside if e[2] == "optimized" and "loop vectorized" in e[3]]
+        lines = {e[1] for e in vectorised}
         scalar = [e for e in inside if e[2] == "missed" and "couldn't vectorize loop" in e[3]]
-        left = [e for e in scalar if e[1] in lines]
-        derived = sorted({e[1] for e in scalar if e[1] not in lines})
+        # Without any vectorised report, every scalar one is the loop's own.
+        left = [e for e in scalar if e[1] in lines] if vectorised else scalar
         where = f"{path}:{first}-{last}"
-        if done and not left:
+        if vectorised and not left:
+            derived = sorted({e[1] for e in scalar})
             extra = f"; derived loops left scalar at line {', '.join(map(str, derived))}" if derived else ""
-            print(f"ok      {where}: vectorised ({done} reports){extra}")
+            print(f"ok      {where}: vectorised ({len(vectorised)} reports){extra}")
             continue
         failed += 1
-        if not done:
-            left = scalar
         if not left:
             print(f"FAILED  {where}: no report mentions this loop (is its translation unit among the "
                   f"reported sources in CMakeLists.txt? reports: {', '.join(names)})")
