@@ -10,9 +10,15 @@
    reporting C and k (literature: C ~ 0.58, k ~ 1.5).
 4. If a long stream_200um run exists (--stream DIR, with trajectory.csv), compares its mean
    axial velocity below the aperture with free fall v_z(z) = v_z0 sqrt(1 + 2 g z / v_z0^2) (paper eq. 1).
-   Such a run (a few hours on 2 cores):
+   Such a run (bench/stream's develop run of 0.3 s took 2,972 s on 2 cores at 76b6bdb):
        build/graindrop run scenes/stream_200um.toml --threads 2 --set simulation.duration=0.3 \
            --set output.trajectory=true --set output.every=0.01 --out renders/stream_200um_flow
+   or, from a developed stream's checkpoint (bench/stream's develop run), its last 20 ms alone:
+       build/graindrop run scenes/stream_200um.toml --threads 2 --set simulation.duration=0.02 \
+           --set simulation.start_from='"bench/stream/work/develop/checkpoint.bin"' \
+           --set output.trajectory=true --set output.every=0.01 --set output.checkpoint_every=0.0 \
+           --out renders/stream_200um_flow
+   The aperture's statistics (v_z,0) come from the checkpoint's whole history, since the opening.
 Writes results.json and results.md here (and a plot if matplotlib is present).
 """
 import argparse, csv, datetime, json, math, os, subprocess, sys
@@ -66,17 +72,11 @@ def main():
                  "--set", f"hopper.aperture={d0}", "--set", "hopper.open_at=0.0", "--set", "output.checkpoint_every=0.0"], out)
         s = json.load(open(os.path.join(out, "summary.json")))
         rows.append(dict(aperture_m=d0, flow_rate_kg_per_s=s["hopper"]["mass_flow_rate_kg_per_s"],
+                         flow_rate_error_kg_per_s=flow_rate_error(os.path.join(out, "stream.csv"),
+                                                                  s["hopper"]["averaged_after_s"]),
                          vz0_m_per_s=s["hopper"]["aperture_velocity_vz0_m_per_s"],
                          crossings=s["hopper"]["aperture_crossings"], wall_time_s=s["wall_time_s"]))
-    # Beverloo: W^(2/5) = a (D0 - k d), a = (C rho_b sqrt g)^(2/5): a straight line in D0.
-    xs = [r["aperture_m"] for r in rows]
-    ys = [r["flow_rate_kg_per_s"] ** 0.4 for r in rows]
-    n = len(xs)
-    mx, my = sum(xs) / n, sum(ys) / n
-    slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
-    intercept = my - slope * mx
-    k = -intercept / (slope * D)
-    C = slope ** 2.5 / (rho_b * math.sqrt(G))
+    C, k, C_err, k_err, chi2 = beverloo_fit(rows, rho_b)
     for r in rows:
         r["beverloo_fit_kg_per_s"] = C * rho_b * math.sqrt(G) * (r["aperture_m"] - k * D) ** 2.5
         r["beverloo_literature_kg_per_s"] = 0.58 * rho_b * math.sqrt(G) * (r["aperture_m"] - 1.5 * D) ** 2.5
@@ -85,7 +85,8 @@ def main():
                   commit=commit,
                   machine=provenance.machine() + f", --threads {a.threads}",
                   scene="validation/hopper/beverloo.toml", bulk_density_kg_m3=rho_b, settled_grains=n_bed,
-                  bed_height_m=height, flow_s=a.flow, apertures=rows, beverloo_C=C, beverloo_k=k)
+                  bed_height_m=height, flow_s=a.flow, apertures=rows, beverloo_C=C, beverloo_k=k,
+                  beverloo_C_error=C_err, beverloo_k_error=k_err, beverloo_chi2_per_dof=chi2)
     # Free fall below the aperture, from the long stream_200um run if present.
     fall = os.path.join(a.stream, "trajectory.csv")
     if os.path.exists(fall):
@@ -93,6 +94,43 @@ def main():
         result["free_fall"]["run"] = os.path.relpath(a.stream, ROOT)
     json.dump(result, open(os.path.join(HERE, "results.json"), "w"), indent=2)
     write_markdown(result)
+
+BLOCKS = 6  # the averaged flow split into this many equal spells for the flow rate's standard error
+
+def flow_rate_error(series, after):
+    """Standard error of the mean mass flow rate (kg/s) after `after` s, from the rates of BLOCKS equal spells
+    of stream.csv's cumulative crossings (their scatter, over sqrt(BLOCKS))."""
+    with open(series) as f:
+        rows = [(float(r["t_s"]), int(r["crossed"])) for r in csv.DictReader(f) if float(r["t_s"]) >= after]
+    edges = [rows[round(i * (len(rows) - 1) / BLOCKS)] for i in range(BLOCKS + 1)]
+    m = RHO * math.pi / 6 * D ** 3
+    rates = [(n1 - n0) * m / (t1 - t0) for (t0, n0), (t1, n1) in zip(edges, edges[1:])]
+    mean = sum(rates) / BLOCKS
+    return math.sqrt(sum((r - mean) ** 2 for r in rates) / (BLOCKS - 1) / BLOCKS)
+
+def beverloo_fit(rows, rho_b):
+    """C, k and their standard errors for W = C rho_b sqrt(g) (D0 - k d)^(5/2), as the least-squares straight
+    line W^(2/5) = a (D0 - k d), a = (C rho_b sqrt g)^(2/5), unweighted: the errors come from the points' scatter
+    about the line (residual variance over n - 2 degrees of freedom), which the few spells behind each W's own
+    error estimate too roughly to weight by. Also returns chi^2 per degree of freedom with those own errors
+    (sigma of W^(2/5) = 0.4 W^(2/5) sigma_W / W): above 1, the points scatter more than their errors say."""
+    xs = [r["aperture_m"] for r in rows]
+    ys = [r["flow_rate_kg_per_s"] ** 0.4 for r in rows]
+    n = len(xs)
+    mx, my = sum(xs) / n, sum(ys) / n
+    sxx = sum((x - mx) ** 2 for x in xs)
+    slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx
+    intercept = my - slope * mx
+    res = [y - intercept - slope * x for x, y in zip(xs, ys)]
+    var = sum(e * e for e in res) / (n - 2)
+    var_s, var_b, cov = var / sxx, var * (1 / n + mx * mx / sxx), -mx * var / sxx
+    k = -intercept / (slope * D)
+    C = slope ** 2.5 / (rho_b * math.sqrt(G))
+    dk_db, dk_ds = -1 / (slope * D), intercept / (slope ** 2 * D)
+    k_err = math.sqrt(dk_db ** 2 * var_b + dk_ds ** 2 * var_s + 2 * dk_db * dk_ds * cov)
+    sig = [0.4 * y * r["flow_rate_error_kg_per_s"] / r["flow_rate_kg_per_s"] for y, r in zip(ys, rows)]
+    chi2 = sum((e / s) ** 2 for e, s in zip(res, sig)) / (n - 2)
+    return C, k, 2.5 * C * math.sqrt(var_s) / slope, k_err, chi2
 
 def free_fall(trajectory, summary):
     run = json.load(open(summary))
@@ -116,8 +154,10 @@ def free_fall(trajectory, summary):
         out.append(dict(depth_m=z, grains=len(bins[b]), mean_vz_m_per_s=sum(bins[b]) / len(bins[b]),
                         free_fall_m_per_s=vz0 * math.sqrt(1 + 2 * G * z / vz0 ** 2),
                         free_fall_slab_m_per_s=slab * math.sqrt(1 + 2 * G * z / slab ** 2) if slab else None))
+    # A run resumed from a checkpoint (fewer steps than its step index) ran only its last steps * dt itself.
     return dict(vz0_m_per_s=vz0, slab_velocity_m_per_s=slab, bins=out, simulated_s=run["simulated_time"],
-                opened_at_s=hop["opened_at_s"])
+                opened_at_s=hop["opened_at_s"], this_run_s=run["steps"] * run["dt"],
+                resumed=run["steps"] < run["step_index"])
 
 def write_markdown(r):
     L = ["# Hopper discharge validation", "",
@@ -127,19 +167,26 @@ def write_markdown(r):
          f"{r['flow_s'] * 1e3:.0f} ms of flow, the first 10 ms left out).", "",
          f"Settled bed: {r['settled_grains']} grains, {r['bed_height_m'] * 1e3:.2f} mm high, bulk density "
          f"rho_b = {r['bulk_density_kg_m3']:.0f} kg/m^3.", "",
+         f"W: the mean mass flow rate and its standard error (from the scatter of {BLOCKS} equal spells of the "
+         "averaged flow).", "",
          "| D_0 (mm) | D_0/d | W (g/s) | Beverloo fit (g/s) | C = 0.58, k = 1.5 (g/s) | v_z,0 (m/s) | crossings |",
          "|---:|---:|---:|---:|---:|---:|---:|"]
     for a in r["apertures"]:
-        L.append(f"| {a['aperture_m'] * 1e3:.1f} | {a['aperture_m'] / D:.1f} | {a['flow_rate_kg_per_s'] * 1e3:.3f} | "
+        L.append(f"| {a['aperture_m'] * 1e3:.1f} | {a['aperture_m'] / D:.1f} | {a['flow_rate_kg_per_s'] * 1e3:.3f} "
+                 f"± {a['flow_rate_error_kg_per_s'] * 1e3:.3f} | "
                  f"{a['beverloo_fit_kg_per_s'] * 1e3:.3f} | {a['beverloo_literature_kg_per_s'] * 1e3:.3f} | "
                  f"{-a['vz0_m_per_s']:.3f} | {a['crossings']} |")
-    L += ["", f"Beverloo fit W = C rho_b sqrt(g) (D_0 - k d)^(5/2): **C = {r['beverloo_C']:.3f}, k = {r['beverloo_k']:.2f}** "
-          "(literature: C ~ 0.58, k ~ 1.5).", ""]
+    L += ["", f"Beverloo fit W = C rho_b sqrt(g) (D_0 - k d)^(5/2), least squares on W^(2/5): "
+          f"**C = {r['beverloo_C']:.3f} ± {r['beverloo_C_error']:.3f}, k = {r['beverloo_k']:.2f} ± "
+          f"{r['beverloo_k_error']:.2f}** (standard errors from the points' scatter about the fit; with the errors "
+          f"of W, chi^2 per degree of freedom {r['beverloo_chi2_per_dof']:.1f}; literature: C ~ 0.58, k ~ 1.5).", ""]
     if "free_fall" in r:
         f = r["free_fall"]
         L += ["## Free fall below the aperture (stream_200um)", "",
-              f"A stream_200um run of {f['simulated_s']:.2f} s (aperture open since {f['opened_at_s'] * 1e3:.0f} ms; "
-              "its summary.json and the last frame of its trajectory.csv): v_z,0 = "
+              f"A stream_200um run of {f['simulated_s']:.2f} s (aperture open since {f['opened_at_s'] * 1e3:.0f} ms"
+              + (f"; its last {f['this_run_s'] * 1e3:.0f} ms resumed from a checkpoint, in `{f['run']}`"
+                 if f.get("resumed") else "")
+              + "; its summary.json and the last frame of its trajectory.csv): v_z,0 = "
               f"{f['vz0_m_per_s']:.3f} m/s over the grains as they cross the aperture (flux-weighted)"
               + (f", {f['slab_velocity_m_per_s']:.3f} m/s over the grains in the aperture's slab (number-weighted)"
                  if f["slab_velocity_m_per_s"] else "")
