@@ -4,16 +4,16 @@
     bench/mca/run.py [--binary build/graindrop] [--function SUBSTRING]... [--mcpu native] [--write]
 
 Disassembles the functions of BINARY whose demangled name contains a SUBSTRING (default: the pair kernels of
-the dense bed and of the cohesive stream, both with friction, event correction and alike grains), finds in each
-the innermost loops that
-take a vector square root (the laws' passes and the light pass: the distance |d|), and runs llvm-mca on each
-loop's body (its branches left out) for the CPU --mcpu (`native`: this machine's, as llvm-mca names it). For
-each loop it prints the instructions and the cycles per iteration that llvm-mca simulates, its reciprocal
-throughput bound, the vector square roots and divisions, the ymm/zmm spills (stores and reloads relative to
-rbp), and the execution resources under the most pressure. An iteration's contacts are the vector length the
-vectoriser reports for the loop (`-fopt-info-vec`, build/vectorisation/world.cpp.txt) times the vectors per
-variable. --write puts the table in bench/mca/results.md with the machine and the commit. Needs llvm-mca
-(Debian `llvm`) and objdump (`binutils`).
+the dense bed and of the cohesive stream, both with friction, event correction and alike grains), finds in
+each the innermost loops that take a vector square root (the laws' passes and the light pass: the distance
+|d|), and runs llvm-mca on each loop's body (its branches left out) for the CPU --mcpu (`native`: this
+machine's, as llvm-mca names it). For each loop it prints the instructions and the cycles per iteration that
+llvm-mca simulates, its reciprocal throughput bound, the vector square roots and divisions, the stores and
+loads of ymm/zmm registers relative to rbp (spills, and constants GCC keeps on the stack), and the execution
+resources under the most pressure. An iteration's contacts are the vector length the vectoriser reports for
+the loop (`-fopt-info-vec`, build/vectorisation/world.cpp.txt) times the vectors per variable. --write puts
+the table in bench/mca/results.md with the machine and the commit. Needs llvm-mca (Debian `llvm`) and
+objdump (`binutils`).
 
 llvm-mca models neither cache misses nor branch mispredictions: compare variants of one loop by it, and time
 what it favours with bench/ab/run.py.

@@ -18,7 +18,8 @@
            --set simulation.start_from='"bench/stream/work/develop/checkpoint.bin"' \
            --set output.trajectory=true --set output.every=0.01 --set output.checkpoint_every=0.0 \
            --out renders/stream_200um_flow
-   The aperture's statistics (v_z,0) come from the checkpoint's whole history, since the opening.
+   The aperture's statistics (v_z,0) then come from the checkpoint's whole history (from the opening plus
+   the transient on).
 Writes results.json and results.md here (and a plot if matplotlib is present).
 """
 import argparse, csv, datetime, json, math, os, subprocess, sys
