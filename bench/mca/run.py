@@ -9,8 +9,8 @@ each the innermost loops that take a vector square root (the laws' passes and th
 |d|), and runs llvm-mca on each loop's body (its branches left out) for the CPU --mcpu (`native`: this
 machine's, as llvm-mca names it). For each loop it prints the instructions and the cycles per iteration that
 llvm-mca simulates, its reciprocal throughput bound, the vector square roots and divisions, the stores and
-loads of ymm/zmm registers relative to rbp (spills, and constants GCC keeps on the stack), and the execution
-resources under the most pressure. An iteration's contacts are the vector length the vectoriser reports for
+loads of ymm/zmm registers relative to rbp (spills, and constants GCC keeps on the stack), and the three busiest
+execution resources (their busy cycles per iteration over the simulated cycles). An iteration's contacts are the vector length the vectoriser reports for
 the loop (`-fopt-info-vec`, build/vectorisation/world.cpp.txt) times the vectors per variable. --write puts
 the table in bench/mca/results.md with the machine and the commit. Needs llvm-mca (Debian `llvm`) and
 objdump (`binutils`).
@@ -65,17 +65,24 @@ def sqrt_loops(code):
 
 
 def mca(body, mcpu):
+    """llvm-mca on the loop body: simulated cycles per iteration, the reciprocal-throughput bound, and the
+    three busiest resources (busy cycles per iteration over the simulated cycles, %; per unit where a
+    resource has several), with the CPU model's name."""
     with tempfile.NamedTemporaryFile("w", suffix=".s") as f:
         f.write("\n".join(re.sub(r"<[^>]*>", "", t) for t in body if not JUMP.match(t)) + "\n")
         f.flush()
-        r = subprocess.run(["llvm-mca", f"-mcpu={mcpu}", "-iterations=200", "-bottleneck-analysis", f.name],
+        r = subprocess.run(["llvm-mca", f"-mcpu={mcpu}", "-iterations=200", f.name],
                            capture_output=True, text=True, check=True).stdout
     cycles = int(re.search(r"Total Cycles:\s+(\d+)", r).group(1)) / 200
     bound = float(re.search(r"Block RThroughput:\s+([\d.]+)", r).group(1))
-    pressure = re.findall(r"-\s+(\S+)\s+\[\s*([\d.]+)%\s*\]", r.split("Data Dependencies")[0])
+    names = dict(re.findall(r"^\[([\d.]+)\]\s+-\s+(\S+)", r, re.M))
+    table = r.split("Resource pressure per iteration:")[1].splitlines()
+    busy = {}
+    for key, value in zip(re.findall(r"\[([\d.]+)\]", table[1]), table[2].split()):
+        busy.setdefault(names[key], []).append(0.0 if value == "-" else float(value))
+    pressure = sorted(((n, 100 * sum(v) / len(v) / cycles) for n, v in busy.items()), key=lambda x: -x[1])
     cpu = re.search(r"Host CPU: (\S+)", subprocess.run(["llvm-mca", "--version"], capture_output=True,
                                                         text=True).stdout)
-    pressure.sort(key=lambda rp: -float(rp[1]))
     return cycles, bound, pressure[:3], (cpu.group(1) if cpu and mcpu == "native" else mcpu)
 
 
@@ -100,10 +107,12 @@ def main():
                              cycles, bound, count("vsqrtpd"), count("vdivpd"),
                              sum(1 for t in body if SPILL_STORE.search(t)),
                              sum(1 for t in body if SPILL_LOAD.search(t)),
-                             ", ".join(f"{r} {p} %" for r, p in pressure)))
+                             ", ".join(f"{r} {p:.0f} %" for r, p in pressure)))
+    if not rows:
+        sys.exit(f"bench/mca/run.py: no loop with a vector square root in {a.binary}'s functions {a.function or DEFAULT}")
     L = [f"llvm-mca CPU model: {cpu}", "",
          "| function | loop | instructions | cycles per iteration | bound | vsqrtpd | vdivpd | spill stores | "
-         "spill reloads | most pressed resources |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+         "spill reloads | busiest resources |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     L += [f"| `{r[0]}` | {r[1]} | {r[2]} | {r[3]:.1f} | {r[4]:.1f} | {r[5]} | {r[6]} | {r[7]} | {r[8]} | {r[9]} |"
           for r in rows]
     print("\n".join(L))
