@@ -117,7 +117,7 @@ def main():
           for r in rows]
     print("\n".join(L))
     if a.write:
-        head = [f"# Static cost of the kernels' vectorised loops (llvm-mca)", "",
+        head = ["# Static cost of the kernels' vectorised loops (llvm-mca)", "",
                 f"Made {datetime.datetime.now().isoformat(timespec='seconds')} on {provenance.machine()} at "
                 f"commit {provenance.commit()} by `bench/mca/run.py --write` from "
                 f"`{os.path.relpath(a.binary, ROOT)}`. Cycles per iteration: llvm-mca's simulation of 200 "
