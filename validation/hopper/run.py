@@ -5,8 +5,9 @@
 
 1. Fills and settles the plugged hopper of beverloo.toml once (checkpoint).
 2. Opens apertures D_0 = 1.2 ... 2.4 mm from that same settled bed and measures the mass flow rate W and the
-   mean axial velocity v_z,0 of the grains crossing the aperture, from each run's stream.csv after a transient
-   (--transient, 30 ms: the flow through the widest aperture ramps up for about that long).
+   mean axial velocity v_z,0 of the grains crossing the aperture: the run's own means (summary.json) after a
+   transient (--transient, 30 ms, the scene's hopper.transient: the flow through the widest aperture ramps up
+   for about that long).
 3. Fits the Beverloo law W = C rho_b sqrt(g) (D_0 - k d)^(5/2) (rho_b: the settled bed's bulk density, measured),
    reporting C and k (literature: C ~ 0.58, k ~ 1.5).
 4. If a long stream_200um run exists (--stream DIR, with trajectory.csv), compares its mean
@@ -72,11 +73,14 @@ def main():
         if not os.path.exists(os.path.join(out, "summary.json")):
             run(["--threads", a.threads, "--set", f"simulation.duration={a.flow}",
                  "--set", f"simulation.start_from=\"{os.path.join(settled, 'checkpoint.bin')}\"",
-                 "--set", f"hopper.aperture={d0}", "--set", "hopper.open_at=0.0", "--set", "output.checkpoint_every=0.0"], out)
+                 "--set", f"hopper.aperture={d0}", "--set", "hopper.open_at=0.0", "--set", f"hopper.transient={a.transient}",
+                 "--set", "output.checkpoint_every=0.0"], out)
         s = json.load(open(os.path.join(out, "summary.json")))
-        W, W_err, vz0, crossed = discharge(os.path.join(out, "stream.csv"), s["hopper"]["opened_at_s"] + a.transient)
-        rows.append(dict(aperture_m=d0, flow_rate_kg_per_s=W, flow_rate_error_kg_per_s=W_err, vz0_m_per_s=vz0,
-                         crossings=crossed, wall_time_s=s["wall_time_s"]))
+        h = s["hopper"]
+        rows.append(dict(aperture_m=d0, flow_rate_kg_per_s=h["mass_flow_rate_kg_per_s"],
+                         flow_rate_error_kg_per_s=flow_rate_error(os.path.join(out, "stream.csv"), h),
+                         vz0_m_per_s=h["aperture_velocity_vz0_m_per_s"], crossings=h["aperture_crossings"],
+                         wall_time_s=s["wall_time_s"]))
     C, k, C_err, k_err, chi2 = beverloo_fit(rows, rho_b)
     for r in rows:
         r["beverloo_fit_kg_per_s"] = C * rho_b * math.sqrt(G) * (r["aperture_m"] - k * D) ** 2.5
@@ -98,23 +102,18 @@ def main():
 
 BLOCKS = 6  # the averaged flow split into this many equal spells for the flow rate's standard error
 
-def discharge(series, after):
-    """From a hopper run's stream.csv, over its rows from `after` (s) on: the mean mass flow rate (kg/s), its
-    standard error (the scatter of the rates of BLOCKS equal spells, over sqrt(BLOCKS)), the mean axial
-    velocity of the grains crossing the aperture (v_z,0, m/s, negative: each interval's mean weighted by its
-    crossings) and the crossings counted."""
+def flow_rate_error(series, hopper):
+    """Standard error (kg/s) of a run's mean mass flow rate (summary.json's hopper, averaged from
+    averaged_after_s on): the scatter of the rates of BLOCKS equal spells of stream.csv's cumulative crossings
+    over that span, over sqrt(BLOCKS)."""
     with open(series) as f:
-        rows = [(float(r["t_s"]), int(r["crossed"]), float(r["vz0_m_per_s"])) for r in csv.DictReader(f)
-                if float(r["t_s"]) >= after]
+        rows = [(float(r["t_s"]), int(r["crossed"])) for r in csv.DictReader(f)
+                if float(r["t_s"]) >= hopper["averaged_after_s"]]
     m = RHO * math.pi / 6 * D ** 3
-    (t0, n0, _), (t1, n1, _) = rows[0], rows[-1]
-    W = (n1 - n0) * m / (t1 - t0)
     edges = [rows[round(i * (len(rows) - 1) / BLOCKS)] for i in range(BLOCKS + 1)]
     rates = [(b[1] - a[1]) * m / (b[0] - a[0]) for a, b in zip(edges, edges[1:])]
-    W_err = math.sqrt(sum((r - W) ** 2 for r in rates) / (BLOCKS - 1) / BLOCKS)
-    flux = [(b[1] - a[1], b[2]) for a, b in zip(rows, rows[1:]) if b[1] > a[1]]
-    vz0 = sum(n * v for n, v in flux) / sum(n for n, _ in flux)
-    return W, W_err, vz0, n1 - n0
+    W = hopper["mass_flow_rate_kg_per_s"]
+    return math.sqrt(sum((r - W) ** 2 for r in rates) / (BLOCKS - 1) / BLOCKS)
 
 def beverloo_fit(rows, rho_b):
     """C, k and their standard errors for W = C rho_b sqrt(g) (D0 - k d)^(5/2), as the least-squares straight
@@ -172,8 +171,7 @@ def write_markdown(r):
          f"Measured {r['date']} on {r['machine']} by `{r['command']}` at commit {r['commit']} (it reuses finished runs "
          f"in renders/validation_hopper/; {r['scene']}: 200 um grains, e = 0.61, "
          f"mu = 0.5, no cohesion, D_H = 6 mm, N_hop = 12,000; each aperture opened from the same settled bed, "
-         f"{r['flow_s'] * 1e3:.0f} ms of flow, the first {r['transient_s'] * 1e3:.0f} ms left out; W, v_z,0 and the "
-         "crossings from each run's stream.csv).", "",
+         f"{r['flow_s'] * 1e3:.0f} ms of flow, the first {r['transient_s'] * 1e3:.0f} ms left out of W and v_z,0).", "",
          f"Settled bed: {r['settled_grains']} grains, {r['bed_height_m'] * 1e3:.2f} mm high, bulk density "
          f"rho_b = {r['bulk_density_kg_m3']:.0f} kg/m^3.", "",
          f"W: the mean mass flow rate and its standard error (from the scatter of {BLOCKS} equal spells of the "
