@@ -23,8 +23,8 @@ REPORT = re.compile(r"^(?P<file>[^:]+):(?P<line>\d+):\d+: (?P<kind>optimized|mis
 
 
 def loop_extent(text, start):
-    """First and last line (1-based) of the for loop that begins at offset `start`: its header, then its
-    braced body or its single statement. Skips // comments; the kernels have no braces in strings."""
+    """Last line (1-based) of the for loop that begins at offset `start`: its header, then its braced body or
+    its single statement. Skips // comments; the kernels have no braces in strings."""
     i, depth, n = text.index("(", start), 0, len(text)
     while i < n:  # the header's parentheses
         c = text[i]
@@ -54,8 +54,7 @@ def loop_extent(text, start):
         elif c == ";" and braces == 0 and parens == 0:
             break  # a single-statement body
         i += 1
-    first = text.count("\n", 0, start) + 1
-    return first, text.count("\n", 0, i) + 1
+    return text.count("\n", 0, i) + 1
 
 
 def simd_loops(source_dir):
@@ -73,7 +72,7 @@ def simd_loops(source_dir):
                 if not loop:
                     raise SystemExit(f"{path}:{text.count(chr(10), 0, m.start()) + 1}: "
                                      "`#pragma omp simd` not followed by a for loop")
-                _, last = loop_extent(text, m.end())
+                last = loop_extent(text, m.end())
                 first = text.count("\n", 0, m.start()) + 1  # GCC may report the loop at its pragma
                 loops.append((os.path.relpath(path, source_dir), first, last))
     return loops

@@ -32,15 +32,15 @@ SPILL_STORE = re.compile(r"vmov[au]p[ds]\s+%[yz]mm\d+,-?0x[0-9a-f]+\(%rbp\)")
 SPILL_LOAD = re.compile(r"-?0x[0-9a-f]+\(%rbp\),%[yz]mm")
 
 
-def functions(binary, needle):
-    """{demangled name: [(address, instruction text)]} of the functions whose name contains needle."""
+def functions(binary, needles):
+    """{demangled name: [(address, instruction text)]} of the functions whose name contains one of needles."""
     text = subprocess.run(["objdump", "-d", "--no-show-raw-insn", "-C", binary], capture_output=True,
                           text=True, check=True).stdout
     out, name = {}, None
     for line in text.splitlines():
         head = re.match(r"^[0-9a-f]+ <(.*)>:$", line)
         if head:
-            name = head.group(1) if needle in head.group(1) else None
+            name = head.group(1) if any(n in head.group(1) for n in needles) else None
             if name: out[name] = []
         elif name and (m := INSN.match(line)):
             out[name].append((int(m.group(1), 16), m.group(2).split("#")[0].strip()))
@@ -67,7 +67,7 @@ def sqrt_loops(code):
 def mca(body, mcpu):
     """llvm-mca on the loop body: simulated cycles per iteration, the reciprocal-throughput bound, and the
     three busiest resources (busy cycles per iteration over the simulated cycles, %; per unit where a
-    resource has several), with the CPU model's name."""
+    resource has several)."""
     with tempfile.NamedTemporaryFile("w", suffix=".s") as f:
         f.write("\n".join(re.sub(r"<[^>]*>", "", t) for t in body if not JUMP.match(t)) + "\n")
         f.flush()
@@ -81,9 +81,7 @@ def mca(body, mcpu):
     for key, value in zip(re.findall(r"\[([\d.]+)\]", table[1]), table[2].split()):
         busy.setdefault(names[key], []).append(0.0 if value == "-" else float(value))
     pressure = sorted(((n, 100 * sum(v) / len(v) / cycles) for n, v in busy.items()), key=lambda x: -x[1])
-    cpu = re.search(r"Host CPU: (\S+)", subprocess.run(["llvm-mca", "--version"], capture_output=True,
-                                                        text=True).stdout)
-    return cycles, bound, pressure[:3], (cpu.group(1) if cpu and mcpu == "native" else mcpu)
+    return cycles, bound, pressure[:3]
 
 
 def main():
@@ -93,23 +91,29 @@ def main():
     ap.add_argument("--mcpu", default="native")
     ap.add_argument("--write", action="store_true", help="write bench/mca/results.md")
     a = ap.parse_args()
-    rows = []
-    for needle in a.function or DEFAULT:
-        found = functions(a.binary, needle)
-        if not found:
+    needles = a.function or DEFAULT
+    found = functions(a.binary, needles)
+    for needle in needles:
+        if not any(needle in name for name in found):
             sys.exit(f"bench/mca/run.py: no function of {a.binary} contains '{needle}'")
-        for name, code in found.items():
-            for first, last in sqrt_loops(code):
-                body = [t for x, t in code if first <= x <= last]
-                cycles, bound, pressure, cpu = mca(body, a.mcpu)
-                count = lambda op: sum(1 for t in body if t.startswith(op) and ("%ymm" in t or "%zmm" in t))
-                rows.append((name.split("(")[0].replace("void gd::", ""), f"{first:#x}-{last:#x}", len(body),
-                             cycles, bound, count("vsqrtpd"), count("vdivpd"),
-                             sum(1 for t in body if SPILL_STORE.search(t)),
-                             sum(1 for t in body if SPILL_LOAD.search(t)),
-                             ", ".join(f"{r} {p:.0f} %" for r, p in pressure)))
+    rows = []
+    for name, code in sorted(found.items(), key=lambda f: next(i for i, n in enumerate(needles) if n in f[0])):
+        for first, last in sqrt_loops(code):
+            body = [t for x, t in code if first <= x <= last]
+            cycles, bound, pressure = mca(body, a.mcpu)
+            count = lambda op: sum(1 for t in body if t.startswith(op) and ("%ymm" in t or "%zmm" in t))
+            rows.append((name.split("(")[0].replace("void gd::", ""), f"{first:#x}-{last:#x}", len(body),
+                         cycles, bound, count("vsqrtpd"), count("vdivpd"),
+                         sum(1 for t in body if SPILL_STORE.search(t)),
+                         sum(1 for t in body if SPILL_LOAD.search(t)),
+                         ", ".join(f"{r} {p:.0f} %" for r, p in pressure)))
     if not rows:
-        sys.exit(f"bench/mca/run.py: no loop with a vector square root in {a.binary}'s functions {a.function or DEFAULT}")
+        sys.exit(f"bench/mca/run.py: no loop with a vector square root in {a.binary}'s functions {needles}")
+    cpu = a.mcpu
+    if cpu == "native":  # the name llvm-mca gives this machine's CPU
+        host = re.search(r"Host CPU: (\S+)", subprocess.run(["llvm-mca", "--version"], capture_output=True,
+                                                           text=True).stdout)
+        cpu = host.group(1) if host else cpu
     L = [f"llvm-mca CPU model: {cpu}", "",
          "| function | loop | instructions | cycles per iteration | bound | vsqrtpd | vdivpd | spill stores | "
          "spill reloads | busiest resources |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]

@@ -289,12 +289,15 @@ int runCommand(const RunOptions& options) {
     const auto stepStart = clock::now();
     const double outputBefore = world->profile().output;
     double stepTime = 0.0;
-    const bool openBefore = hopper && hopper->openedAt() >= 0.0;
+    // The wall time to the plug's removal, if it happens in this run (NaN otherwise).
+    bool plugged = hopper && hopper->openedAt() < 0.0;
     double openedWall = std::numeric_limits<double>::quiet_NaN();
     while (world->stepCount() < total) {
       if (hopper) hopper->beforeStep(*world);
-      if (hopper && !openBefore && std::isnan(openedWall) && hopper->openedAt() >= 0.0)
+      if (plugged && hopper->openedAt() >= 0.0) {
         openedWall = std::chrono::duration<double>(clock::now() - start).count();
+        plugged = false;
+      }
       world->step();
       if (hopper) hopper->afterStep(*world);
       const std::uint64_t s = world->stepCount(), done = s - first;
