@@ -1,15 +1,17 @@
 #!/usr/bin/env python3
 """Hopper discharge validation (issue "The hopper stream").
 
-    validation/hopper/run.py [--threads 1] [--flow 0.04]
+    validation/hopper/run.py [--threads 1] [--flow 0.1] [--seeds 11,12,13]
 
-1. Fills and settles the plugged hopper of beverloo.toml once (checkpoint).
-2. Opens apertures D_0 = 1.2 ... 2.4 mm from that same settled bed and measures the mass flow rate W and the
+1. Fills and settles the plugged hopper of beverloo.toml once per seed (checkpoint), into
+   renders/validation_hopper/seed_<seed>/settled.
+2. Opens apertures D_0 = 1.2 ... 2.4 mm from each settled bed and measures the mass flow rate W and the
    mean axial velocity v_z,0 of the grains crossing the aperture: the run's own means (summary.json) after a
    transient (--transient, 30 ms, the scene's hopper.transient: the flow through the widest aperture ramps up
    for about that long).
 3. Fits the Beverloo law W = C rho_b sqrt(g) (D_0 - k d)^(5/2) (rho_b: the settled bed's bulk density, measured),
-   reporting C and k (literature: C ~ 0.58, k ~ 1.5).
+   reporting C and k (literature: C ~ 0.58, k ~ 1.5), for each fill and for the fills' mean rates, whose
+   fill-to-fill scatter gives W's error (one fill's spells see only that bed's packing at the aperture).
 4. If a long stream_200um run exists (--stream DIR, with trajectory.csv), compares its mean
    axial velocity below the aperture with free fall v_z(z) = v_z0 sqrt(1 + 2 g z / v_z0^2) (paper eq. 1).
    Such a run (bench/stream's develop run of 0.3 s took 2,972 s on 2 cores at 76b6bdb):
@@ -59,17 +61,37 @@ def main():
     ap.add_argument("--threads", default="1")
     ap.add_argument("--flow", type=float, default=0.1, help="s of flow per aperture")
     ap.add_argument("--transient", type=float, default=0.03, help="s after the opening left out of the means")
+    ap.add_argument("--seeds", default="11,12,13",
+                    help="comma-separated simulation.seed of the fills: one settled bed per seed, every aperture "
+                         "opened from each")
     ap.add_argument("--stream", default=os.path.join(ROOT, "renders", "stream_200um_flow"),
                     help="output directory of a long stream_200um run with trajectory.csv (free-fall check)")
     a = ap.parse_args()
-    os.makedirs(WORK, exist_ok=True)
-    settled = os.path.join(WORK, "settled")
+    fills = [discharge(a, int(seed)) for seed in a.seeds.split(",")]
+    result = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), command="validation/hopper/run.py",
+                  commit=provenance.commit(), machine=provenance.machine() + f", --threads {a.threads}",
+                  scene="validation/hopper/beverloo.toml", flow_s=a.flow, transient_s=a.transient, fills=fills,
+                  ensemble=ensemble(fills))
+    # Free fall below the aperture, from the long stream_200um run if present.
+    fall = os.path.join(a.stream, "trajectory.csv")
+    if os.path.exists(fall):
+        result["free_fall"] = free_fall(fall, os.path.join(a.stream, "summary.json"))
+        result["free_fall"]["run"] = os.path.relpath(a.stream, ROOT)
+    json.dump(result, open(os.path.join(HERE, "results.json"), "w"), indent=2)
+    write_markdown(result)
+
+def discharge(a, seed):
+    """One fill (simulation.seed = seed), settled once, then every aperture opened from its checkpoint: the
+    bed's bulk density, each aperture's W (with its standard error) and v_z,0, and the Beverloo fit."""
+    work = os.path.join(WORK, f"seed_{seed}")
+    settled = os.path.join(work, "settled")
     if not os.path.exists(os.path.join(settled, "checkpoint.bin")):
-        run(["--threads", a.threads, "--set", "output.trajectory=true", "--set", "output.every=0.05"], settled)
+        run(["--threads", a.threads, "--set", f"simulation.seed={seed}", "--set", "output.trajectory=true",
+             "--set", "output.every=0.05"], settled)
     rho_b, n_bed, height = bulk_density(os.path.join(settled, "trajectory.csv"))
     rows = []
     for d0 in APERTURES:
-        out = os.path.join(WORK, f"aperture_{d0 * 1e3:.1f}mm")
+        out = os.path.join(work, f"aperture_{d0 * 1e3:.1f}mm")
         if not os.path.exists(os.path.join(out, "summary.json")):
             run(["--threads", a.threads, "--set", f"simulation.duration={a.flow}",
                  "--set", f"simulation.start_from=\"{os.path.join(settled, 'checkpoint.bin')}\"",
@@ -81,24 +103,44 @@ def main():
                          flow_rate_error_kg_per_s=flow_rate_error(os.path.join(out, "stream.csv"), h),
                          vz0_m_per_s=h["aperture_velocity_vz0_m_per_s"], crossings=h["aperture_crossings"],
                          wall_time_s=s["wall_time_s"]))
-    C, k, C_err, k_err, chi2 = beverloo_fit(rows, rho_b)
+    fit = beverloo_fit(rows, rho_b, [r["flow_rate_error_kg_per_s"] for r in rows])
+    with_curves(rows, rho_b, fit)
+    return dict(seed=seed, bulk_density_kg_m3=rho_b, settled_grains=n_bed, bed_height_m=height, apertures=rows,
+                **fit)
+
+def ensemble(fills):
+    """The fills together: per aperture the mean W over the fills and its standard error from their scatter
+    (fill to fill: the bed's packing near the aperture, which one fill's spells do not sample), the Beverloo
+    fit of those means, and the spread of the fills' own C and k."""
+    n = len(fills)
+    rho_b = sum(f["bulk_density_kg_m3"] for f in fills) / n
+    rows = []
+    for i, d0 in enumerate(APERTURES):
+        W = [f["apertures"][i]["flow_rate_kg_per_s"] for f in fills]
+        v = [f["apertures"][i]["vz0_m_per_s"] for f in fills]
+        mW = sum(W) / n
+        rows.append(dict(aperture_m=d0, flow_rate_kg_per_s=mW, vz0_m_per_s=sum(v) / n,
+                         flow_rate_error_kg_per_s=spread(W) / math.sqrt(n) if n > 1 else None,
+                         fill_scatter=spread(W) / mW if n > 1 else None,
+                         crossings=sum(f["apertures"][i]["crossings"] for f in fills)))
+    errors = [r["flow_rate_error_kg_per_s"] for r in rows] if n > 1 else None
+    fit = beverloo_fit(rows, rho_b, errors)
+    with_curves(rows, rho_b, fit)
+    Cs, ks = [f["beverloo_C"] for f in fills], [f["beverloo_k"] for f in fills]
+    return dict(fills=n, bulk_density_kg_m3=rho_b, bulk_density_spread_kg_m3=spread(
+        [f["bulk_density_kg_m3"] for f in fills]) if n > 1 else None, apertures=rows,
+        fills_C_spread=spread(Cs) if n > 1 else None, fills_k_spread=spread(ks) if n > 1 else None, **fit)
+
+def spread(xs):
+    """Sample standard deviation."""
+    m = sum(xs) / len(xs)
+    return math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1))
+
+def with_curves(rows, rho_b, fit):
     for r in rows:
-        r["beverloo_fit_kg_per_s"] = C * rho_b * math.sqrt(G) * (r["aperture_m"] - k * D) ** 2.5
+        r["beverloo_fit_kg_per_s"] = fit["beverloo_C"] * rho_b * math.sqrt(G) * (
+            r["aperture_m"] - fit["beverloo_k"] * D) ** 2.5
         r["beverloo_literature_kg_per_s"] = 0.58 * rho_b * math.sqrt(G) * (r["aperture_m"] - 1.5 * D) ** 2.5
-    commit = provenance.commit()
-    result = dict(date=datetime.datetime.now().isoformat(timespec="seconds"), command="validation/hopper/run.py",
-                  commit=commit,
-                  machine=provenance.machine() + f", --threads {a.threads}",
-                  scene="validation/hopper/beverloo.toml", bulk_density_kg_m3=rho_b, settled_grains=n_bed,
-                  bed_height_m=height, flow_s=a.flow, transient_s=a.transient, apertures=rows, beverloo_C=C, beverloo_k=k,
-                  beverloo_C_error=C_err, beverloo_k_error=k_err, beverloo_chi2_per_dof=chi2)
-    # Free fall below the aperture, from the long stream_200um run if present.
-    fall = os.path.join(a.stream, "trajectory.csv")
-    if os.path.exists(fall):
-        result["free_fall"] = free_fall(fall, os.path.join(a.stream, "summary.json"))
-        result["free_fall"]["run"] = os.path.relpath(a.stream, ROOT)
-    json.dump(result, open(os.path.join(HERE, "results.json"), "w"), indent=2)
-    write_markdown(result)
 
 BLOCKS = 6  # the averaged flow split into this many equal spells for the flow rate's standard error
 
@@ -115,12 +157,13 @@ def flow_rate_error(series, hopper):
     W = hopper["mass_flow_rate_kg_per_s"]
     return math.sqrt(sum((r - W) ** 2 for r in rates) / (BLOCKS - 1) / BLOCKS)
 
-def beverloo_fit(rows, rho_b):
+def beverloo_fit(rows, rho_b, errors):
     """C, k and their standard errors for W = C rho_b sqrt(g) (D0 - k d)^(5/2), as the least-squares straight
     line W^(2/5) = a (D0 - k d), a = (C rho_b sqrt g)^(2/5), unweighted: the errors come from the points' scatter
-    about the line (residual variance over n - 2 degrees of freedom), which the few spells behind each W's own
-    error estimate too roughly to weight by. Also returns chi^2 per degree of freedom with those own errors
-    (sigma of W^(2/5) = 0.4 W^(2/5) sigma_W / W): above 1, the points scatter more than their errors say."""
+    about the line (residual variance over n - 2 degrees of freedom), which the few spells or fills behind each
+    W's own error estimate too roughly to weight by. Also chi^2 per degree of freedom with `errors` (each W's
+    standard error; sigma of W^(2/5) = 0.4 W^(2/5) sigma_W / W; None: not computed): above 1, the points
+    scatter about the Beverloo form more than their errors say."""
     xs = [r["aperture_m"] for r in rows]
     ys = [r["flow_rate_kg_per_s"] ** 0.4 for r in rows]
     n = len(xs)
@@ -135,9 +178,12 @@ def beverloo_fit(rows, rho_b):
     C = slope ** 2.5 / (rho_b * math.sqrt(G))
     dk_db, dk_ds = -1 / (slope * D), intercept / (slope ** 2 * D)
     k_err = math.sqrt(dk_db ** 2 * var_b + dk_ds ** 2 * var_s + 2 * dk_db * dk_ds * cov)
-    sig = [0.4 * y * r["flow_rate_error_kg_per_s"] / r["flow_rate_kg_per_s"] for y, r in zip(ys, rows)]
-    chi2 = sum((e / s) ** 2 for e, s in zip(res, sig)) / (n - 2)
-    return C, k, 2.5 * C * math.sqrt(var_s) / slope, k_err, chi2
+    chi2 = None
+    if errors:
+        sig = [0.4 * y * e / r["flow_rate_kg_per_s"] for y, e, r in zip(ys, errors, rows)]
+        chi2 = sum((e / s) ** 2 for e, s in zip(res, sig)) / (n - 2)
+    return dict(beverloo_C=C, beverloo_k=k, beverloo_C_error=2.5 * C * math.sqrt(var_s) / slope,
+                beverloo_k_error=k_err, beverloo_chi2_per_dof=chi2)
 
 def free_fall(trajectory, summary):
     run = json.load(open(summary))
@@ -167,26 +213,49 @@ def free_fall(trajectory, summary):
                 resumed=run["steps"] < run["step_index"])
 
 def write_markdown(r):
+    e = r["ensemble"]
     L = ["# Hopper discharge validation", "",
          f"Measured {r['date']} on {r['machine']} by `{r['command']}` at commit {r['commit']} (it reuses finished runs "
          f"in renders/validation_hopper/; {r['scene']}: 200 um grains, e = 0.61, "
-         f"mu = 0.5, no cohesion, D_H = 6 mm, N_hop = 12,000; each aperture opened from the same settled bed, "
-         f"{r['flow_s'] * 1e3:.0f} ms of flow, the first {r['transient_s'] * 1e3:.0f} ms left out of W and v_z,0).", "",
-         f"Settled bed: {r['settled_grains']} grains, {r['bed_height_m'] * 1e3:.2f} mm high, bulk density "
-         f"rho_b = {r['bulk_density_kg_m3']:.0f} kg/m^3.", "",
-         f"W: the mean mass flow rate and its standard error (from the scatter of {BLOCKS} equal spells of the "
-         "averaged flow).", "",
-         "| D_0 (mm) | D_0/d | W (g/s) | Beverloo fit (g/s) | C = 0.58, k = 1.5 (g/s) | v_z,0 (m/s) | crossings |",
-         "|---:|---:|---:|---:|---:|---:|---:|"]
-    for a in r["apertures"]:
-        L.append(f"| {a['aperture_m'] * 1e3:.1f} | {a['aperture_m'] / D:.1f} | {a['flow_rate_kg_per_s'] * 1e3:.3f} "
-                 f"± {a['flow_rate_error_kg_per_s'] * 1e3:.3f} | "
-                 f"{a['beverloo_fit_kg_per_s'] * 1e3:.3f} | {a['beverloo_literature_kg_per_s'] * 1e3:.3f} | "
+         f"mu = 0.5, no cohesion, D_H = 6 mm, N_hop = 12,000; {e['fills']} fills (simulation.seed "
+         + ", ".join(str(f["seed"]) for f in r["fills"]) + "), each settled plugged, and every aperture opened "
+         f"from each settled bed: {r['flow_s'] * 1e3:.0f} ms of flow, the first {r['transient_s'] * 1e3:.0f} ms "
+         "left out of W and v_z,0).", ""]
+    L += ["## The fills together", "",
+          f"Bulk density of the settled beds rho_b = {e['bulk_density_kg_m3']:.0f} kg/m^3"
+          + (f" (fill to fill ± {e['bulk_density_spread_kg_m3']:.0f})" if e["bulk_density_spread_kg_m3"] else "")
+          + ". W: the mean over the fills and its standard error from their scatter; the fill-to-fill scatter "
+          "(standard deviation over the mean) beside it.", "",
+          "| D_0 (mm) | D_0/d | W (g/s) | fill-to-fill scatter | Beverloo fit (g/s) | C = 0.58, k = 1.5 (g/s) "
+          "| v_z,0 (m/s) | crossings |",
+          "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for a in e["apertures"]:
+        err = f" ± {a['flow_rate_error_kg_per_s'] * 1e3:.3f}" if a["flow_rate_error_kg_per_s"] else ""
+        sc = f"{a['fill_scatter'] * 100:.1f} %" if a["fill_scatter"] is not None else "—"
+        L.append(f"| {a['aperture_m'] * 1e3:.1f} | {a['aperture_m'] / D:.1f} | {a['flow_rate_kg_per_s'] * 1e3:.3f}{err} "
+                 f"| {sc} | {a['beverloo_fit_kg_per_s'] * 1e3:.3f} | {a['beverloo_literature_kg_per_s'] * 1e3:.3f} | "
                  f"{-a['vz0_m_per_s']:.3f} | {a['crossings']} |")
-    L += ["", f"Beverloo fit W = C rho_b sqrt(g) (D_0 - k d)^(5/2), least squares on W^(2/5): "
-          f"**C = {r['beverloo_C']:.3f} ± {r['beverloo_C_error']:.3f}, k = {r['beverloo_k']:.2f} ± "
-          f"{r['beverloo_k_error']:.2f}** (standard errors from the points' scatter about the fit; with the errors "
-          f"of W, chi^2 per degree of freedom {r['beverloo_chi2_per_dof']:.1f}; literature: C ~ 0.58, k ~ 1.5).", ""]
+    L += ["", f"Beverloo fit of the mean rates, W = C rho_b sqrt(g) (D_0 - k d)^(5/2), least squares on W^(2/5): "
+          f"**C = {e['beverloo_C']:.3f} ± {e['beverloo_C_error']:.3f}, k = {e['beverloo_k']:.2f} ± "
+          f"{e['beverloo_k_error']:.2f}** (standard errors from the points' scatter about the fit"
+          + (f"; with the fill-to-fill errors of W, chi^2 per degree of freedom {e['beverloo_chi2_per_dof']:.1f}"
+             if e["beverloo_chi2_per_dof"] is not None else "")
+          + (f"; the fills' own fits scatter by ± {e['fills_C_spread']:.3f} in C and ± {e['fills_k_spread']:.2f} in k"
+             if e["fills_C_spread"] is not None else "")
+          + "; literature: C ~ 0.58, k ~ 1.5).", ""]
+    L += ["## Each fill", "",
+          "W ± its standard error from the scatter of "
+          f"{BLOCKS} equal spells of that run's averaged flow.", "",
+          "| seed | rho_b (kg/m^3) | " + " | ".join(f"W at {d * 1e3:.1f} mm (g/s)" for d in APERTURES)
+          + " | C | k | chi^2/dof (spells' errors) |",
+          "|---:|---:|" + "---:|" * len(APERTURES) + "---:|---:|---:|"]
+    for f in r["fills"]:
+        L.append(f"| {f['seed']} | {f['bulk_density_kg_m3']:.0f} | "
+                 + " | ".join(f"{a['flow_rate_kg_per_s'] * 1e3:.3f} ± {a['flow_rate_error_kg_per_s'] * 1e3:.3f}"
+                              for a in f["apertures"])
+                 + f" | {f['beverloo_C']:.3f} ± {f['beverloo_C_error']:.3f} | {f['beverloo_k']:.2f} ± "
+                 f"{f['beverloo_k_error']:.2f} | {f['beverloo_chi2_per_dof']:.1f} |")
+    L.append("")
     if "free_fall" in r:
         f = r["free_fall"]
         L += ["## Free fall below the aperture (stream_200um)", "",
