@@ -11,13 +11,18 @@ using namespace gd::test;
 
 namespace {
 
-HeadOnSetup cohesiveCollision(double cohesionForce, double restitution, double speed) {
+// Grain-grain (m_eff = m/2), or a grain against a plane whose own cohesion, `[wall_material]`, is set
+// (m_eff = m).
+HeadOnSetup cohesiveCollision(double cohesionForce, double restitution, double speed,
+                              bool againstWall = false) {
   HeadOnSetup setup;
   setup.settings = collisionSettings(restitution);
-  setup.settings.grainContacts.cohesionForce = cohesionForce;
-  setup.settings.grainContacts.cohesionRange = 100e-9;
-  setup.settings.dt = setup.settings.grainContacts.contactTime(0.5 * grainMass()) / 50.0;
+  InteractionParameters& law = againstWall ? setup.settings.wallContacts : setup.settings.grainContacts;
+  law.cohesionForce = cohesionForce;
+  law.cohesionRange = 100e-9;
+  setup.settings.dt = law.contactTime(againstWall ? grainMass() : 0.5 * grainMass()) / 50.0;
   setup.speed = speed;
+  setup.againstWall = againstWall;
   return setup;
 }
 
@@ -45,7 +50,8 @@ TEST_CASE("cohesive pairs stick below the capture speed and rebound as the refer
   p.cohesionRange = 100e-9;
   const double paper = p.paperCaptureSpeed(0.5 * grainMass());
   INFO("F_coh = " << force * 1e9 << " nN: capture speed " << measured << " m/s, reference " << threshold
-                  << " m/s, paper's closed form " << paper << " m/s (" << 100 * (paper / threshold - 1) << " %)");
+                  << " m/s, paper's closed form " << paper << " m/s (" << 100 * (paper / threshold - 1)
+                  << " %)");
   CHECK(std::fabs(measured / threshold - 1.0) < 0.01);
 
   for (double factor : {1.2, 2.0, 5.0}) {
@@ -53,8 +59,45 @@ TEST_CASE("cohesive pairs stick below the capture speed and rebound as the refer
     const double expected = *reference.reboundSpeed(v);
     const HeadOn h = headOn(cohesiveCollision(force, e, v));
     INFO("impact at " << factor << " x threshold: rebound " << h.finalSpeed << " m/s, reference " << expected
-                      << " m/s, paper's e_eff gives " << p.paperEffectiveRestitution(0.5 * grainMass(), v) * v << " m/s");
+                      << " m/s, paper's e_eff gives " << p.paperEffectiveRestitution(0.5 * grainMass(), v) * v
+                      << " m/s");
     CHECK(h.separated);
     CHECK(std::fabs(h.finalSpeed / expected - 1.0) < 0.01);
   }
+}
+
+TEST_CASE("a grain sticks to a cohesive wall below the capture speed and rebounds as the reference above it",
+          "[cohesion][reference]") {
+  // The wall's own F_coh (grain-wall cohesion, default 0) against the same 1-D reference with m_eff = m.
+  const double force = GENERATE(100e-9, 1000e-9);
+  const double e = 0.61;
+  const NormalContact1D reference{500.0, grainMass(), e, force, 100e-9};
+  const double threshold = reference.captureSpeed();
+  double lo = 0.5 * threshold, hi = 2.0 * threshold;
+  REQUIRE(headOn(cohesiveCollision(force, e, lo, true)).captured);
+  REQUIRE(headOn(cohesiveCollision(force, e, hi, true)).separated);
+  for (int k = 0; k < 24; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (headOn(cohesiveCollision(force, e, mid, true)).separated ? hi : lo) = mid;
+  }
+  const double measured = 0.5 * (lo + hi);
+  INFO("wall F_coh = " << force * 1e9 << " nN: capture speed " << measured << " m/s, reference "
+                       << threshold);
+  CHECK(std::fabs(measured / threshold - 1.0) < 0.01);
+  for (double factor : {1.2, 2.0, 5.0}) {
+    const double v = factor * threshold;
+    const double expected = *reference.reboundSpeed(v);
+    const HeadOn h = headOn(cohesiveCollision(force, e, v, true));
+    INFO("impact at " << factor << " x threshold: rebound " << h.finalSpeed << " m/s, reference "
+                      << expected);
+    CHECK(h.separated);
+    CHECK(std::fabs(h.finalSpeed / expected - 1.0) < 0.01);
+  }
+  // Without the wall's own cohesion the grain-grain F_coh does not act on the wall: the plain restitution.
+  HeadOnSetup plain = cohesiveCollision(force, e, 0.5 * threshold, true);
+  plain.settings.wallContacts.cohesionForce = 0.0;
+  plain.settings.grainContacts.cohesionForce = force;
+  const HeadOn h = headOn(plain);
+  CHECK(h.separated);
+  CHECK(std::fabs(h.restitution / e - 1.0) < 0.005);
 }
