@@ -24,7 +24,7 @@
            --out renders/stream_200um_flow
    The aperture's statistics (v_z,0) then come from the checkpoint's whole history (from the opening plus
    the transient on).
-Writes results.json and results.md here (and a plot if matplotlib is present).
+Writes results.json and results.md here, and beverloo.png and free_fall.png with Debian's python3-matplotlib.
 """
 import argparse, csv, datetime, json, math, os, subprocess, sys
 
@@ -77,6 +77,7 @@ def main():
     if os.path.exists(fall):
         result["free_fall"] = free_fall(fall, os.path.join(a.stream, "summary.json"))
         result["free_fall"]["run"] = os.path.relpath(a.stream, ROOT)
+    result["plots"] = plot(result)
     json.dump(result, open(os.path.join(HERE, "results.json"), "w"), indent=2)
     write_markdown(result)
 
@@ -212,6 +213,59 @@ def free_fall(trajectory, summary):
                 opened_at_s=hop["opened_at_s"], this_run_s=run["steps"] * run["dt"],
                 resumed=run["steps"] < run["step_index"])
 
+def plot(r):
+    """beverloo.png: W against D_0, each fill's rates, their mean with its error, the fit and the literature's
+    constants; free_fall.png (with a stream run): the mean v_z below the aperture against eq. 1. Returns the
+    files written (none without Debian's python3-matplotlib)."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib not found (Debian: python3-matplotlib): no plots", file=sys.stderr)
+        return []
+    e = r["ensemble"]
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    for f in r["fills"]:
+        ax.plot([a["aperture_m"] / D for a in f["apertures"]], [a["flow_rate_kg_per_s"] * 1e3 for a in f["apertures"]],
+                ".", alpha=0.6, label=f"fill, seed {f['seed']}")
+    ax.errorbar([a["aperture_m"] / D for a in e["apertures"]], [a["flow_rate_kg_per_s"] * 1e3 for a in e["apertures"]],
+                yerr=[(a["flow_rate_error_kg_per_s"] or 0.0) * 1e3 for a in e["apertures"]], fmt="ko", capsize=3,
+                label="mean of the fills")
+    xs = [APERTURES[0] + (APERTURES[-1] - APERTURES[0]) * i / 100 for i in range(101)]
+    for C, k, style, label in [(e["beverloo_C"], e["beverloo_k"], "k-", f"fit: C = {e['beverloo_C']:.3f}, k = {e['beverloo_k']:.2f}"),
+                               (0.58, 1.5, "k--", "C = 0.58, k = 1.5")]:
+        ax.plot([x / D for x in xs], [C * e["bulk_density_kg_m3"] * math.sqrt(G) * (x - k * D) ** 2.5 * 1e3 for x in xs],
+                style, lw=1, label=label)
+    ax.set_xlabel("D_0 / d")
+    ax.set_ylabel("mass flow rate W (g/s)")
+    ax.set_title("Beverloo: W = C rho_b sqrt(g) (D_0 - k d)^(5/2)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(HERE, "beverloo.png"), dpi=110)
+    plt.close(fig)
+    files = ["beverloo.png"]
+    if "free_fall" in r:
+        f = r["free_fall"]
+        fig, ax = plt.subplots(figsize=(6, 4.2))
+        ax.plot([b["depth_m"] * 1e2 for b in f["bins"]], [b["mean_vz_m_per_s"] for b in f["bins"]], "ko", ms=3,
+                label="mean v_z in 5 mm bins")
+        zs = [i * 2e-3 for i in range(101)]
+        v0 = f["vz0_m_per_s"]
+        ax.plot([z * 1e2 for z in zs], [v0 * math.sqrt(1 + 2 * G * z / v0 ** 2) for z in zs], "k-", lw=1,
+                label=f"eq. 1, v_z,0 = {v0:.3f} m/s")
+        ax.set_xlabel("depth below the aperture z (cm)")
+        ax.set_ylabel("v_z (m/s)")
+        ax.set_title("free fall below the aperture (stream_200um)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(os.path.join(HERE, "free_fall.png"), dpi=110)
+        plt.close(fig)
+        files.append("free_fall.png")
+    return files
+
 def write_markdown(r):
     e = r["ensemble"]
     L = ["# Hopper discharge validation", "",
@@ -280,6 +334,8 @@ def write_markdown(r):
                         f"{b['mean_vz_m_per_s'] / b['free_fall_slab_m_per_s']:.3f} |")
             L.append(row)
         L.append("")
+    for name in r.get("plots", []):
+        L += [f"![{name}]({name})", ""]
     open(os.path.join(HERE, "results.md"), "w").write("\n".join(L))
     print("\n".join(L))
 
