@@ -419,24 +419,39 @@ void BulletWorld::permuteGrainArrays(const std::vector<std::uint32_t>& order) {
   fresh_ = permuted(fresh_, order);
   anchors_ = permuted(anchors_, order);
   paths_.forEachArray([&order](auto& a) { a = permuted(a, order); });
+  listFlying();
+}
+
+void BulletWorld::listFlying() {
+  flying_.clear();
+  for (std::uint32_t i = 0; i < std::uint32_t(paths_.size()); ++i)
+    if (paths_.flying[i]) flying_.push_back(i);
 }
 
 void BulletWorld::setPaths(const Grains& grains, const SkinPaths& p) {
   if (p.size() != paths_.size()) throw std::invalid_argument("BulletWorld::setPaths: one path per grain");
   paths_ = p;
-  anyFlying_ = paths_.anyFlying();
+  listFlying();
   for (std::uint32_t i = 0; i < p.size(); ++i)
     placeAabb(grains, i);
 }
 
 bool BulletWorld::leftFlightPaths(const Grains& grains, double time) const {
-  if (!anyFlying_) return false;  // a bed at rest or a hopper without stream: no scan each step
-  const std::uint32_t n = std::uint32_t(paths_.size());
-  for (std::uint32_t i = 0; i < n; ++i)
-    if (paths_.flying[i] &&
-        paths_.leftPath(i, grains.position[i], grains.skinReference[i], settings_.gravity, time))
-      return true;
-  return false;
+  // Only the grains in flight (none in a bed at rest or a hopper without stream: no scan), without a branch
+  // per grain, and split between the threads for a long stream: it runs every step, while the other threads
+  // wait.
+  const long n = long(flying_.size());
+  if (n == 0) return false;
+  const int threads = settings_.threads;
+  const bool split = threads > 1 && n >= 4096;
+  unsigned left = 0;
+#pragma omp parallel for num_threads(threads) if (split) reduction(| : left) schedule(static)
+  for (long k = 0; k < n; ++k) {
+    const std::uint32_t i = flying_[std::size_t(k)];
+    left |=
+        unsigned(paths_.leftFlight(i, grains.position[i], grains.skinReference[i], settings_.gravity, time));
+  }
+  return left != 0;
 }
 
 std::uint32_t BulletWorld::addWall(const WallGeometry* geometry) {
@@ -558,9 +573,9 @@ void BulletWorld::findCandidates(Grains& grains, bool all, double time, const st
       setGrainAabb(grains, i, time);
       fresh_[i] = 0;
     }
-  // Paths change only in the loop above and in setPaths; removing or re-ordering grains makes none fly, so
-  // between updates the flag can only be true with no grain flying (a scan that finds nothing).
-  anyFlying_ = paths_.anyFlying();
+  // Paths change only in the loop above and in setPaths; re-ordering or removing grains lists them again
+  // (permuteGrainArrays).
+  listFlying();
   auto wallGone = [&](std::uint32_t w) {
     return !walls_[w].active || (w < wallMoved.size() && wallMoved[w]);
   };

@@ -124,6 +124,8 @@ class BulletWorld {
                     std::vector<WallCandidate>& out);
   // fresh_, anchors_ and paths_ (the per-grain arrays beside the Bullet objects): new k takes old order[k]
   void permuteGrainArrays(const std::vector<std::uint32_t>& order);
+  // flying_ from paths_.flying: wherever paths are set or grains re-ordered or removed.
+  void listFlying();
   btSphereShape* sphereShape(double radius);
 
   PairFinderSettings settings_;
@@ -135,7 +137,8 @@ class BulletWorld {
   };
   std::vector<Box> anchors_;  // (N) m, each grain's box when its leaf was last placed from the root
   SkinPaths paths_;           // (N) each grain's skin and reference path
-  bool anyFlying_ = false;    // some grain's reference is a free-fall path (set where paths are set)
+  // The grains whose reference is a free-fall path, ascending (listFlying).
+  std::vector<std::uint32_t> flying_;
   std::vector<std::uint32_t> grainOfProxy_;  // grain index by Bullet proxy id (UINT32_MAX: not a grain)
   std::vector<std::pair<double, std::unique_ptr<btSphereShape>>> sphereShapes_;
   std::vector<Wall> walls_;

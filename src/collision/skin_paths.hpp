@@ -61,7 +61,6 @@ struct SkinPaths {
         velocity.resize(n, Vec3{});
     start.resize(n, 0.0), end.resize(n, 0.0);
   }
-  bool anyFlying() const { return std::find(flying.begin(), flying.end(), 1) != flying.end(); }
   void setFixed(std::uint32_t i, double s) { skin[i] = s, trigger2[i] = triggerOf(false, s), flying[i] = 0; }
   void setFlying(std::uint32_t i, double s, const Vec3& u, double t0, double t1) {
     skin[i] = s, trigger2[i] = triggerOf(true, s), flying[i] = 1;
@@ -81,6 +80,13 @@ struct SkinPaths {
   // Whether grain i at x has left its path (by more than s_i/2, or its window is over) at time t.
   bool leftPath(std::uint32_t i, const Vec3& x, const Vec3& c, const Vec3& g, double t) const {
     return t >= end[i] || norm2(x - expected(i, c, g, t)) > triggerOf(false, skin[i]);
+  }
+  // leftPath of a grain in flight, without a branch (the per-step scan of the grains in flight): the same
+  // arithmetic, so the same answer.
+  bool leftFlight(std::uint32_t i, const Vec3& x, const Vec3& c, const Vec3& g, double t) const {
+    const double tau = t - start[i];
+    const Vec3 d = x - (c + velocity[i] * tau + g * (0.5 * tau * tau));
+    return (t >= end[i]) | (norm2(d) > triggerOf(false, skin[i]));
   }
 
   // Corners of the box that holds grain i's path over [t0, t1] (its reference c when fixed).
