@@ -23,7 +23,7 @@ namespace gd {
 
 struct SkinPaths {
   std::vector<double> skin;      // (N) m, s_i
-  std::vector<double> trigger2;  // (N) m^2, s_i^2/4 for a fixed reference; +inf in flight (see leftPath)
+  std::vector<double> trigger2;  // (N) m^2, s_i^2/4 for a fixed reference; +inf in flight (see leftFlight)
   std::vector<char> flying;      // (N) 1: the reference moves on the free-fall path
   std::vector<Vec3> velocity;    // (N) m/s, u at t0 (flying only)
   std::vector<double> start;     // (N) s, t0 (flying only)
@@ -77,12 +77,8 @@ struct SkinPaths {
     return flying[i] ? velocity[i] + g * (t - start[i]) : Vec3{};
   }
 
-  // Whether grain i at x has left its path (by more than s_i/2, or its window is over) at time t.
-  bool leftPath(std::uint32_t i, const Vec3& x, const Vec3& c, const Vec3& g, double t) const {
-    return t >= end[i] || norm2(x - expected(i, c, g, t)) > triggerOf(false, skin[i]);
-  }
-  // leftPath of a grain in flight, without a branch (the per-step scan of the grains in flight): the same
-  // arithmetic, so the same answer.
+  // Whether grain i, in flight, at x has left its path (by more than s_i/2, or its window is over) at time t.
+  // Without a branch: the per-step scan of the grains in flight (BulletWorld::leftFlightPaths).
   bool leftFlight(std::uint32_t i, const Vec3& x, const Vec3& c, const Vec3& g, double t) const {
     const double tau = t - start[i];
     const Vec3 d = x - (c + velocity[i] * tau + g * (0.5 * tau * tau));
