@@ -237,15 +237,20 @@ def plot(r):
                                (0.58, 1.5, "k--", "C = 0.58, k = 1.5")]:
         ax.plot([x / D for x in xs], [C * e["bulk_density_kg_m3"] * math.sqrt(G) * (x - k * D) ** 2.5 * 1e3 for x in xs],
                 style, lw=1, label=label)
-    ax.set_xlabel("D_0 / d")
-    ax.set_ylabel("mass flow rate W (g/s)")
-    ax.set_title("Beverloo: W = C rho_b sqrt(g) (D_0 - k d)^(5/2)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(os.path.join(HERE, "beverloo.png"), dpi=110)
-    plt.close(fig)
-    files = ["beverloo.png"]
+    files = []
+
+    def finish(fig, ax, xlabel, ylabel, title, name):
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(os.path.join(HERE, name), dpi=110)
+        plt.close(fig)
+        files.append(name)
+    finish(fig, ax, "D_0 / d", "mass flow rate W (g/s)", "Beverloo: W = C rho_b sqrt(g) (D_0 - k d)^(5/2)",
+           "beverloo.png")
     if "free_fall" in r:
         f = r["free_fall"]
         fig, ax = plt.subplots(figsize=(6, 4.2))
@@ -255,15 +260,8 @@ def plot(r):
         v0 = f["vz0_m_per_s"]
         ax.plot([z * 1e2 for z in zs], [v0 * math.sqrt(1 + 2 * G * z / v0 ** 2) for z in zs], "k-", lw=1,
                 label=f"eq. 1, v_z,0 = {v0:.3f} m/s")
-        ax.set_xlabel("depth below the aperture z (cm)")
-        ax.set_ylabel("v_z (m/s)")
-        ax.set_title("free fall below the aperture (stream_200um)")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(os.path.join(HERE, "free_fall.png"), dpi=110)
-        plt.close(fig)
-        files.append("free_fall.png")
+        finish(fig, ax, "depth below the aperture z (cm)", "v_z (m/s)", "free fall below the aperture (stream_200um)",
+               "free_fall.png")
     return files
 
 def write_markdown(r):
