@@ -26,44 +26,47 @@ HeadOnSetup cohesiveCollision(double cohesionForce, double restitution, double s
   return setup;
 }
 
-}  // namespace
-
-TEST_CASE("cohesive pairs stick below the capture speed and rebound as the reference above it",
-          "[cohesion][reference]") {
-  const double force = GENERATE(100e-9, 1000e-9);
-  const double e = 0.61;
-  const NormalContact1D reference{500.0, 0.5 * grainMass(), e, force, 100e-9};
+// The engine's capture speed, by bisection on what the simulated collision does, and the rebound speeds at
+// 1.2, 2 and 5 times it, against the 1-D reference with the collision's m_eff (the paper's closed forms
+// reported beside). Returns the reference's capture speed, m/s.
+double checkCaptureAndRebound(double force, double e, bool againstWall) {
+  const double meff = againstWall ? grainMass() : 0.5 * grainMass();
+  const NormalContact1D reference{500.0, meff, e, force, 100e-9};
   const double threshold = reference.captureSpeed();
-
-  // The engine's threshold, by bisection on what the simulated pair does.
   double lo = 0.5 * threshold, hi = 2.0 * threshold;
-  REQUIRE(headOn(cohesiveCollision(force, e, lo)).captured);
-  REQUIRE(headOn(cohesiveCollision(force, e, hi)).separated);
+  REQUIRE(headOn(cohesiveCollision(force, e, lo, againstWall)).captured);
+  REQUIRE(headOn(cohesiveCollision(force, e, hi, againstWall)).separated);
   for (int k = 0; k < 24; ++k) {
     const double mid = 0.5 * (lo + hi);
-    (headOn(cohesiveCollision(force, e, mid)).separated ? hi : lo) = mid;
+    (headOn(cohesiveCollision(force, e, mid, againstWall)).separated ? hi : lo) = mid;
   }
   const double measured = 0.5 * (lo + hi);
   InteractionParameters p;
   p.restitution = e;
   p.cohesionForce = force;
   p.cohesionRange = 100e-9;
-  const double paper = p.paperCaptureSpeed(0.5 * grainMass());
-  INFO("F_coh = " << force * 1e9 << " nN: capture speed " << measured << " m/s, reference " << threshold
-                  << " m/s, paper's closed form " << paper << " m/s (" << 100 * (paper / threshold - 1)
-                  << " %)");
+  const double paper = p.paperCaptureSpeed(meff);
+  INFO((againstWall ? "wall " : "") << "F_coh = " << force * 1e9 << " nN: capture speed " << measured
+                                    << " m/s, reference " << threshold << " m/s, paper's closed form "
+                                    << paper << " m/s (" << 100 * (paper / threshold - 1) << " %)");
   CHECK(std::fabs(measured / threshold - 1.0) < 0.01);
-
   for (double factor : {1.2, 2.0, 5.0}) {
     const double v = factor * threshold;
     const double expected = *reference.reboundSpeed(v);
-    const HeadOn h = headOn(cohesiveCollision(force, e, v));
+    const HeadOn h = headOn(cohesiveCollision(force, e, v, againstWall));
     INFO("impact at " << factor << " x threshold: rebound " << h.finalSpeed << " m/s, reference " << expected
-                      << " m/s, paper's e_eff gives " << p.paperEffectiveRestitution(0.5 * grainMass(), v) * v
-                      << " m/s");
+                      << " m/s, paper's e_eff gives " << p.paperEffectiveRestitution(meff, v) * v << " m/s");
     CHECK(h.separated);
     CHECK(std::fabs(h.finalSpeed / expected - 1.0) < 0.01);
   }
+  return threshold;
+}
+
+}  // namespace
+
+TEST_CASE("cohesive pairs stick below the capture speed and rebound as the reference above it",
+          "[cohesion][reference]") {
+  checkCaptureAndRebound(GENERATE(100e-9, 1000e-9), 0.61, false);
 }
 
 TEST_CASE("a grain sticks to a cohesive wall below the capture speed and rebounds as the reference above it",
@@ -71,28 +74,7 @@ TEST_CASE("a grain sticks to a cohesive wall below the capture speed and rebound
   // The wall's own F_coh (grain-wall cohesion, default 0) against the same 1-D reference with m_eff = m.
   const double force = GENERATE(100e-9, 1000e-9);
   const double e = 0.61;
-  const NormalContact1D reference{500.0, grainMass(), e, force, 100e-9};
-  const double threshold = reference.captureSpeed();
-  double lo = 0.5 * threshold, hi = 2.0 * threshold;
-  REQUIRE(headOn(cohesiveCollision(force, e, lo, true)).captured);
-  REQUIRE(headOn(cohesiveCollision(force, e, hi, true)).separated);
-  for (int k = 0; k < 24; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (headOn(cohesiveCollision(force, e, mid, true)).separated ? hi : lo) = mid;
-  }
-  const double measured = 0.5 * (lo + hi);
-  INFO("wall F_coh = " << force * 1e9 << " nN: capture speed " << measured << " m/s, reference "
-                       << threshold);
-  CHECK(std::fabs(measured / threshold - 1.0) < 0.01);
-  for (double factor : {1.2, 2.0, 5.0}) {
-    const double v = factor * threshold;
-    const double expected = *reference.reboundSpeed(v);
-    const HeadOn h = headOn(cohesiveCollision(force, e, v, true));
-    INFO("impact at " << factor << " x threshold: rebound " << h.finalSpeed << " m/s, reference "
-                      << expected);
-    CHECK(h.separated);
-    CHECK(std::fabs(h.finalSpeed / expected - 1.0) < 0.01);
-  }
+  const double threshold = checkCaptureAndRebound(force, e, true);
   // Without the wall's own cohesion the grain-grain F_coh does not act on the wall: the plain restitution.
   HeadOnSetup plain = cohesiveCollision(force, e, 0.5 * threshold, true);
   plain.settings.wallContacts.cohesionForce = 0.0;

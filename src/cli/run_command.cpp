@@ -289,8 +289,8 @@ int runCommand(const RunOptions& options) {
     const auto stepStart = clock::now();
     const double outputBefore = world->profile().output;
     double stepTime = 0.0;
-    // The wall time to the plug's removal, if it happens in this run (NaN otherwise).
     bool plugged = hopper && hopper->openedAt() < 0.0;
+    // The wall time to the plug's removal, if it happens in this run (NaN otherwise).
     double openedWall = std::numeric_limits<double>::quiet_NaN();
     while (world->stepCount() < total) {
       if (hopper) hopper->beforeStep(*world);

@@ -69,7 +69,10 @@ struct SkinPaths {
 
   // Expected position at time t of grain i with reference c; and its velocity.
   Vec3 expected(std::uint32_t i, const Vec3& c, const Vec3& g, double t) const {
-    if (!flying[i]) return c;
+    return flying[i] ? onPath(i, c, g, t) : c;
+  }
+  // The point of grain i's free-fall path at time t (its reference c at t0), whether or not it flies.
+  Vec3 onPath(std::uint32_t i, const Vec3& c, const Vec3& g, double t) const {
     const double tau = t - start[i];
     return c + velocity[i] * tau + g * (0.5 * tau * tau);
   }
@@ -80,9 +83,7 @@ struct SkinPaths {
   // Whether grain i, in flight, at x has left its path (by more than s_i/2, or its window is over) at time t.
   // Without a branch: the per-step scan of the grains in flight (BulletWorld::leftFlightPaths).
   bool leftFlight(std::uint32_t i, const Vec3& x, const Vec3& c, const Vec3& g, double t) const {
-    const double tau = t - start[i];
-    const Vec3 d = x - (c + velocity[i] * tau + g * (0.5 * tau * tau));
-    return (t >= end[i]) | (norm2(d) > triggerOf(false, skin[i]));
+    return (t >= end[i]) | (norm2(x - onPath(i, c, g, t)) > triggerOf(false, skin[i]));
   }
 
   // Corners of the box that holds grain i's path over [t0, t1] (its reference c when fixed).
