@@ -10,9 +10,10 @@ each the innermost loops that take a vector square root (the laws' passes and th
 machine's, as llvm-mca names it). For each loop it prints the instructions and the cycles per iteration that
 llvm-mca simulates, its reciprocal throughput bound, the vector square roots and divisions, the stores and
 loads of ymm/zmm registers relative to rbp (spills, and constants GCC keeps on the stack), and the three busiest
-execution resources (their busy cycles per iteration over the simulated cycles). An iteration's contacts are the vector length the vectoriser reports for
-the loop (`-fopt-info-vec`, build/vectorisation/world.cpp.txt) times the vectors per variable. --write puts
-the table in bench/mca/results.md with the machine and the commit. Needs llvm-mca (Debian `llvm`) and
+execution resources (their busy cycles per iteration over the simulated cycles). The table does not give the
+contacts per iteration: that is the vector length the vectoriser reports for the loop (`-fopt-info-vec`,
+build/vectorisation/world.cpp.txt) times the vectors per variable. --write puts the table in
+bench/mca/results.md with the machine and the commit. Needs llvm-mca (Debian `llvm`) and
 objdump (`binutils`).
 
 llvm-mca models neither cache misses nor branch mispredictions: compare variants of one loop by it, and time

@@ -37,24 +37,26 @@ SCENE = os.path.join(HERE, "beverloo.toml")
 WORK = os.path.join(ROOT, "renders", "validation_hopper")
 APERTURES = [1.2e-3, 1.5e-3, 1.8e-3, 2.1e-3, 2.4e-3]
 D, RHO, G = 200e-6, 2500.0, 9.81
+M = RHO * math.pi / 6 * D ** 3  # kg, a grain
+
+def beverloo(C, k, rho_b, d0):
+    """W = C rho_b sqrt(g) (D_0 - k d)^(5/2), kg/s."""
+    return C * rho_b * math.sqrt(G) * (d0 - k * D) ** 2.5
 
 def run(args, out):
     cmd = [BIN, "run", SCENE, "--quiet", "--out", out] + args
     print(" ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
     subprocess.run(cmd, check=True)
-    return json.load(open(os.path.join(out, "summary.json")))
 
 def bulk_density(trajectory):
     # Grains of the settled bed (z > 0, inside the hopper), over the bed's volume up to its mean top layer.
-    zs = []
     with open(trajectory) as f:
         rows = list(csv.DictReader(f))
     last = max(int(r["step"]) for r in rows)
     zs = sorted(float(r["z"]) for r in rows if int(r["step"]) == last and float(r["z"]) > 0)
     top = sum(zs[-200:]) / 200 + D / 2  # the mean height of the top grains
     radius = 3.0e-3
-    m = RHO * math.pi / 6 * D ** 3
-    return len(zs) * m / (math.pi * radius ** 2 * top), len(zs), top
+    return len(zs) * M / (math.pi * radius ** 2 * top), len(zs), top
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -114,6 +116,7 @@ def ensemble(fills):
     (fill to fill: the bed's packing near the aperture, which one fill's spells do not sample), the Beverloo
     fit of those means, and the spread of the fills' own C and k."""
     n = len(fills)
+    sd = lambda xs: spread(xs) if n > 1 else None  # noqa: E731 (no spread from one fill)
     rho_b = sum(f["bulk_density_kg_m3"] for f in fills) / n
     rows = []
     for i, d0 in enumerate(APERTURES):
@@ -121,16 +124,15 @@ def ensemble(fills):
         v = [f["apertures"][i]["vz0_m_per_s"] for f in fills]
         mW = sum(W) / n
         rows.append(dict(aperture_m=d0, flow_rate_kg_per_s=mW, vz0_m_per_s=sum(v) / n,
-                         flow_rate_error_kg_per_s=spread(W) / math.sqrt(n) if n > 1 else None,
-                         fill_scatter=spread(W) / mW if n > 1 else None,
+                         flow_rate_error_kg_per_s=sd(W) / math.sqrt(n) if n > 1 else None,
+                         fill_scatter=sd(W) / mW if n > 1 else None,
                          crossings=sum(f["apertures"][i]["crossings"] for f in fills)))
     errors = [r["flow_rate_error_kg_per_s"] for r in rows] if n > 1 else None
     fit = beverloo_fit(rows, rho_b, errors)
     with_curves(rows, rho_b, fit)
     Cs, ks = [f["beverloo_C"] for f in fills], [f["beverloo_k"] for f in fills]
-    return dict(fills=n, bulk_density_kg_m3=rho_b, bulk_density_spread_kg_m3=spread(
-        [f["bulk_density_kg_m3"] for f in fills]) if n > 1 else None, apertures=rows,
-        fills_C_spread=spread(Cs) if n > 1 else None, fills_k_spread=spread(ks) if n > 1 else None, **fit)
+    return dict(fills=n, bulk_density_kg_m3=rho_b, bulk_density_spread_kg_m3=sd([f["bulk_density_kg_m3"] for f in fills]),
+                apertures=rows, fills_C_spread=sd(Cs), fills_k_spread=sd(ks), **fit)
 
 def spread(xs):
     """Sample standard deviation."""
@@ -139,9 +141,8 @@ def spread(xs):
 
 def with_curves(rows, rho_b, fit):
     for r in rows:
-        r["beverloo_fit_kg_per_s"] = fit["beverloo_C"] * rho_b * math.sqrt(G) * (
-            r["aperture_m"] - fit["beverloo_k"] * D) ** 2.5
-        r["beverloo_literature_kg_per_s"] = 0.58 * rho_b * math.sqrt(G) * (r["aperture_m"] - 1.5 * D) ** 2.5
+        r["beverloo_fit_kg_per_s"] = beverloo(fit["beverloo_C"], fit["beverloo_k"], rho_b, r["aperture_m"])
+        r["beverloo_literature_kg_per_s"] = beverloo(0.58, 1.5, rho_b, r["aperture_m"])
 
 BLOCKS = 6  # the averaged flow split into this many equal spells for the flow rate's standard error
 
@@ -152,9 +153,8 @@ def flow_rate_error(series, hopper):
     with open(series) as f:
         rows = [(float(r["t_s"]), int(r["crossed"])) for r in csv.DictReader(f)
                 if float(r["t_s"]) >= hopper["averaged_after_s"]]
-    m = RHO * math.pi / 6 * D ** 3
     edges = [rows[round(i * (len(rows) - 1) / BLOCKS)] for i in range(BLOCKS + 1)]
-    rates = [(b[1] - a[1]) * m / (b[0] - a[0]) for a, b in zip(edges, edges[1:])]
+    rates = [(b[1] - a[1]) * M / (b[0] - a[0]) for a, b in zip(edges, edges[1:])]
     W = hopper["mass_flow_rate_kg_per_s"]
     return math.sqrt(sum((r - W) ** 2 for r in rates) / (BLOCKS - 1) / BLOCKS)
 
@@ -235,8 +235,8 @@ def plot(r):
     xs = [APERTURES[0] + (APERTURES[-1] - APERTURES[0]) * i / 100 for i in range(101)]
     for C, k, style, label in [(e["beverloo_C"], e["beverloo_k"], "k-", f"fit: C = {e['beverloo_C']:.3f}, k = {e['beverloo_k']:.2f}"),
                                (0.58, 1.5, "k--", "C = 0.58, k = 1.5")]:
-        ax.plot([x / D for x in xs], [C * e["bulk_density_kg_m3"] * math.sqrt(G) * (x - k * D) ** 2.5 * 1e3 for x in xs],
-                style, lw=1, label=label)
+        ax.plot([x / D for x in xs], [beverloo(C, k, e["bulk_density_kg_m3"], x) * 1e3 for x in xs], style, lw=1,
+                label=label)
     files = []
 
     def finish(fig, ax, xlabel, ylabel, title, name):
