@@ -1,10 +1,15 @@
 // Determinism: the same scene gives bit-identical results on 1 and 2 threads (a fixed accumulation order,
 // contact/contact_table.hpp), in the engine and through the command line.
 #include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
+#include <random>
 #include <sstream>
 
+#include "io/output.hpp"
 #include "scene/scene.hpp"
 #include "support.hpp"
 
@@ -116,4 +121,79 @@ TEST_CASE("the command line writes identical trajectories for --threads 1 and 2"
   const std::string a = slurp(dir + "_1/trajectory.csv"), b = slurp(dir + "_2/trajectory.csv");
   CHECK(a.size() > 100000);
   CHECK(a == b);
+}
+
+TEST_CASE("trajectory.csv holds every grain's state to the bit, in printf's %.17g, for any thread count",
+          "[determinism][output]") {
+  // More grains than one formatting chunk holds (several chunks per thread), with awkward values among
+  // ordinary ones: zero of both signs, the smallest normal and subnormal, the largest double, ties.
+  const std::size_t n = 5000;
+  Grains g;
+  g.resize(n);
+  std::mt19937_64 random(7);
+  std::normal_distribution<double> deviate(0.0, 0.1);
+  const double awkward[] = {0.0,
+                            -0.0,
+                            std::numeric_limits<double>::min(),
+                            std::numeric_limits<double>::denorm_min(),
+                            std::numeric_limits<double>::max(),
+                            1.0 / 3.0,
+                            -0.1,
+                            1e22,
+                            0.5,
+                            123456789012345678.0};
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    g.id[i] = GrainId(1000003) * i;
+    for (Vec3* v : {&g.position[i], &g.velocity[i], &g.angularVelocity[i]})
+      for (double* c : {&v->x, &v->y, &v->z})
+        *c = i < 40 ? awkward[k++ % std::size(awkward)]
+                    : deviate(random) * std::pow(10.0, double(i % 7) - 3.0);
+  }
+  const std::uint64_t step = 123456789;
+  const double time = 0.1 + 0.2;  // 0.30000000000000004
+  for (int threads : {1, 2}) {
+    const std::string path = "trajectory_bits_" + std::to_string(threads) + ".csv";
+    {
+      TrajectoryCsv csv(path, threads);
+      csv.write(step, time, g);
+      csv.write(step + 1, time, g);
+      csv.commit();
+    }
+    std::istringstream in(slurp(path));
+    std::string line;
+    REQUIRE(std::getline(in, line));
+    CHECK(line == "step,t,id,x,y,z,vx,vy,vz,wx,wy,wz");
+    std::size_t rows = 0, exact = 0, printfText = 0;
+    while (std::getline(in, line)) {
+      const std::size_t i = rows % n;
+      const Vec3* v[] = {&g.position[i], &g.velocity[i], &g.angularVelocity[i]};
+      char expected[512];
+      int m = std::snprintf(expected, sizeof expected, "%llu,%.17g,%llu",
+                            (unsigned long long)(step + rows / n), time, (unsigned long long)g.id[i]);
+      bool same = true;
+      std::istringstream fields(line);
+      std::string field;
+      std::getline(fields, field, ',');
+      same = same && std::stoull(field) == step + rows / n;
+      std::getline(fields, field, ',');
+      same = same && std::strtod(field.c_str(), nullptr) == time;
+      std::getline(fields, field, ',');
+      same = same && std::stoull(field) == g.id[i];
+      for (int a = 0; a < 9; ++a) {
+        const double c = (&v[a / 3]->x)[a % 3];
+        m += std::snprintf(expected + m, sizeof expected - std::size_t(m), ",%.17g", c);
+        same = same && std::getline(fields, field, ',');
+        const double read = std::strtod(field.c_str(), nullptr);
+        same = same && read == c && std::signbit(read) == std::signbit(c);
+      }
+      exact += same ? 1 : 0;
+      printfText += line == expected ? 1 : 0;
+      ++rows;
+    }
+    CHECK(rows == 2 * n);
+    CHECK(exact == rows);
+    CHECK(printfText == rows);
+  }
+  CHECK(slurp("trajectory_bits_1.csv") == slurp("trajectory_bits_2.csv"));
 }

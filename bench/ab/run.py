@@ -5,7 +5,7 @@
 
 Runs `BINARY run SCENE --quiet --out DIR [run options...]` for the reference and the new binary in turn,
 --repeat times, with --pause seconds before each run, and prints the minimum and the median of each stage of
-summary.json's profile (pairs, forces, integration) and of the wall time, then the new/ref ratios: of the
+summary.json's profile (pairs, forces, integration, output) and of the wall time, then the new/ref ratios: of the
 minima, of the medians, and the median of each repetition's own ratio. The final kinetic energy of both is
 printed too: a change meant to be bit-identical must show the same digits.
 
@@ -15,7 +15,7 @@ the same invocation. To keep a reference binary: `cp build/graindrop /tmp/graind
 import argparse, json, os, statistics, subprocess, tempfile, time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-STAGES = ("pairs_s", "forces_s", "integration_s")
+STAGES = ("pairs_s", "forces_s", "integration_s", "output_s")
 
 
 def main():

@@ -231,7 +231,8 @@ int runCommand(const RunOptions& options) {
       writeCheckpoint(checkpointPath, *world, hopper.get());
     };
     std::unique_ptr<TrajectoryCsv> trajectory;
-    if (scene.output.trajectory) trajectory = std::make_unique<TrajectoryCsv>(outDir + "/trajectory.csv");
+    if (scene.output.trajectory)
+      trajectory = std::make_unique<TrajectoryCsv>(outDir + "/trajectory.csv", threads);
     std::unique_ptr<H5mdWriter> snapshots;
     const std::uint64_t snapshotEvery = stepsOf(scene.output.snapshotEvery);
     if (scene.output.snapshots) {

@@ -1,5 +1,6 @@
 #include "io/output.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -22,49 +23,72 @@ AtomicFile::~AtomicFile() {
 
 void AtomicFile::commit() {
   if (!file_) return;
-  const bool ok = std::fflush(file_) == 0;
+  // A write that failed earlier (a full disk) leaves the error flag set even where the last flush succeeds.
+  const bool ok = std::fflush(file_) == 0 && std::ferror(file_) == 0;
   std::fclose(file_);
   file_ = nullptr;
   if (!ok || std::rename(temporary_.c_str(), path_.c_str()) != 0)
     throw std::runtime_error(path_ + ": cannot write the file");
 }
 
-TrajectoryCsv::TrajectoryCsv(const std::string& path) : file_(path) {
+TrajectoryCsv::TrajectoryCsv(const std::string& path, int threads)
+    : file_(path), threads_(std::max(1, threads)) {
   std::fputs("step,t,id,x,y,z,vx,vy,vz,wx,wy,wz\n", file_.handle());
 }
 
 namespace {
 
-void append(std::vector<char>& out, double v) {
-  char buf[32];
-  const int n = std::snprintf(buf, sizeof buf, "%.17g", v);
-  out.insert(out.end(), buf, buf + n);
+// 17 significant digits: std::to_chars in the general format with a precision writes what printf's "%.17g"
+// writes in the C locale (the standard defines it so), byte for byte, in far less time
+// (bench/output/results.md). Writes at most kDoubleChars characters.
+constexpr std::size_t kDoubleChars = 24;  // "-1.2345678901234567e-308"
+char* putDouble(char* p, double v) {
+  return std::to_chars(p, p + kDoubleChars, v, std::chars_format::general, 17).ptr;
 }
 
-void append(std::vector<char>& out, std::uint64_t v) {
-  char buf[24];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  out.insert(out.end(), buf, r.ptr);
+char* putInteger(char* p, std::uint64_t v) {
+  return std::to_chars(p, p + 20, v).ptr;
 }
+
+// Grains per chunk of formatted rows, and a row's longest text: "step,t," (at most 20 + 24 + 2), the id
+// (20), nine numbers with their commas and the newline.
+constexpr std::size_t kChunkRows = 2048;
+constexpr std::size_t kRowChars = 46 + 20 + 9 * (kDoubleChars + 1) + 1;
 
 }  // namespace
 
 void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
-  buffer_.clear();
-  for (std::size_t i = 0; i < g.size(); ++i) {
-    append(buffer_, step);
-    buffer_.push_back(',');
-    append(buffer_, time);
-    buffer_.push_back(',');
-    append(buffer_, std::uint64_t(g.id[i]));
-    for (const Vec3* v : {&g.position[i], &g.velocity[i], &g.angularVelocity[i]})
-      for (double c : {v->x, v->y, v->z}) {
-        buffer_.push_back(',');
-        append(buffer_, c);
-      }
-    buffer_.push_back('\n');
+  // "step,t," is the same on every row of a frame: formatted once.
+  char prefix[48];
+  char* e = putInteger(prefix, step);
+  *e++ = ',';
+  e = putDouble(e, time);
+  *e++ = ',';
+  const std::size_t prefixChars = std::size_t(e - prefix), n = g.size();
+  // Each chunk's rows formatted by one thread into its own buffer, then written in grain order: the same
+  // bytes for any thread count.
+  const long chunks = long((n + kChunkRows - 1) / kChunkRows);
+  if (chunks_.size() < std::size_t(chunks)) chunks_.resize(std::size_t(chunks));
+#pragma omp parallel for num_threads(threads_) schedule(dynamic) if (threads_ > 1 && chunks > 1)
+  for (long c = 0; c < chunks; ++c) {
+    const std::size_t begin = std::size_t(c) * kChunkRows, end = std::min(n, begin + kChunkRows);
+    std::vector<char>& text = chunks_[std::size_t(c)];
+    text.resize((end - begin) * kRowChars);
+    char* p = text.data();
+    for (std::size_t i = begin; i < end; ++i) {
+      p = std::copy(prefix, prefix + prefixChars, p);
+      p = putInteger(p, std::uint64_t(g.id[i]));
+      for (const Vec3* v : {&g.position[i], &g.velocity[i], &g.angularVelocity[i]})
+        for (double x : {v->x, v->y, v->z}) {
+          *p++ = ',';
+          p = putDouble(p, x);
+        }
+      *p++ = '\n';
+    }
+    text.resize(std::size_t(p - text.data()));
   }
-  if (!buffer_.empty()) std::fwrite(buffer_.data(), 1, buffer_.size(), file_.handle());
+  for (long c = 0; c < chunks; ++c)
+    std::fwrite(chunks_[std::size_t(c)].data(), 1, chunks_[std::size_t(c)].size(), file_.handle());
 }
 
 void Json::separator() {
@@ -108,9 +132,8 @@ Json& Json::value(double v) {
     s_ += "null";
     return *this;
   }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  s_ += buf;
+  char buf[kDoubleChars];
+  s_.append(buf, putDouble(buf, v));
   return *this;
 }
 

@@ -27,16 +27,18 @@ class AtomicFile {
   std::FILE* file_ = nullptr;
 };
 
-// trajectory.csv: step,t,id,x,y,z,vx,vy,vz,wx,wy,wz with 17 significant digits.
+// trajectory.csv: step,t,id,x,y,z,vx,vy,vz,wx,wy,wz with 17 significant digits (printf's "%.17g"), the
+// rows formatted on `threads` threads.
 class TrajectoryCsv {
  public:
-  explicit TrajectoryCsv(const std::string& path);
+  explicit TrajectoryCsv(const std::string& path, int threads = 1);
   void write(std::uint64_t step, double time, const Grains& grains);
   void commit() { file_.commit(); }
 
  private:
   AtomicFile file_;
-  std::vector<char> buffer_;
+  int threads_;
+  std::vector<std::vector<char>> chunks_;  // formatted rows, kChunkRows grains each
 };
 
 // Minimal JSON object writer (numbers in full precision).
