@@ -1,14 +1,17 @@
 // Bad input: every class of error names the file, the line and the key, exits with code 2, and writes
 // nothing. Scenes are written inline and run through the real command line.
+#include <sys/resource.h>
 #include <sys/wait.h>
 
 #include <catch2/catch.hpp>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 
+#include "io/output.hpp"
 #include "scene/scene.hpp"
 #include "support.hpp"
 
@@ -208,4 +211,34 @@ TEST_CASE("values with units and overrides are read in SI", "[scene]") {
   CHECK(s.walls[0].motion.removeAt == 5e-6);
   CHECK(s.steps() == 50);
   CHECK(s.wallContacts.cohesionForce == 0.0);  // grain-wall cohesion is its own parameter, default 0
+}
+
+TEST_CASE("a trajectory whose writes fail (a full disk) is an error and never left under its name",
+          "[cli][errors]") {
+  // A file-size limit stands in for the full disk: past it, writes fail (EFBIG), SIGXFSZ ignored.
+  const std::string path = "full_disk.csv";
+  std::filesystem::remove(path);
+  gd::Grains g;
+  g.resize(20000);
+  for (std::size_t i = 0; i < g.size(); ++i)
+    g.id[i] = i, g.position[i] = {1e-4 * double(i), 0.5, -0.25}, g.velocity[i] = {0.0, 0.0, -1.0 / 3.0};
+  rlimit old{};
+  REQUIRE(getrlimit(RLIMIT_FSIZE, &old) == 0);
+  rlimit small = old;
+  small.rlim_cur = 1 << 16;  // bytes; one frame is about 2 MB
+  const auto previous = std::signal(SIGXFSZ, SIG_IGN);
+  REQUIRE(setrlimit(RLIMIT_FSIZE, &small) == 0);
+  bool failed = false;
+  try {
+    gd::TrajectoryCsv csv(path);
+    csv.write(0, 0.0, g);
+    csv.commit();
+  } catch (const std::runtime_error& e) {
+    failed = std::string(e.what()).find(path) != std::string::npos;
+  }
+  REQUIRE(setrlimit(RLIMIT_FSIZE, &old) == 0);
+  std::signal(SIGXFSZ, previous);
+  CHECK(failed);
+  CHECK_FALSE(std::filesystem::exists(path));
+  CHECK_FALSE(std::filesystem::exists(path + ".tmp"));
 }

@@ -25,10 +25,12 @@ void AtomicFile::commit() {
   if (!file_) return;
   // A write that failed earlier (a full disk) leaves the error flag set even where the last flush succeeds.
   const bool ok = std::fflush(file_) == 0 && std::ferror(file_) == 0;
-  std::fclose(file_);
+  const bool closed = std::fclose(file_) == 0;
   file_ = nullptr;
-  if (!ok || std::rename(temporary_.c_str(), path_.c_str()) != 0)
+  if (!ok || !closed || std::rename(temporary_.c_str(), path_.c_str()) != 0) {
+    std::remove(temporary_.c_str());  // a file that failed is not kept, under either name
     throw std::runtime_error(path_ + ": cannot write the file");
+  }
 }
 
 TrajectoryCsv::TrajectoryCsv(const std::string& path, int threads)

@@ -30,8 +30,10 @@ void writePng(const std::string& path, const Image& img, int compression) {
     png_write_row(png, const_cast<png_bytep>(img.pixels.data() + std::size_t(y) * img.width * 4));
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
-  if (std::fclose(f) != 0 || std::rename(tmp.c_str(), path.c_str()) != 0)
+  if (std::fclose(f) != 0 || std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());  // as AtomicFile::commit: a file that failed is not kept
     throw std::runtime_error(path + ": cannot write the file");
+  }
 }
 
 Image readPng(const std::string& path) {
