@@ -242,3 +242,59 @@ TEST_CASE("a trajectory whose writes fail (a full disk) is an error and never le
   CHECK_FALSE(std::filesystem::exists(path));
   CHECK_FALSE(std::filesystem::exists(path + ".tmp"));
 }
+
+TEST_CASE("random fills place their count inside their boxes, overlapping no grain placed before",
+          "[scene]") {
+  // An explicit large grain, then two random fills of two sizes whose boxes overlap, dense enough that
+  // most late attempts are rejected; checked pair by pair, by brute force.
+  const char* text = R"(
+[simulation]
+duration = 1e-6
+dt = 2e-7
+seed = 11
+[material]
+diameter = 200e-6
+[[grains]]
+position = [1.0e-3, 1.0e-3, 1.0e-3]
+diameter = 800e-6
+[[fill]]
+type = "random"
+min = [0.0, 0.0, 0.0]
+max = [2.0e-3, 2.0e-3, 2.0e-3]
+count = 150
+diameter = 300e-6
+[[fill]]
+type = "random"
+min = [1.0e-3, 0.5e-3, 0.0]
+max = [3.0e-3, 2.5e-3, 1.5e-3]
+count = 700
+diameter = 150e-6
+)";
+  const gd::SceneDesc s = gd::parseScene(text, "fills.toml", {});
+  REQUIRE(s.grains.size() == 1 + 150 + 700);
+  std::size_t overlapping = 0, outside = 0;
+  for (std::size_t i = 0; i < s.grains.size(); ++i) {
+    const gd::GrainDesc& a = s.grains[i];
+    const double ra = 0.5 * a.diameter;
+    if (i > 0) {
+      const auto& f = s.fills[i <= 150 ? 0 : 1];
+      for (int c = 0; c < 3; ++c) {
+        const double x = (&a.position.x)[c];
+        outside += x - ra < (&f.min.x)[c] || x + ra > (&f.max.x)[c] ? 1 : 0;
+      }
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      const gd::GrainDesc& b = s.grains[j];
+      overlapping += gd::norm(a.position - b.position) < ra + 0.5 * b.diameter ? 1 : 0;
+    }
+  }
+  CHECK(outside == 0);
+  CHECK(overlapping == 0);
+  // The second fill's grains do crowd the first's: some lie within a small diameter of one.
+  std::size_t close = 0;
+  for (std::size_t i = 151; i < s.grains.size(); ++i)
+    for (std::size_t j = 1; j <= 150; ++j)
+      close +=
+          gd::norm(s.grains[i].position - s.grains[j].position) < 0.5 * (150e-6 + 300e-6) + 150e-6 ? 1 : 0;
+  CHECK(close > 50);
+}

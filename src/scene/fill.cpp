@@ -40,6 +40,66 @@ class Grid {
   std::unordered_map<std::uint64_t, std::vector<std::size_t>> cells_;
 };
 
+// A dense grid over a box, for random insertion: cells at least `reach` wide (at most 2^22 of them), each
+// cell's grains a linked list (head per cell, next per grain). Grains outside the box are not inserted: a
+// centre within the box, the one anyNear is asked about, lies more than a cell from them.
+class BoxGrid {
+ public:
+  BoxGrid(const Vec3& lo, const Vec3& hi, double reach) {
+    const Vec3 extent = hi - lo;
+    // The box's cells and one layer around it, and one more against rounding at its far faces.
+    auto cells = [&](double c) {
+      double total = 1.0;
+      for (int a = 0; a < 3; ++a)
+        total *= std::floor((&extent.x)[a] / c) + 4.0;
+      return total;
+    };
+    for (cell_ = reach; cells(cell_) > double(1 << 22);)
+      cell_ *= 1.25;
+    origin_ = lo - Vec3{cell_, cell_, cell_};
+    for (int a = 0; a < 3; ++a)
+      n_[a] = long(std::floor((&extent.x)[a] / cell_)) + 4;
+    head_.assign(std::size_t(n_[0] * n_[1] * n_[2]), kEnd);
+  }
+  void insert(const Vec3& p, std::size_t index) {
+    if (next_.size() <= index) next_.resize(index + 1, kEnd);
+    const long c = cellIndex(p);
+    if (c < 0) return;
+    next_[index] = head_[std::size_t(c)];
+    head_[std::size_t(c)] = std::uint32_t(index);
+  }
+  // f(j) for the grains of the 27 cells around p (p within the box), until one returns true.
+  template <class F>
+  bool anyNear(const Vec3& p, F&& f) const {
+    long c[3];
+    for (int a = 0; a < 3; ++a)
+      c[a] = long(std::floor(((&p.x)[a] - (&origin_.x)[a]) / cell_));
+    for (long x = c[0] - 1; x <= c[0] + 1; ++x)
+      for (long y = c[1] - 1; y <= c[1] + 1; ++y)
+        for (long z = c[2] - 1; z <= c[2] + 1; ++z)
+          for (std::uint32_t j = head_[std::size_t((x * n_[1] + y) * n_[2] + z)]; j != kEnd; j = next_[j])
+            if (f(std::size_t(j))) return true;
+    return false;
+  }
+
+ private:
+  static constexpr std::uint32_t kEnd = 0xFFFFFFFFu;
+  // The cell of p, or -1 outside the grid's cells (the box and one cell around it).
+  long cellIndex(const Vec3& p) const {
+    long c[3];
+    for (int a = 0; a < 3; ++a) {
+      const double u = std::floor(((&p.x)[a] - (&origin_.x)[a]) / cell_);
+      if (!(u >= 0.0 && u < double(n_[a]))) return -1;
+      c[a] = long(u);
+    }
+    return (c[0] * n_[1] + c[1]) * n_[2] + c[2];
+  }
+  double cell_;
+  Vec3 origin_;
+  long n_[3];
+  std::vector<std::uint32_t> head_, next_;
+};
+
 double largestDiameter(const std::vector<GrainDesc>& grains, double extra) {
   double d = extra;
   for (const auto& g : grains)
@@ -113,7 +173,8 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
     why = s.str();
     return false;
   }
-  Grid grid(largestDiameter(grains, fill.diameter));
+  // Over the centres' box: a candidate overlaps a grain within the largest diameter of it.
+  BoxGrid grid(lo, hi, largestDiameter(grains, fill.diameter));
   for (std::size_t j = 0; j < grains.size(); ++j)
     grid.insert(grains[j].position, j);
   const std::size_t maxAttempts = 1000 * std::max<std::size_t>(fill.count, 1);
