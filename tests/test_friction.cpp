@@ -3,6 +3,7 @@
 // initial speed; on an incline it rolls at 5/7 g sin(theta) or slides, as tan(theta) is below or above
 // 7 mu / 2. The Coulomb limit uses the repulsive normal force k_n delta + dashpot (clamped at zero), without
 // subtracting the cohesive pull; the two cases after the incline test exactly that choice.
+#include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
 
@@ -64,38 +65,50 @@ TEST_CASE("on an incline a sphere rolls at 5/7 g sin(theta) below tan(theta) = 7
   // A solid sphere released at rest on a plane tilted by theta (gravity tilted instead, the plane z = 0):
   // rolling without slipping needs the friction (2/7) m g sin(theta) <= mu m g cos(theta); then the centre
   // accelerates at (5/7) g sin(theta) with v = r w, and otherwise at g (sin(theta) - mu cos(theta)) while
-  // the slip grows at g sin(theta) - (7/2) mu g cos(theta).
+  // the slip grows at g sin(theta) - (7/2) mu g cos(theta): whatever the sphere's size. With a second,
+  // smaller sphere far from the first, the kernels take their general path (per-grain radii and masses).
   struct Case {
     double thetaDeg, mu;
   };
   const Case c = GENERATE(Case{20.0, 0.5}, Case{30.0, 0.3}, Case{45.0, 0.1}, Case{60.0, 0.4});
-  const double th = c.thetaDeg * kPi / 180.0, g = 9.81, m = grainMass(), r = 0.5 * kDiameter;
+  const bool twoSizes = GENERATE(false, true);
+  const double th = c.thetaDeg * kPi / 180.0, g = 9.81;
+  const std::size_t n = twoSizes ? 2 : 1;
+  const double r[2] = {0.5 * kDiameter, 0.3 * kDiameter};
   WorldSettings s = collisionSettings(0.61);
   s.gravity = {g * std::sin(th), 0, -g * std::cos(th)};
   s.wallContacts.friction = c.mu;
-  s.dt = s.wallContacts.contactTime(m) / 50.0;
+  s.dt = s.wallContacts.contactTime(grainMass(2 * r[n - 1])) / 50.0;
   World w(s);
   w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
-  w.addGrain({0, 0, r - m * g * std::cos(th) / s.wallContacts.normalStiffness}, r, {0, 0, 0});
+  for (std::size_t k = 0; k < n; ++k)
+    w.addGrain(
+        {0, 5e-3 * double(k), r[k] - grainMass(2 * r[k]) * g * std::cos(th) / s.wallContacts.normalStiffness},
+        r[k], {0, 0, 0});
   auto stateAt = [&](double t) {
     while (w.time() < t)
       w.step();
-    return std::make_pair(w.grains().velocity[0].x,
-                          w.grains().velocity[0].x - r * w.grains().angularVelocity[0].y);
+    std::array<std::pair<double, double>, 2> v;  // per grain: the centre's speed and the slip, m/s
+    for (std::size_t k = 0; k < n; ++k)
+      v[k] = {w.grains().velocity[k].x, w.grains().velocity[k].x - r[k] * w.grains().angularVelocity[k].y};
+    return v;
   };
   // Accelerations from two instants well after the spring's settling (its period is a few t_c).
   const double t1 = 2e-3, t2 = 6e-3;
-  const auto [v1, slip1] = stateAt(t1);
-  const auto [v2, slip2] = stateAt(t2);
-  const double a = (v2 - v1) / (t2 - t1), slipRate = (slip2 - slip1) / (t2 - t1);
+  const auto early = stateAt(t1);
+  const auto late = stateAt(t2);
   const bool rolls = std::tan(th) <= 3.5 * c.mu;
   const double expected = rolls ? 5.0 / 7.0 * g * std::sin(th) : g * (std::sin(th) - c.mu * std::cos(th));
   const double expectedSlipRate = rolls ? 0.0 : g * std::sin(th) - 3.5 * c.mu * g * std::cos(th);
-  INFO("theta " << c.thetaDeg << " deg, mu " << c.mu << (rolls ? ": rolls" : ": slides") << "; acceleration "
-                << a << " m/s^2, expected " << expected << "; slip rate " << slipRate << " m/s^2, expected "
-                << expectedSlipRate);
-  CHECK(std::fabs(a / expected - 1.0) < 1e-3);
-  CHECK(std::fabs(slipRate - expectedSlipRate) < 1e-3 * g);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double a = (late[k].first - early[k].first) / (t2 - t1);
+    const double slipRate = (late[k].second - early[k].second) / (t2 - t1);
+    INFO("theta " << c.thetaDeg << " deg, mu " << c.mu << ", radius " << r[k] << " m"
+                  << (rolls ? ": rolls" : ": slides") << "; acceleration " << a << " m/s^2, expected "
+                  << expected << "; slip rate " << slipRate << " m/s^2, expected " << expectedSlipRate);
+    CHECK(std::fabs(a / expected - 1.0) < 1e-3);
+    CHECK(std::fabs(slipRate - expectedSlipRate) < 1e-3 * g);
+  }
 }
 
 TEST_CASE("the Coulomb limit counts the load the cohesive pull adds, not the pull itself",
