@@ -46,12 +46,18 @@ bool withinLimit(const std::string& hardCase, const std::string& criterion, doub
   return measured <= limit;
 }
 
+double effectiveMass(const HeadOnSetup& in) {
+  const double m = grainMass(), rb = in.secondRadius > 0 ? in.secondRadius : 0.5 * kDiameter;
+  const double mb = grainMass(2 * rb);
+  return in.againstWall ? m : m * mb / (m + mb);
+}
+
 HeadOn headOn(const HeadOnSetup& in) {
   WorldSettings s = in.settings;
   const double r = 0.5 * kDiameter, m = grainMass();
-  const double meff = in.againstWall ? m : 0.5 * m;
+  const double rb = in.secondRadius > 0 ? in.secondRadius : r, mb = grainMass(2 * rb);
   const InteractionParameters& law = in.againstWall ? s.wallContacts : s.grainContacts;
-  const double tc = law.contactTime(meff);
+  const double tc = law.contactTime(effectiveMass(in));
   if (s.dt <= 0) s.dt = tc / 50.0;
   const Vec3 n = in.direction * (1.0 / norm(in.direction));
   World w(s);
@@ -63,12 +69,14 @@ HeadOn headOn(const HeadOnSetup& in) {
     w.addGrain(in.origin + n * (r + gap), r, n * (-in.speed));
   } else {
     w.addGrain(in.origin, r, n * (0.5 * in.speed));
-    w.addGrain(in.origin + n * (2 * r + gap), r, n * (-0.5 * in.speed));
+    w.addGrain(in.origin + n * (r + rb + gap), rb, n * (-0.5 * in.speed));
   }
+  auto momentum = [&](const Grains& g) { return g.velocity[a] * m + g.velocity[b] * mb; };
+  const Vec3 momentumBefore = in.againstWall ? Vec3{} : momentum(w.grains());
   auto separation = [&](const Grains& g) {
     // Normal gap between the surfaces (negative: overlap) and the separation speed.
     if (in.againstWall) return std::make_pair(dot(g.position[0] - in.origin, n) - r, dot(g.velocity[0], n));
-    return std::make_pair(dot(g.position[b] - g.position[a], n) - 2 * r,
+    return std::make_pair(dot(g.position[b] - g.position[a], n) - r - rb,
                           dot(g.velocity[b] - g.velocity[a], n));
   };
   HeadOn out;
@@ -105,6 +113,7 @@ HeadOn headOn(const HeadOnSetup& in) {
   out.finalSpeed = speedPrev;
   out.restitution = speedPrev / before;
   out.contactTime = (tIn >= 0 && tOut >= 0) ? tOut - tIn : 0.0;
+  if (!in.againstWall) out.momentumChange = norm(momentum(w.grains()) - momentumBefore);
   return out;
 }
 

@@ -21,13 +21,14 @@ inline double grainMass(double diameter = kDiameter) {
 WorldSettings collisionSettings(double restitution, Integrator integrator = Integrator::Verlet);
 
 struct HeadOn {
-  double restitution = 0.0;  // normal relative speed after / before
-  double contactTime = 0.0;  // s, between the interpolated crossings of delta = 0
-  double peakOverlap = 0.0;  // m
-  bool separated = false;    // the grains left each other's cohesive shell for good
-  bool captured = false;     // they came back into contact after the first rebound
-  double finalSpeed = 0.0;   // m/s, relative normal speed at the end (positive: separating)
-  std::size_t flying = 0;    // most grains whose skin reference was a free-fall path, over the run
+  double restitution = 0.0;     // normal relative speed after / before
+  double contactTime = 0.0;     // s, between the interpolated crossings of delta = 0
+  double peakOverlap = 0.0;     // m
+  bool separated = false;       // the grains left each other's cohesive shell for good
+  bool captured = false;        // they came back into contact after the first rebound
+  double finalSpeed = 0.0;      // m/s, relative normal speed at the end (positive: separating)
+  std::size_t flying = 0;       // most grains whose skin reference was a free-fall path, over the run
+  double momentumChange = 0.0;  // kg m/s, |total momentum after - before| (grain-grain)
 };
 
 struct HeadOnSetup {
@@ -39,6 +40,7 @@ struct HeadOnSetup {
   double phase = 0.37;        // where within a step the contact begins (fraction)
   double approachSteps = 10;  // steps from the start to the contact
   double duration = 0.0;      // s; 0: until well separated (or 400 contact times)
+  double secondRadius = 0.0;  // m, of the second grain (grain-grain); 0: kDiameter / 2, as the first
   // With againstWall: the wall met instead of the plane through `origin` normal to `direction` (its surface
   // must be that plane near the contact, e.g. a flat triangle mesh).
   std::optional<WallGeometry> wall;
@@ -46,6 +48,9 @@ struct HeadOnSetup {
 
 // A head-on collision (two grains approaching along `direction`, or one grain onto a plane wall).
 HeadOn headOn(const HeadOnSetup& setup);
+
+// m_eff of the setup's collision, kg: m against a wall, m_i m_j / (m_i + m_j) between grains.
+double effectiveMass(const HeadOnSetup& setup);
 
 // Kinetic energy (translation and rotation), J.
 double kineticEnergy(const Grains& g);

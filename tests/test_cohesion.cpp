@@ -11,34 +11,38 @@ using namespace gd::test;
 
 namespace {
 
-// Grain-grain (m_eff = m/2), or a grain against a plane whose own cohesion, `[wall_material]`, is set
-// (m_eff = m).
+// Grain-grain (m_eff = m/2, or m_i m_j / (m_i + m_j) with a second radius), or a grain against a plane
+// whose own cohesion, `[wall_material]`, is set (m_eff = m).
 HeadOnSetup cohesiveCollision(double cohesionForce, double restitution, double speed,
-                              bool againstWall = false) {
+                              bool againstWall = false, double secondRadius = 0.0) {
   HeadOnSetup setup;
   setup.settings = collisionSettings(restitution);
   InteractionParameters& law = againstWall ? setup.settings.wallContacts : setup.settings.grainContacts;
   law.cohesionForce = cohesionForce;
   law.cohesionRange = 100e-9;
-  setup.settings.dt = law.contactTime(againstWall ? grainMass() : 0.5 * grainMass()) / 50.0;
   setup.speed = speed;
   setup.againstWall = againstWall;
+  setup.secondRadius = secondRadius;
+  setup.settings.dt = law.contactTime(effectiveMass(setup)) / 50.0;
   return setup;
 }
 
 // The engine's capture speed, by bisection on what the simulated collision does, and the rebound speeds at
 // 1.2, 2 and 5 times it, against the 1-D reference with the collision's m_eff (the paper's closed forms
 // reported beside). Returns the reference's capture speed, m/s.
-double checkCaptureAndRebound(double force, double e, bool againstWall) {
-  const double meff = againstWall ? grainMass() : 0.5 * grainMass();
+double checkCaptureAndRebound(double force, double e, bool againstWall, double secondRadius = 0.0) {
+  auto collision = [&](double speed) {
+    return cohesiveCollision(force, e, speed, againstWall, secondRadius);
+  };
+  const double meff = effectiveMass(collision(1.0));
   const NormalContact1D reference{500.0, meff, e, force, 100e-9};
   const double threshold = reference.captureSpeed();
   double lo = 0.5 * threshold, hi = 2.0 * threshold;
-  REQUIRE(headOn(cohesiveCollision(force, e, lo, againstWall)).captured);
-  REQUIRE(headOn(cohesiveCollision(force, e, hi, againstWall)).separated);
+  REQUIRE(headOn(collision(lo)).captured);
+  REQUIRE(headOn(collision(hi)).separated);
   for (int k = 0; k < 24; ++k) {
     const double mid = 0.5 * (lo + hi);
-    (headOn(cohesiveCollision(force, e, mid, againstWall)).separated ? hi : lo) = mid;
+    (headOn(collision(mid)).separated ? hi : lo) = mid;
   }
   const double measured = 0.5 * (lo + hi);
   InteractionParameters p;
@@ -53,7 +57,7 @@ double checkCaptureAndRebound(double force, double e, bool againstWall) {
   for (double factor : {1.2, 2.0, 5.0}) {
     const double v = factor * threshold;
     const double expected = *reference.reboundSpeed(v);
-    const HeadOn h = headOn(cohesiveCollision(force, e, v, againstWall));
+    const HeadOn h = headOn(collision(v));
     INFO("impact at " << factor << " x threshold: rebound " << h.finalSpeed << " m/s, reference " << expected
                       << " m/s, paper's e_eff gives " << p.paperEffectiveRestitution(meff, v) * v << " m/s");
     CHECK(h.separated);
@@ -67,6 +71,12 @@ double checkCaptureAndRebound(double force, double e, bool againstWall) {
 TEST_CASE("cohesive pairs stick below the capture speed and rebound as the reference above it",
           "[cohesion][reference]") {
   checkCaptureAndRebound(GENERATE(100e-9, 1000e-9), 0.61, false);
+}
+
+TEST_CASE("unequal cohesive grains stick and rebound as the reference with their m_eff",
+          "[cohesion][reference]") {
+  // Radii 100 and 60 um: the kernels' general path, m_eff = m_i m_j / (m_i + m_j).
+  checkCaptureAndRebound(GENERATE(100e-9, 1000e-9), 0.61, false, 0.3 * kDiameter);
 }
 
 TEST_CASE("a grain sticks to a cohesive wall below the capture speed and rebounds as the reference above it",

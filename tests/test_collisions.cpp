@@ -143,40 +143,20 @@ TEST_CASE("grains of two sizes hitting a wall rebound with e and each its own co
   }
 }
 
-TEST_CASE(
-    "unequal grains meet head-on with e, the contact time of m_eff = m_i m_j / (m_i + m_j), momentum kept",
-    "[collision][analytic]") {
-  // The kernels' general path for grain-grain pairs: per-grain radii and masses, c_n from the pair's m_eff.
+TEST_CASE("unequal grains meet head-on with e, the contact time of their m_eff, momentum kept",
+          "[collision][analytic]") {
+  // The kernels' general path for grain-grain pairs: per-grain radii and masses, c_n from the pair's
+  // m_eff = m_i m_j / (m_i + m_j) (radii 100 and 60 um, a mass ratio of 4.6).
   const double e = GENERATE(0.04, 0.4, 0.88, 1.0);
-  WorldSettings s = collisionSettings(e);
-  const double r[2] = {0.5 * kDiameter, 0.3 * kDiameter};
-  const double m[2] = {grainMass(2 * r[0]), grainMass(2 * r[1])};
-  const double meff = m[0] * m[1] / (m[0] + m[1]);
-  const double tc = s.grainContacts.contactTime(meff);
-  s.dt = tc / 50.0;
-  World w(s);
-  const double v = 0.1, gap = v * s.dt * 10.37;  // relative speed, m/s; first touch 10.37 steps ahead
-  w.addGrain({0, 0, 0}, r[0], {0.5 * v, 0, 0});
-  w.addGrain({r[0] + r[1] + gap, 0, 0}, r[1], {-0.5 * v, 0, 0});
-  const double momentum = m[0] * 0.5 * v - m[1] * 0.5 * v;
-  double gapPrev = gap, tIn = -1, tOut = -1;
-  for (int step = 0; step < 4000 && tOut < 0; ++step) {
-    w.step();
-    const Grains& g = w.grains();
-    const double now = g.position[1].x - g.position[0].x - r[0] - r[1], t = w.time();
-    if (gapPrev > 0 && now <= 0 && tIn < 0) tIn = t - s.dt * now / (now - gapPrev);
-    if (gapPrev < 0 && now >= 0 && tIn >= 0) tOut = t - s.dt * now / (now - gapPrev);
-    gapPrev = now;
-  }
-  for (int step = 0; step < 20; ++step)  // apart: no force acts
-    w.step();
-  const Grains& g = w.grains();
-  const double measured = (g.velocity[1].x - g.velocity[0].x) / v;
-  const double after = m[0] * g.velocity[0].x + m[1] * g.velocity[1].x;
-  INFO("e = " << e << ": measured e = " << measured << ", t_c = " << tOut - tIn << " s (analytic " << tc
-              << " s), momentum " << after << " against " << momentum << " kg m/s");
-  REQUIRE(tOut > tIn);
-  CHECK(std::fabs(measured / e - 1.0) < 0.005);
-  CHECK(std::fabs((tOut - tIn) / tc - 1.0) < 0.005);
-  CHECK(std::fabs(after - momentum) < 1e-12 * m[0] * v);
+  HeadOnSetup setup;
+  setup.settings = collisionSettings(e);
+  setup.secondRadius = 0.3 * kDiameter;
+  const double meff = effectiveMass(setup), tc = setup.settings.grainContacts.contactTime(meff);
+  setup.settings.dt = tc / 50.0;
+  const HeadOn h = headOn(setup);
+  INFO("e = " << e << ": measured e = " << h.restitution << ", t_c = " << h.contactTime << " s (analytic "
+              << tc << " s), momentum change " << h.momentumChange << " kg m/s");
+  CHECK(std::fabs(h.restitution / e - 1.0) < 0.005);
+  CHECK(std::fabs(h.contactTime / tc - 1.0) < 0.005);
+  CHECK(h.momentumChange < 1e-12 * grainMass() * setup.speed);
 }
