@@ -224,3 +224,43 @@ TEST_CASE("an oblique impact on a plane rebounds with the reference's spin and s
     CHECK(std::fabs(v.z / expected.vz - 1.0) < 0.005);
   }
 }
+
+TEST_CASE("oblique impacts of two grains, equal and unequal, rebound as the plane's reference with m_eff",
+          "[friction][collision][reference]") {
+  // Two spheres reduce to the sphere-on-plane problem: the relative velocity v = v_b - v_a obeys
+  // m_eff v' = F, and s = r_a w_a + r_b w_b (the contact's rolling part) obeys s' = -(5/2) F / m_eff, as a
+  // sphere of mass m_eff does on a plane (R w' = -R^2 F / I). So ObliqueImpact with mass m_eff gives v and
+  // R w_y = s; the pair's damping c_n = c_t = gamma m_eff, as the engine's per-pair e asks. The reduction
+  // holds while the line of centres keeps its direction: it turns by about v_t t_c / (r_a + r_b) during the
+  // contact (0.9 % at v_t = 0.3 m/s with the paper's k_n, which the plane does not see), so the springs are
+  // 100 times stiffer here (0.09 %).
+  const double rb = GENERATE(0.5 * kDiameter, 0.3 * kDiameter);
+  WorldSettings s = collisionSettings(0.61);
+  s.gravity = {0, 0, 0};
+  s.grainContacts.friction = 0.5;
+  s.grainContacts.normalStiffness = s.grainContacts.tangentialStiffness = 5e4;  // N/m
+  const double ra = 0.5 * kDiameter, ma = grainMass(2 * ra), mb = grainMass(2 * rb), vn = 0.1;
+  const double meff = ma * mb / (ma + mb), tc = s.grainContacts.contactTime(meff), R = 1e-4;
+  s.dt = tc / 50.0;
+  const ObliqueImpact reference{
+      s.grainContacts.normalStiffness, s.grainContacts.tangentialStiffness, meff, R, 0.61, 0.5};
+  for (const double tangent : {0.1, 0.5, 1.0, 3.0}) {
+    const ObliqueImpact::Rebound expected = reference.rebound(tangent * vn, -vn);
+    const Vec3 v{tangent * vn, 0, -vn};  // b relative to a; zero total momentum
+    World w(s);
+    w.addGrain({0, 0, 0}, ra, v * (-mb / (ma + mb)));
+    w.addGrain({0, 0, ra + rb + 0.37 * vn * s.dt}, rb,
+               v * (ma / (ma + mb)));  // touches within the first step
+    while (w.time() < 3.0 * tc)
+      w.step();
+    const Grains& g = w.grains();
+    const Vec3 rel = g.velocity[1] - g.velocity[0];
+    const double rolling = ra * g.angularVelocity[0].y + rb * g.angularVelocity[1].y;
+    INFO("r_b " << rb << " m, v_t / v_n = " << tangent << ": v_x " << rel.x << " (reference " << expected.vx
+                << "), s " << rolling << " (reference " << R * expected.wy << "), v_z " << rel.z
+                << " (reference " << expected.vz << ")");
+    CHECK(std::fabs(rel.x / expected.vx - 1.0) < 0.006);
+    CHECK(std::fabs(rolling / (R * expected.wy) - 1.0) < 0.006);
+    CHECK(std::fabs(rel.z / expected.vz - 1.0) < 0.005);
+  }
+}
