@@ -70,12 +70,15 @@ void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
   // Each chunk's rows formatted by one thread into its own buffer, then written in grain order: the same
   // bytes for any thread count.
   const long chunks = long((n + kChunkRows - 1) / kChunkRows);
-  if (chunks_.size() < std::size_t(chunks)) chunks_.resize(std::size_t(chunks));
+  if (chunks_.size() < std::size_t(chunks)) {
+    chunks_.resize(std::size_t(chunks));
+    used_.resize(std::size_t(chunks));
+  }
 #pragma omp parallel for num_threads(threads_) schedule(dynamic) if (threads_ > 1 && chunks > 1)
   for (long c = 0; c < chunks; ++c) {
     const std::size_t begin = std::size_t(c) * kChunkRows, end = std::min(n, begin + kChunkRows);
     std::vector<char>& text = chunks_[std::size_t(c)];
-    text.resize((end - begin) * kRowChars);
+    if (text.size() < (end - begin) * kRowChars) text.resize((end - begin) * kRowChars);  // kept: no refill
     char* p = text.data();
     for (std::size_t i = begin; i < end; ++i) {
       p = std::copy(prefix, prefix + prefixChars, p);
@@ -87,10 +90,10 @@ void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
         }
       *p++ = '\n';
     }
-    text.resize(std::size_t(p - text.data()));
+    used_[std::size_t(c)] = std::size_t(p - text.data());
   }
   for (long c = 0; c < chunks; ++c)
-    std::fwrite(chunks_[std::size_t(c)].data(), 1, chunks_[std::size_t(c)].size(), file_.handle());
+    std::fwrite(chunks_[std::size_t(c)].data(), 1, used_[std::size_t(c)], file_.handle());
 }
 
 void Json::separator() {

@@ -39,6 +39,7 @@ class TrajectoryCsv {
   AtomicFile file_;
   int threads_;
   std::vector<std::vector<char>> chunks_;  // formatted rows, kChunkRows grains each
+  std::vector<std::size_t> used_;          // characters of each chunk's rows in this frame
 };
 
 // Minimal JSON object writer (numbers in full precision).
