@@ -126,7 +126,8 @@ TEST_CASE("the command line writes identical trajectories for --threads 1 and 2"
 TEST_CASE("trajectory.csv holds every grain's state to the bit, in printf's %.17g, for any thread count",
           "[determinism][output]") {
   // More grains than one formatting chunk holds (several chunks per thread), with awkward values among
-  // ordinary ones: zero of both signs, the smallest normal and subnormal, the largest double, ties.
+  // ordinary ones: zero of both signs, the smallest normal and subnormal, the largest double, the longest
+  // text, ties.
   const std::size_t n = 5000;
   Grains g;
   g.resize(n);
@@ -137,6 +138,8 @@ TEST_CASE("trajectory.csv holds every grain's state to the bit, in printf's %.17
                             std::numeric_limits<double>::min(),
                             std::numeric_limits<double>::denorm_min(),
                             std::numeric_limits<double>::max(),
+                            -std::numeric_limits<double>::min(),  // the longest text, 24 characters
+                            -std::numeric_limits<double>::max(),
                             1.0 / 3.0,
                             -0.1,
                             1e22,
