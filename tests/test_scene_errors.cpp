@@ -1,5 +1,6 @@
 // Bad input: every class of error names the file, the line and the key, exits with code 2, and writes
-// nothing. Scenes are written inline and run through the real command line.
+// nothing; a file whose writes fail is not kept. Scenes are written inline and run through the real command
+// line. Also what a scene's values and random fills produce.
 #include <sys/resource.h>
 #include <sys/wait.h>
 
@@ -245,8 +246,8 @@ TEST_CASE("a trajectory whose writes fail (a full disk) is an error and never le
 
 TEST_CASE("random fills place their count inside their boxes, overlapping no grain placed before",
           "[scene]") {
-  // An explicit large grain, then two random fills of two sizes whose boxes overlap, dense enough that
-  // most late attempts are rejected; checked pair by pair, by brute force.
+  // An explicit large grain, then two random fills of two sizes whose boxes overlap, the second crowded (900
+  // of its grains could not be placed, 1,000 attempts each); checked pair by pair, by brute force.
   const char* text = R"(
 [simulation]
 duration = 1e-6
