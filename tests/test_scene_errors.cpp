@@ -140,6 +140,13 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
                                  "[hopper]\ndiameter = 4e-3\naperture = 1.8e-3\ngrains = 100\nbatch = 0\n"),
                 "batch.toml", 33, "hopper.batch", "at least 1 grain");
   }
+  SECTION("a diameter spread outside [0, 1)") {
+    expectError(
+        run("spread", std::string(kGood) +
+                          "[[fill]]\ntype = \"random\"\nmin = [1e-3, 0.0, 0.0]\nmax = [2e-3, 1e-3, 1e-3]\n"
+                          "count = 10\ndiameter_spread = 1.0\n"),
+        "spread.toml", 34, "fill[0].diameter_spread", "must be in [0, 1)");
+  }
   SECTION("overlapping explicit grains") {
     const Outcome o =
         run("overlap", replace(kGood, "position = [0.0, 0.0, 3e-4]", "position = [0.0, 0.0, 1.5e-4]"));
@@ -298,4 +305,66 @@ diameter = 150e-6
       close +=
           gd::norm(s.grains[i].position - s.grains[j].position) < 0.5 * (150e-6 + 300e-6) + 150e-6 ? 1 : 0;
   CHECK(close > 50);
+}
+
+TEST_CASE("fills with a diameter spread draw sizes uniformly in d (1 +- spread), inside their region, apart",
+          "[scene]") {
+  const std::string base = R"(
+[simulation]
+duration = 1e-6
+dt_over_tc = 0.02
+seed = 4
+[material]
+diameter = 200e-6
+[[fill]]
+type = "random"
+min = [0.0, 0.0, 0.0]
+max = [3.0e-3, 3.0e-3, 3.0e-3]
+count = 1500
+diameter_spread = 0.25
+[[fill]]
+type = "lattice"
+min = [4.0e-3, 0.0, 0.0]
+max = [6.0e-3, 2.0e-3, 2.0e-3]
+diameter = 100e-6
+diameter_spread = 0.5
+)";
+  const gd::SceneDesc s = gd::parseScene(base, "spread.toml", {});
+  REQUIRE(s.fills.size() == 2);
+  const std::size_t random = 1500, lattice = s.grains.size() - random;
+  // The lattice's default spacing is the largest diameter, 150 um: 13 sites a side in 2 mm.
+  CHECK(lattice == 13 * 13 * 13);
+  double sum = 0.0;
+  std::size_t small = 0, outsideRange = 0, outsideRegion = 0, overlapping = 0;
+  for (std::size_t i = 0; i < s.grains.size(); ++i) {
+    const gd::GrainDesc& a = s.grains[i];
+    const bool first = i < random;
+    const double d = first ? 200e-6 : 100e-6, w = first ? 0.25 : 0.5;
+    outsideRange += a.diameter < d * (1 - w) || a.diameter > d * (1 + w) ? 1 : 0;
+    if (first) sum += a.diameter, small += a.diameter < d ? 1 : 0;
+    const gd::FillDesc& f = s.fills[first ? 0 : 1];
+    for (int c = 0; c < 3; ++c) {
+      const double x = (&a.position.x)[c], r = 0.5 * a.diameter;
+      outsideRegion += x - r < (&f.min.x)[c] || x + r > (&f.max.x)[c] ? 1 : 0;
+    }
+    for (std::size_t j = 0; j < i; ++j)
+      overlapping +=
+          gd::norm(a.position - s.grains[j].position) < 0.5 * (a.diameter + s.grains[j].diameter) ? 1 : 0;
+  }
+  CHECK(outsideRange == 0);
+  CHECK(outsideRegion == 0);
+  CHECK(overlapping == 0);
+  // Uniform in [150, 250] um: mean 200 um (standard error 0.75 um over 1,500), half of them below it (+- 1.3
+  // %).
+  CHECK(std::fabs(sum / double(random) / 200e-6 - 1.0) < 0.015);
+  CHECK(std::fabs(double(small) / double(random) - 0.5) < 0.05);
+  // A lattice spacing below the largest diameter is refused, naming it.
+  bool refused = false;
+  try {
+    gd::parseScene(base + "spacing = 140e-6\n", "spread_spacing.toml", {});
+  } catch (const std::exception& e) {
+    refused = std::string(e.what()).find("'fill[1].spacing'") != std::string::npos &&
+              std::string(e.what()).find("largest diameter") != std::string::npos;
+  }
+  CHECK(refused);
 }

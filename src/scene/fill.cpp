@@ -134,13 +134,21 @@ bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std
 
 bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::vector<GrainDesc>& grains,
                 std::string& why) {
-  const double r = 0.5 * fill.diameter;
+  // A lattice's sites keep its largest grains inside the region; a random grain's centre keeps its own
+  // radius from the region's faces.
+  const double largest = fill.diameter * (1.0 + fill.spread), r = 0.5 * largest;
   const Vec3 lo = fill.min + Vec3{r, r, r}, hi = fill.max - Vec3{r, r, r};
   if (!(hi.x >= lo.x && hi.y >= lo.y && hi.z >= lo.z)) {
     why = "the region is smaller than one grain";
     return false;
   }
   SplitMix64 rng(seed * 0x100000001B3ull + std::uint64_t(fillIndex) + 1);
+  // A grain's diameter: uniform in [d (1 - spread), d (1 + spread)], drawn only when spread > 0 (so that
+  // fills of one size take the same random numbers as before the option existed).
+  auto diameter = [&] {
+    return fill.spread > 0.0 ? fill.diameter * rng.uniform(1.0 - fill.spread, 1.0 + fill.spread)
+                             : fill.diameter;
+  };
   if (fill.kind == FillDesc::Kind::Lattice) {
     const double s = fill.spacing, tol = 1e-9 * s;
     const long nx = long(std::floor((hi.x - lo.x + tol) / s)) + 1,
@@ -154,7 +162,7 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
           if (fill.jitter > 0.0)
             g.position += Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)} * fill.jitter;
           g.velocity = fill.velocity;
-          g.diameter = fill.diameter;
+          g.diameter = diameter();
           grains.push_back(g);
         }
     return true;
@@ -163,32 +171,41 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
   // 0.384130 for equal spheres (Torquato, Uche and Stillinger, PRE 74, 061308, 2006), and walls and earlier
   // grains only lower it: a count beyond it can never be placed, which is said at once rather than after
   // 1000 attempts per grain.
+  // The mean volume of the drawn spheres: <d^3> = d^3 (1 + spread^2) for d uniform in d (1 +- spread).
   const Vec3 box = fill.max - fill.min;
-  const double fraction = double(fill.count) * sphereVolume(fill.diameter) / (box.x * box.y * box.z);
+  const double fraction = double(fill.count) * sphereVolume(fill.diameter) *
+                          (1.0 + fill.spread * fill.spread) / (box.x * box.y * box.z);
   if (fraction > 0.384130) {
     std::ostringstream s;
-    s << fill.count << " grains of " << fill.diameter << " m fill " << fraction
+    s << fill.count << " grains of " << fill.diameter << " m";
+    if (fill.spread > 0.0) s << " (+- " << 100.0 * fill.spread << " %)";
+    s << " fill " << fraction
       << " of the region's volume, beyond the 0.384 at which random insertion of spheres jams: enlarge the "
          "region, lower the count or use a lattice fill";
     why = s.str();
     return false;
   }
-  // Over the centres' box: a candidate overlaps a grain within the largest diameter of it.
-  BoxGrid grid(lo, hi, largestDiameter(grains, fill.diameter));
+  // Over the box of every candidate centre (the smallest grains'): a candidate overlaps a grain within the
+  // largest diameter of it.
+  const double rs = 0.5 * fill.diameter * (1.0 - fill.spread);
+  BoxGrid grid(fill.min + Vec3{rs, rs, rs}, fill.max - Vec3{rs, rs, rs}, largestDiameter(grains, largest));
   for (std::size_t j = 0; j < grains.size(); ++j)
     grid.insert(grains[j].position, j);
   const std::size_t maxAttempts = 1000 * std::max<std::size_t>(fill.count, 1);
   std::size_t placed = 0, attempts = 0;
+  GrainDesc g;  // the next grain: its size drawn once, then positions until one is free
+  g.velocity = fill.velocity;
+  g.diameter = diameter();
   while (placed < fill.count && attempts < maxAttempts) {
     ++attempts;
-    GrainDesc g;
-    g.position = {rng.uniform(lo.x, hi.x), rng.uniform(lo.y, hi.y), rng.uniform(lo.z, hi.z)};
-    g.velocity = fill.velocity;
-    g.diameter = fill.diameter;
+    const double own = 0.5 * g.diameter;
+    const Vec3 a = fill.min + Vec3{own, own, own}, b = fill.max - Vec3{own, own, own};
+    g.position = {rng.uniform(a.x, b.x), rng.uniform(a.y, b.y), rng.uniform(a.z, b.z)};
     if (grid.anyNear(g.position, [&](std::size_t j) { return overlaps(g, grains[j]); })) continue;
     grid.insert(g.position, grains.size());
     grains.push_back(g);
     ++placed;
+    if (placed < fill.count) g.diameter = diameter();
   }
   if (placed < fill.count) {
     why = "placed only " + std::to_string(placed) + " of " + std::to_string(fill.count) + " grains in " +

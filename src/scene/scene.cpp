@@ -468,18 +468,23 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       f.error("max", "every component must exceed min's");
     d.diameter = f.number("diameter", Quantity::Length, scene.diameter);
     f.positive("diameter", d.diameter);
+    d.spread = f.number("diameter_spread", Quantity::Dimensionless, 0.0);
+    if (!(d.spread >= 0.0 && d.spread < 1.0))
+      f.error("diameter_spread", "must be in [0, 1), got " + show(d.spread));
+    const double largest = d.diameter * (1.0 + d.spread);
     d.velocity = f.vector("velocity", Quantity::Velocity, Vec3{});
     if (d.kind == FillDesc::Kind::Lattice) {
-      d.spacing = f.number("spacing", Quantity::Length, d.diameter);
+      d.spacing = f.number("spacing", Quantity::Length, largest);
       f.positive("spacing", d.spacing);
       d.jitter = f.number("jitter", Quantity::Length, 0.0);
       f.nonNegative("jitter", d.jitter);
       d.allowOverlap = f.boolean("allow_overlap", false);
-      if (!d.allowOverlap && d.spacing < d.diameter * (1.0 - 1e-12))
+      if (!d.allowOverlap && d.spacing < largest * (1.0 - 1e-12))
         f.error("spacing",
-                "lattice spacing " + show(d.spacing) + " m is below the diameter " + show(d.diameter) +
+                "lattice spacing " + show(d.spacing) + " m is below the " +
+                    (d.spread > 0.0 ? "largest diameter " : "diameter ") + show(largest) +
                     " m: grains would overlap (set allow_overlap = true for a pre-compressed packing)");
-      if (!d.allowOverlap && d.jitter > 0.0 && d.spacing - 2.0 * std::sqrt(3.0) * d.jitter < d.diameter)
+      if (!d.allowOverlap && d.jitter > 0.0 && d.spacing - 2.0 * std::sqrt(3.0) * d.jitter < largest)
         f.error("jitter", "jitter would let neighbouring grains overlap");
     } else {
       const std::int64_t n = f.integer("count", -1);

@@ -42,6 +42,7 @@ struct FillDesc {
   double spacing = 0.0;       // lattice spacing, m (0: one diameter)
   std::size_t count = 0;      // random fill: grains to place
   double diameter = 0.0;      // m; 0: the material's
+  double spread = 0.0;        // diameters uniform in [d (1 - spread), d (1 + spread)]; 0: all d
   Vec3 velocity;              // m/s
   double jitter = 0.0;        // lattice: random displacement amplitude, m
   bool allowOverlap = false;  // lattice spacing below the diameter (a pre-compressed packing)
