@@ -236,10 +236,11 @@ TEST_CASE("a trajectory whose writes fail (a full disk) is an error and never le
   small.rlim_cur = 1 << 16;  // bytes; one frame is about 2 MB
   const auto previous = std::signal(SIGXFSZ, SIG_IGN);
   REQUIRE(setrlimit(RLIMIT_FSIZE, &small) == 0);
-  bool failed = false;
+  bool failed = false, atFrame = true;
   try {
     gd::TrajectoryCsv csv(path);
     csv.write(0, 0.0, g);
+    atFrame = false;  // the frame's own write must report it, so that a run stops there
     csv.commit();
   } catch (const std::runtime_error& e) {
     failed = std::string(e.what()).find(path) != std::string::npos;
@@ -247,6 +248,7 @@ TEST_CASE("a trajectory whose writes fail (a full disk) is an error and never le
   REQUIRE(setrlimit(RLIMIT_FSIZE, &old) == 0);
   std::signal(SIGXFSZ, previous);
   CHECK(failed);
+  CHECK(atFrame);
   CHECK_FALSE(std::filesystem::exists(path));
   CHECK_FALSE(std::filesystem::exists(path + ".tmp"));
 }

@@ -94,6 +94,8 @@ void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
   }
   for (long c = 0; c < chunks; ++c)
     std::fwrite(chunks_[std::size_t(c)].data(), 1, used_[std::size_t(c)], file_.handle());
+  // A write that failed (a full disk) stops the run at this frame, not hours later at commit().
+  if (std::ferror(file_.handle())) throw std::runtime_error(file_.path() + ": cannot write the file");
 }
 
 void Json::separator() {
