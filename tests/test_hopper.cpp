@@ -223,3 +223,27 @@ TEST_CASE("the force pass's time is shared between hopper and stream by each blo
   const CostShare none = shareCost({1.0, 2.0}, blocks, g);
   CHECK(none.hopperGrains + none.streamGrains == 0);
 }
+
+TEST_CASE("the stream's share of the force pass is binned by depth below the aperture plane", "[hopper]") {
+  // Two blocks of four grains: the first all in the stream at 1, 7, 15 and 30 mm (1 s: 0.25 s each), the
+  // second two in the hopper and two at 60 and 100 mm (2 s: 0.5 s each).
+  Grains g;
+  g.resize(8);
+  const double z[8] = {-1e-3, -7e-3, -15e-3, -30e-3, 1e-3, 2e-3, -60e-3, -100e-3};
+  for (std::size_t i = 0; i < 8; ++i)
+    g.position[i] = {0.0, 0.0, z[i]};
+  BlockLayout blocks;
+  blocks.grains = 8, blocks.blockSize = 4, blocks.blocks = 2;
+  const CostShare c = shareCost({1.0, 2.0}, blocks, g);
+  const double seconds[kStreamDepthBins] = {0.25, 0.25, 0.25, 0.25, 0.5, 0.5};
+  double total = 0.0;
+  for (std::size_t k = 0; k < kStreamDepthBins; ++k) {
+    INFO("depth bin " << k << ": from " << kStreamDepths[k] << " m");
+    CHECK(c.streamGrainsAt[k] == 1);
+    CHECK(c.streamSecondsAt[k] == Approx(seconds[k]));
+    total += c.streamSecondsAt[k];
+  }
+  CHECK(c.streamGrains == 6);
+  CHECK(total == Approx(c.streamSeconds));  // the bins split the stream's share, no more, no less
+  CHECK(c.streamSeconds == Approx(1.0 + 1.0));
+}

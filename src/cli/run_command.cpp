@@ -152,6 +152,19 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
     j.field("hopper", 1e9 * hopper->hopperForceCost()).field("stream", 1e9 * hopper->streamForceCost());
     j.field("stream_over_hopper", hopper->streamForceCost() / hopper->hopperForceCost());
     j.field("sampled_steps", hopper->costSamples());
+    // The stream's by depth below the aperture plane (each grain its block's mean; blocks are z slabs).
+    j.key("stream_by_depth").begin();
+    for (std::size_t k = 0; k < kStreamDepthBins; ++k) {
+      const double top = kStreamDepths[k], bottom = kStreamDepths[k + 1];
+      const std::string mm = std::to_string(int(std::lround(1e3 * top)));
+      j.key(std::isfinite(bottom) ? mm + "_to_" + std::to_string(int(std::lround(1e3 * bottom))) + "_mm"
+                                  : "beyond_" + mm + "_mm")
+          .begin();
+      j.field("ns", 1e9 * hopper->streamForceCostAt(k));
+      j.field("grain_steps", hopper->streamGrainStepsAt(k));
+      j.end();
+    }
+    j.end();
     j.end();
     j.end();
   }

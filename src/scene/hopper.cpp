@@ -211,9 +211,21 @@ CostShare shareCost(const std::vector<double>& blockSeconds, const BlockLayout& 
     const std::uint32_t begin = blocks.begin(b), end = blocks.end(b);
     if (end == begin) continue;
     std::uint64_t below = 0;
-    for (std::uint32_t i = begin; i < end; ++i)
-      below += aboveAperture(g.position[i]) ? 0 : 1;
-    const double share = double(below) / double(end - begin);
+    std::array<std::uint64_t, kStreamDepthBins> at{};
+    for (std::uint32_t i = begin; i < end; ++i) {
+      if (aboveAperture(g.position[i])) continue;
+      ++below;
+      std::size_t k = 0;
+      while (k + 1 < kStreamDepthBins && -g.position[i].z >= kStreamDepths[k + 1])
+        ++k;
+      ++at[k];
+    }
+    const double share = double(below) / double(end - begin),
+                 perGrain = blockSeconds[b] / double(end - begin);
+    for (std::size_t k = 0; k < kStreamDepthBins; ++k) {
+      c.streamSecondsAt[k] += perGrain * double(at[k]);
+      c.streamGrainsAt[k] += at[k];
+    }
     c.streamSeconds += blockSeconds[b] * share;
     c.hopperSeconds += blockSeconds[b] * (1.0 - share);
     c.streamGrains += below;
@@ -228,6 +240,8 @@ void HopperController::attributeCost(const World& world) {
   if (c.hopperGrains + c.streamGrains == 0) return;
   costHopper_ += c.hopperSeconds, costStream_ += c.streamSeconds;
   grainStepsHopper_ += c.hopperGrains, grainStepsStream_ += c.streamGrains;
+  for (std::size_t k = 0; k < kStreamDepthBins; ++k)
+    costStreamAt_[k] += c.streamSecondsAt[k], grainStepsStreamAt_[k] += c.streamGrainsAt[k];
   ++costSamples_;
 }
 
@@ -239,6 +253,11 @@ double HopperController::hopperForceCost() const {
 double HopperController::streamForceCost() const {
   return grainStepsStream_ ? costStream_ / double(grainStepsStream_)
                            : std::numeric_limits<double>::quiet_NaN();
+}
+
+double HopperController::streamForceCostAt(std::size_t bin) const {
+  return grainStepsStreamAt_[bin] ? costStreamAt_[bin] / double(grainStepsStreamAt_[bin])
+                                  : std::numeric_limits<double>::quiet_NaN();
 }
 
 double HopperController::meanFlowRate() const {

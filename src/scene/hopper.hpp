@@ -6,6 +6,8 @@
 // hopper and in the stream.
 #pragma once
 
+#include <array>
+
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -37,10 +39,16 @@ struct HopperDesc {
 };
 
 // Per-block times split between the grains above the aperture plane (z > 0: the hopper) and below it (the
-// stream), each block's in proportion to its grains on either side.
+// stream), each block's in proportion to its grains on either side. The stream's share also by depth below
+// the plane, in the bins [kStreamDepths[k], kStreamDepths[k + 1]) m, each grain taking its block's mean.
+constexpr std::size_t kStreamDepthBins = 6;
+constexpr double kStreamDepths[kStreamDepthBins + 1] = {
+    0.0, 5e-3, 1e-2, 2e-2, 4e-2, 8e-2, std::numeric_limits<double>::infinity()};
 struct CostShare {
   double hopperSeconds = 0.0, streamSeconds = 0.0;
   std::uint64_t hopperGrains = 0, streamGrains = 0;
+  std::array<double, kStreamDepthBins> streamSecondsAt{};
+  std::array<std::uint64_t, kStreamDepthBins> streamGrainsAt{};
 };
 CostShare shareCost(const std::vector<double>& blockSeconds, const BlockLayout& blocks, const Grains& g);
 
@@ -85,6 +93,9 @@ class HopperController {
   // kCostEvery-th step of the open phase after the transient, each block's time shared among its grains);
   // NaN before any sample.
   double hopperForceCost() const;
+  // The stream's force-pass time per grain-step at each depth bin (kStreamDepths), s; NaN where no grain was.
+  double streamForceCostAt(std::size_t bin) const;
+  std::uint64_t streamGrainStepsAt(std::size_t bin) const { return grainStepsStreamAt_[bin]; }
   double streamForceCost() const;
   std::uint64_t costSamples() const { return costSamples_; }
   static constexpr std::uint64_t kCostEvery = 8;
@@ -120,6 +131,8 @@ class HopperController {
   void attributeCost(const World& world);
   double costHopper_ = 0.0, costStream_ = 0.0;  // s of force pass
   std::uint64_t grainStepsHopper_ = 0, grainStepsStream_ = 0, costSamples_ = 0;
+  std::array<double, kStreamDepthBins> costStreamAt_{};
+  std::array<std::uint64_t, kStreamDepthBins> grainStepsStreamAt_{};
 };
 
 }  // namespace gd
