@@ -134,6 +134,9 @@ def main():
         c = [x["force_cost"] for x in reps[f] if x.get("force_cost")]
         if c:
             within[t] = {k: [x[k] for x in c] for k in ("hopper", "stream", "stream_over_hopper")}
+            # By depth below the aperture (stream_by_depth): each bin's cost over the same run's hopper grain.
+            bins = [b for b in c[0].get("stream_by_depth", {})]
+            within[t]["by_depth"] = {b: [x["stream_by_depth"][b]["ns"] / x["hopper"] for x in c] for b in bins}
     sweep = []
     for label, sets in SWEEP:
         extra = []
@@ -199,10 +202,21 @@ def main():
               "8th step, so that no difference of two runs enters; ns per grain-step, medians (range) over the "
               "repetitions:", "",
               "| threads | hopper | stream | stream / hopper |", "|---|---:|---:|---:|"]
+        cell = lambda v, fmt: f"{statistics.median(v):{fmt}} ({min(v):{fmt}} - {max(v):{fmt}})"
         for t, w in within.items():
-            cell = lambda v, fmt: f"{statistics.median(v):{fmt}} ({min(v):{fmt}} - {max(v):{fmt}})"
             L.append(f"| {t} | {cell(w['hopper'], '.1f')} | {cell(w['stream'], '.1f')} | "
                      f"{cell(w['stream_over_hopper'], '.2f')} |")
+        bins = next((list(w["by_depth"]) for w in within.values() if w.get("by_depth")), [])
+        if bins:
+            L += ["", "The stream's by depth below the aperture plane (`stream_by_depth`; each grain takes its block's "
+                  "mean, and the first bin shares the block across the plane with hopper grains), over the same "
+                  "run's hopper grain, medians (range):", "",
+                  "| threads | " + " | ".join(b.replace("_to_", " to ").replace("_mm", " mm").replace("_", " ")
+                                           for b in bins) + " |",
+                  "|---|" + "---:|" * len(bins)]
+            for t, w in within.items():
+                if w.get("by_depth"):
+                    L.append(f"| {t} | " + " | ".join(cell(w["by_depth"][b], ".2f") for b in bins) + " |")
     L += ["", f"At the aperture: v_z,0 = {-f1['vz0_m_per_s']:.3f} m/s over the grains as they cross (flux-weighted), "
           + (f"{-f1['slab_velocity_m_per_s']:.3f} m/s over the grains in the aperture's slab (number-weighted); "
              if f1.get("slab_velocity_m_per_s") is not None else "")
