@@ -7,7 +7,6 @@
 #pragma once
 
 #include <array>
-
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -93,10 +92,10 @@ class HopperController {
   // kCostEvery-th step of the open phase after the transient, each block's time shared among its grains);
   // NaN before any sample.
   double hopperForceCost() const;
+  double streamForceCost() const;
   // The stream's force-pass time per grain-step at each depth bin (kStreamDepths), s; NaN where no grain was.
   double streamForceCostAt(std::size_t bin) const;
   std::uint64_t streamGrainStepsAt(std::size_t bin) const { return grainStepsStreamAt_[bin]; }
-  double streamForceCost() const;
   std::uint64_t costSamples() const { return costSamples_; }
   static constexpr std::uint64_t kCostEvery = 8;
 
