@@ -43,6 +43,10 @@ def beverloo(C, k, rho_b, d0):
     """W = C rho_b sqrt(g) (D_0 - k d)^(5/2), kg/s."""
     return C * rho_b * math.sqrt(G) * (d0 - k * D) ** 2.5
 
+def free_fall_speed(v0, z):
+    """Paper eq. 1: v_z(z) = v_z,0 sqrt(1 + 2 g z / v_z,0^2), m/s, at depth z below the aperture."""
+    return v0 * math.sqrt(1 + 2 * G * z / v0 ** 2)
+
 def run(args, out):
     cmd = [BIN, "run", SCENE, "--quiet", "--out", out] + args
     print(" ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
@@ -206,8 +210,8 @@ def free_fall(trajectory, summary):
         if len(bins[b]) < 20: continue
         z = (b + 0.5) * 5e-3
         out.append(dict(depth_m=z, grains=len(bins[b]), mean_vz_m_per_s=sum(bins[b]) / len(bins[b]),
-                        free_fall_m_per_s=vz0 * math.sqrt(1 + 2 * G * z / vz0 ** 2),
-                        free_fall_slab_m_per_s=slab * math.sqrt(1 + 2 * G * z / slab ** 2) if slab else None))
+                        free_fall_m_per_s=free_fall_speed(vz0, z),
+                        free_fall_slab_m_per_s=free_fall_speed(slab, z) if slab else None))
     # A run resumed from a checkpoint (fewer steps than its step index) ran only its last steps * dt itself.
     return dict(vz0_m_per_s=vz0, slab_velocity_m_per_s=slab, bins=out, simulated_s=run["simulated_time"],
                 opened_at_s=hop["opened_at_s"], this_run_s=run["steps"] * run["dt"],
@@ -258,7 +262,7 @@ def plot(r):
                 label="mean v_z in 5 mm bins")
         zs = [i * 2e-3 for i in range(101)]
         v0 = f["vz0_m_per_s"]
-        ax.plot([z * 1e2 for z in zs], [v0 * math.sqrt(1 + 2 * G * z / v0 ** 2) for z in zs], "k-", lw=1,
+        ax.plot([z * 1e2 for z in zs], [free_fall_speed(v0, z) for z in zs], "k-", lw=1,
                 label=f"eq. 1, v_z,0 = {v0:.3f} m/s")
         finish(fig, ax, "depth below the aperture z (cm)", "v_z (m/s)", "free fall below the aperture (stream_200um)",
                "free_fall.png")
