@@ -21,6 +21,10 @@ AtomicFile::~AtomicFile() {
   }
 }
 
+void AtomicFile::check() const {
+  if (file_ && std::ferror(file_)) throw std::runtime_error(path_ + ": cannot write the file");
+}
+
 void AtomicFile::commit() {
   if (!file_) return;
   // A write that failed earlier (a full disk) leaves the error flag set even where the last flush succeeds.
@@ -94,8 +98,8 @@ void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
   }
   for (long c = 0; c < chunks; ++c)
     std::fwrite(chunks_[std::size_t(c)].data(), 1, used_[std::size_t(c)], file_.handle());
-  // A write that failed (a full disk) stops the run at this frame, not hours later at commit().
-  if (std::ferror(file_.handle())) throw std::runtime_error(file_.path() + ": cannot write the file");
+  file_
+      .check();  // a write that failed (a full disk) stops the run at this frame, not hours later at commit()
 }
 
 void Json::separator() {

@@ -19,6 +19,8 @@ class AtomicFile {
   AtomicFile(const AtomicFile&) = delete;
   AtomicFile& operator=(const AtomicFile&) = delete;
   std::FILE* handle() { return file_; }
+  // Throws, naming the file, if a write has failed (a full disk); the destructor then removes the temporary.
+  void check() const;
   void commit();
   const std::string& path() const { return path_; }
 
