@@ -181,6 +181,28 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     CHECK(u.code == 2);
     CHECK(u.err.find("'material.colour'") != std::string::npos);
   }
+  SECTION("a bad [[sweep]] value names the scene's [[sweep]] line, and no run starts") {
+    // Every combination is checked before the first runs: the good value 0.4 must not have run either.
+    const std::string sweep = "[[sweep]]\nkey = \"material.restitution\"\nvalues = [0.4, ";  // lines 29-31
+    expectError(run("sweep_value", std::string(kGood) + sweep + "1.5]\n"), "sweep_value.toml", 31,
+                "material.restitution", "must be in (0, 1], got 1.5 (the [[sweep]] value");
+    expectError(run("sweep_key", replace(std::string(kGood) + sweep + "0.5]\n", "material.restitution\"",
+                                         "material.restitutoin\"")),
+                "sweep_key.toml", 31, "material.restitutoin", "unknown key");
+    expectError(run("sweep_same", std::string(kGood) + sweep + "0.40]\n"), "sweep_same.toml", 31,
+                "sweep[0].values", "the same run directory name '0.4'");
+    expectError(run("sweep_empty", std::string(kGood) + "[[sweep]]\nkey = \"material.kn\"\nvalues = []\n"),
+                "sweep_empty.toml", 31, "sweep[0].values", "non-empty array");
+    const Outcome set =
+        run("sweep_set", std::string(kGood) + sweep + "0.5]\n", "--set material.restitution=0.3");
+    expectError(set, "", 0, "material.restitution", "swept by [[sweep]] (sweep_set.toml:31)");
+    CHECK(set.err.find("--set material.restitution=0.3") != std::string::npos);
+    // Values given by --set are that --set's.
+    const Outcome values =
+        run("sweep_values", std::string(kGood) + sweep + "0.5]\n", "--set 'sweep.0.values=[0.5, 1.5]'");
+    expectError(values, "", 0, "material.restitution", "must be in (0, 1], got 1.5");
+    CHECK(values.err.find("--set sweep.0.values=[0.5, 1.5]: ") != std::string::npos);
+  }
   SECTION("a random fill denser than random insertion can pack") {
     // 1,000 grains of 200 um in a 2 mm cube fill 0.524 of it; random sequential insertion saturates at
     // 0.384 (Torquato et al. 2006), so the count is refused before any attempt.

@@ -110,6 +110,12 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.field("contact_time_s", world.contactTime());
   j.field("integrator", integratorName(world.settings().integrator)).field("threads", threads);
   j.field("interrupted", interrupted);
+  if (!scene.sweepPoint.empty()) {
+    j.key("sweep").begin();  // this run's [[sweep]] values (a string's text, else the TOML value's)
+    for (const auto& [key, value] : scene.sweepPoint)
+      j.field(key, value);
+    j.end();
+  }
   j.key("model").begin();
   j.field("friction", world.modelsFriction()).field("cohesion", world.modelsCohesion());
   j.field("wall_cohesion", world.modelsWallCohesion());
@@ -183,21 +189,23 @@ void writeStreamCsv(const std::string& path, const HopperController& h) {
   writeFileAtomically(path, s.str());
 }
 
-}  // namespace
+using Clock = std::chrono::steady_clock;
 
-int runCommand(const RunOptions& options) {
-  using clock = std::chrono::steady_clock;
-  const auto start = clock::now();
-  SceneDesc scene;
+std::string outputDirectory(const RunOptions& options, const SceneDesc& scene) {
+  if (!options.outDir.empty()) return options.outDir;
+  if (!scene.output.directory.empty()) return scene.output.directory;
+  return (std::filesystem::path("renders") / scene.name).string();
+}
+
+// One run of a loaded scene into outDir; `start` is when its wall time began. The exit code as runCommand's.
+int runScene(const RunOptions& options, const SceneDesc& scene, const std::string& outDir,
+             Clock::time_point start) {
+  using clock = Clock;
   std::unique_ptr<World> world;
   std::unique_ptr<HopperController> hopper;
   const int threads =
       options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   try {
-    std::vector<Override> overrides;
-    for (const auto& s : options.sets)
-      overrides.push_back(parseOverride(s));
-    scene = loadScene(options.scene, overrides);
     const bool resume = !scene.startFrom.empty();
     world = buildWorld(scene, worldSettings(scene, threads), !resume);
     if (scene.hopper.enabled) {
@@ -213,9 +221,6 @@ int runCommand(const RunOptions& options) {
     return 2;
   }
 
-  std::string outDir = options.outDir;
-  if (outDir.empty()) outDir = scene.output.directory;
-  if (outDir.empty()) outDir = (std::filesystem::path("renders") / scene.name).string();
   try {
     std::filesystem::create_directories(outDir);
   } catch (const std::exception& e) {
@@ -223,9 +228,8 @@ int runCommand(const RunOptions& options) {
     return 1;
   }
 
-  gStop.store(false);
-  std::signal(SIGINT, onSignal);
-  std::signal(SIGTERM, onSignal);
+  // Ctrl-C stops after the current step (a sweep's handler, if any, comes back at the end).
+  const auto previousInt = std::signal(SIGINT, onSignal), previousTerm = std::signal(SIGTERM, onSignal);
   bool interrupted = false;
   try {
     const std::uint64_t first = world->stepCount(), total = first + scene.steps();
@@ -345,11 +349,119 @@ int runCommand(const RunOptions& options) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
     return 1;
   }
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
+  std::signal(SIGINT, previousInt);
+  std::signal(SIGTERM, previousTerm);
   if (!options.quiet)
     std::cerr << "graindrop: " << (interrupted ? "interrupted; " : "") << "results in " << outDir << "/\n";
   return interrupted ? 130 : 0;
+}
+
+// A CSV field: quoted when it holds a comma, a quote or a line break.
+std::string csvField(const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
+  std::string out = "\"";
+  for (const char ch : text)
+    out += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+  return out + "\"";
+}
+
+// A scene with [[sweep]]: every combination, each checked before any runs, each run into its own directory
+// below the sweep's, with sweep.csv indexing them (rewritten after each run). Stops at the first run that
+// does not finish (failed or interrupted) and returns its code.
+int runSweep(const RunOptions& options, const std::vector<Override>& sets, const SceneDesc& base) {
+  std::vector<SweepPoint> points;
+  try {
+    for (const Override& o : sets)
+      for (const SweepDesc& d : base.sweeps)
+        if (o.path == d.key)
+          throw SceneError("--set " + o.path + "=" + o.value, 0, o.path,
+                           "this key is swept by [[sweep]] (" +
+                               (d.source.empty() ? base.path + ":" + std::to_string(d.line) : d.source) +
+                               ")");
+    points = sweepPoints(base);
+    for (const SweepPoint& p : points) {
+      std::vector<Override> all = sets;
+      all.insert(all.end(), p.overrides.begin(), p.overrides.end());
+      loadScene(options.scene, all);
+    }
+  } catch (const SceneError& e) {
+    std::cerr << "graindrop: error: " << e.what() << "\n";
+    return 2;
+  }
+  const std::string outDir = outputDirectory(options, base);
+  try {
+    std::filesystem::create_directories(outDir);
+  } catch (const std::exception& e) {
+    std::cerr << "graindrop: error: cannot create output directory " << outDir << ": " << e.what() << "\n";
+    return 1;
+  }
+  std::vector<std::string> status(points.size(), "not run");
+  auto writeIndex = [&] {
+    std::string csv = "directory";
+    for (const SweepDesc& d : base.sweeps)
+      csv += "," + csvField(d.key);
+    csv += ",status\n";
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      csv += csvField(points[k].label);
+      for (const auto& v : points[k].values)
+        csv += "," + csvField(v.second);
+      csv += "," + status[k] + "\n";
+    }
+    writeFileAtomically(outDir + "/sweep.csv", csv);
+  };
+  // A Ctrl-C between two runs ends the sweep before the next (during a run, runScene's handler stops it).
+  const auto previousInt = std::signal(SIGINT, onSignal), previousTerm = std::signal(SIGTERM, onSignal);
+  int code = 0;
+  try {
+    writeIndex();
+    for (std::size_t k = 0; k < points.size() && code == 0; ++k) {
+      if (gStop.load()) {
+        code = 130;
+        break;
+      }
+      if (!options.quiet)
+        std::cerr << "graindrop: sweep run " << k + 1 << " of " << points.size() << ": " << points[k].label
+                  << "\n";
+      const auto start = Clock::now();
+      std::vector<Override> all = sets;
+      all.insert(all.end(), points[k].overrides.begin(), points[k].overrides.end());
+      SceneDesc scene = loadScene(options.scene, all);
+      scene.sweepPoint = points[k].values;
+      code = runScene(options, scene, outDir + "/" + points[k].label, start);
+      status[k] = code == 0 ? "done" : code == 130 ? "interrupted" : "failed";
+      writeIndex();
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "graindrop: error: " << e.what() << "\n";
+    code = 1;
+  }
+  std::signal(SIGINT, previousInt);
+  std::signal(SIGTERM, previousTerm);
+  if (!options.quiet && code == 0)
+    std::cerr << "graindrop: sweep done; index in " << outDir << "/sweep.csv\n";
+  return code;
+}
+
+}  // namespace
+
+int runCommand(const RunOptions& options) {
+  const auto start = Clock::now();
+  gStop.store(false);
+  std::vector<Override> overrides;
+  SceneDesc scene;
+  try {
+    for (const auto& s : options.sets)
+      overrides.push_back(parseOverride(s));
+    scene = loadScene(options.scene, overrides);
+  } catch (const SceneError& e) {
+    std::cerr << "graindrop: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "graindrop: error: " << options.scene << ": " << e.what() << "\n";
+    return 2;
+  }
+  if (!scene.sweeps.empty()) return runSweep(options, overrides, scene);
+  return runScene(options, scene, outputDirectory(options, scene), start);
 }
 
 }  // namespace gd

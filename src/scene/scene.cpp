@@ -2,7 +2,10 @@
 
 #include <toml++/toml.h>
 #include <algorithm>
+#include <cctype>
+#include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -40,13 +43,74 @@ std::string show(double v) {
 
 struct Context {
   std::string source;
-  std::map<std::string, std::string> overridden;  // key -> the --set text that wrote it
+  std::map<std::string, Override> overridden;  // key -> the --set or [[sweep]] value that wrote it
 };
+
+// An error in an overridden value names where the value came from: the --set text, or the scene file's
+// [[sweep]] line.
+[[noreturn]] void refuseOverride(const Override& o, const std::string& key, const std::string& message) {
+  const std::string text = o.path + "=" + o.value;
+  if (o.source.empty()) throw SceneError("--set " + text, 0, key, message);
+  throw SceneError(o.source, o.line, key, message + " (the [[sweep]] value " + text + ")");
+}
 
 [[noreturn]] void fail(const Context& c, long line, const std::string& key, const std::string& message) {
   auto it = c.overridden.find(key);
-  if (it != c.overridden.end()) throw SceneError("--set " + it->second, 0, key, message);
+  if (it != c.overridden.end()) refuseOverride(it->second, key, message);
   throw SceneError(c.source, line, key, message);
+}
+
+// A TOML basic string of the text.
+std::string quoted(const std::string& text) {
+  std::string out = "\"";
+  for (const char ch : text) {
+    const unsigned char u = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", unsigned(u));
+      out += buf;
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+// A TOML value as TOML text that reads back to the same value (numbers to the bit); false for a table or a
+// date.
+bool valueText(const toml::node& n, std::string& out) {
+  if (const auto* f = n.as_floating_point()) {
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, f->get());  // shortest text that reads back exactly
+    out.assign(buf, r.ptr);
+    return true;
+  }
+  if (const auto* i = n.as_integer()) return out = std::to_string(i->get()), true;
+  if (const auto* b = n.as_boolean()) return out = b->get() ? "true" : "false", true;
+  if (const auto* t = n.as_string()) return out = quoted(t->get()), true;
+  if (const auto* a = n.as_array()) {
+    out = "[";
+    for (std::size_t k = 0; k < a->size(); ++k) {
+      std::string e;
+      if (!valueText(*a->get(k), e)) return false;
+      out += (k ? ", " : "") + e;
+    }
+    out += "]";
+    return true;
+  }
+  return false;
+}
+
+// Letters, digits and ._+- kept, anything else _: a directory name.
+std::string pathSafe(const std::string& text) {
+  std::string out = text;
+  for (char& ch : out)
+    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '_' && ch != '+' && ch != '-')
+      ch = '_';
+  return out;
 }
 
 long lineOf(const toml::node* n) {
@@ -226,14 +290,12 @@ void readInteraction(Section& s, InteractionParameters& p, const InteractionPara
 
 // "section.key" or "section.N.key" -> the table to write and the name errors use.
 void applyOverride(const Context& c, toml::table& root, const Override& o,
-                   std::map<std::string, std::string>& record) {
-  const std::string text = o.path + "=" + o.value;
+                   std::map<std::string, Override>& record) {
   std::vector<std::string> parts;
   std::stringstream ss(o.path);
   for (std::string p; std::getline(ss, p, '.');)
     parts.push_back(p);
-  if (parts.size() != 2 && parts.size() != 3)
-    throw SceneError("--set " + text, 0, o.path, "expected section.key=value");
+  if (parts.size() != 2 && parts.size() != 3) refuseOverride(o, o.path, "expected section.key=value");
   toml::table* target = nullptr;
   std::string name;
   if (parts.size() == 2) {
@@ -250,11 +312,11 @@ void applyOverride(const Context& c, toml::table& root, const Override& o,
     char* end = nullptr;
     const long k = std::strtol(parts[1].c_str(), &end, 10);
     if (!a || *end != '\0' || k < 0 || std::size_t(k) >= a->size() || !a->get(std::size_t(k))->is_table())
-      throw SceneError("--set " + text, 0, o.path, "no [[" + parts[0] + "]] entry number " + parts[1]);
+      refuseOverride(o, o.path, "no [[" + parts[0] + "]] entry number " + parts[1]);
     target = a->get(std::size_t(k))->as_table();
     name = parts[0] + "[" + parts[1] + "]." + parts[2];
   }
-  if (!target) throw SceneError("--set " + text, 0, o.path, "'" + parts[0] + "' is not a table");
+  if (!target) refuseOverride(o, o.path, "'" + parts[0] + "' is not a table");
   toml::table parsed;
   try {
     parsed = toml::parse("v = " + o.value);
@@ -262,15 +324,14 @@ void applyOverride(const Context& c, toml::table& root, const Override& o,
     try {
       parsed = toml::parse("v = \"" + o.value + "\"");  // a bare word: a string
     } catch (const toml::parse_error& e) {
-      throw SceneError("--set " + text, 0, name,
-                       std::string("cannot read the value: ") + std::string(e.description()));
+      refuseOverride(o, name, std::string("cannot read the value: ") + std::string(e.description()));
     }
   }
   const toml::node* v = parsed.get("v");
   if (v->is_table() || v->is_array_of_tables())
-    throw SceneError("--set " + text, 0, name, "only scalar values and small arrays can be set");
+    refuseOverride(o, name, "only scalar values and small arrays can be set");
   target->insert_or_assign(parts.back(), *v);
-  record[name] = text;
+  record[name] = o;
   (void)c;
 }
 
@@ -336,11 +397,29 @@ WallDesc readWall(Section& s, const Context& c, const std::filesystem::path& sce
 
 }  // namespace
 
+std::vector<SweepPoint> sweepPoints(const SceneDesc& scene) {
+  if (scene.sweeps.empty()) return {};
+  std::vector<SweepPoint> points(1);
+  for (const SweepDesc& d : scene.sweeps) {
+    std::vector<SweepPoint> next;
+    for (const SweepPoint& p : points)
+      for (std::size_t v = 0; v < d.values.size(); ++v) {
+        SweepPoint q = p;
+        q.overrides.push_back({d.key, d.values[v], d.source.empty() ? scene.path : d.source, d.line});
+        q.values.emplace_back(d.key, d.shown[v]);
+        q.label += (q.label.empty() ? "" : ",") + pathSafe(d.key) + "=" + pathSafe(d.shown[v]);
+        next.push_back(std::move(q));
+      }
+    points = std::move(next);
+  }
+  return points;
+}
+
 Override parseOverride(const std::string& text) {
   const auto eq = text.find('=');
   if (eq == std::string::npos || eq == 0 || text.find('.') > eq)
     throw SceneError("--set " + text, 0, "", "expected section.key=value");
-  return {text.substr(0, eq), text.substr(eq + 1)};
+  return {text.substr(0, eq), text.substr(eq + 1), std::string(), 0};
 }
 
 SceneDesc parseScene(const std::string& text, const std::string& sourceName,
@@ -357,13 +436,14 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   for (const Override& o : overrides)
     applyOverride(c, root, o, c.overridden);
 
-  static const std::set<std::string> sections = {"simulation", "material", "wall_material", "grains", "fill",
-                                                 "walls",      "hopper",   "render",        "output"};
+  static const std::set<std::string> sections = {"simulation", "material", "wall_material", "grains",
+                                                 "fill",       "walls",    "hopper",        "render",
+                                                 "output",     "sweep"};
   for (auto&& [k, v] : root)
     if (!sections.count(std::string(k.str())))
       fail(c, lineOf(&v), std::string(k.str()),
            "unknown section (simulation, material, wall_material, grains, fill, walls, hopper, render, "
-           "output)");
+           "output, sweep)");
 
   SceneDesc scene;
   scene.path = sourceName;
@@ -656,6 +736,39 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   scene.output.snapshotEvery = out.number("snapshot_every", Quantity::Time, 2e-4);
   out.positive("snapshot_every", scene.output.snapshotEvery);
   out.finish();
+
+  // [[sweep]]: the values are checked where they are used, by loading the scene with each combination
+  // (sweepPoints, then loadScene with its overrides).
+  k = 0;
+  std::set<std::string> swept;
+  for (const toml::table* t : tableArray(c, root, "sweep")) {
+    Section w(c, t, "sweep[" + std::to_string(k++) + "]", lineOf(t));
+    SweepDesc d;
+    d.key = w.text("key");
+    const auto dots = std::count(d.key.begin(), d.key.end(), '.');
+    if ((dots != 1 && dots != 2) || d.key.rfind("sweep.", 0) == 0)
+      w.error("key", "expected a key as --set names it (section.key or section.N.key), not one of [[sweep]]");
+    if (!swept.insert(d.key).second) w.error("key", "'" + d.key + "' is swept twice");
+    w.use("values");
+    const toml::node* values = t->get("values");
+    if (!values || !values->as_array() || values->as_array()->empty())
+      w.error("values", "expected a non-empty array of the values to run");
+    d.line = w.lineOfKey("values");
+    if (const auto set = c.overridden.find(w.keyName("values")); set != c.overridden.end())
+      d.source = "--set " + set->second.path + "=" + set->second.value, d.line = 0;
+    std::set<std::string> labels;
+    for (const toml::node& e : *values->as_array()) {
+      std::string asText;
+      if (!valueText(e, asText)) w.error("values", "expected numbers, strings, booleans or arrays of them");
+      const std::string shown = e.is_string() ? e.as_string()->get() : asText;
+      if (!labels.insert(pathSafe(shown)).second)
+        w.error("values", "two values give the same run directory name '" + pathSafe(shown) + "'");
+      d.values.push_back(asText);
+      d.shown.push_back(shown);
+    }
+    w.finish();
+    scene.sweeps.push_back(d);
+  }
 
   // The time step, against the shortest contact: two of the smallest grains.
   double dmin = scene.diameter;

@@ -7,6 +7,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "collision/wall_geometry.hpp"
@@ -65,6 +66,16 @@ struct OutputDesc {
   double snapshotEvery = 2e-4;   // s: the paper samples every 0.2 ms
 };
 
+// One [[sweep]] entry: a key as --set names it (section.key, section.N.key) and the values it takes, as
+// TOML value text.
+struct SweepDesc {
+  std::string key;
+  std::vector<std::string> values;
+  std::vector<std::string> shown;  // each value as reported: a string's text, else the value's TOML text
+  long line = 0;                   // of `values`
+  std::string source;              // where `values` came from, if not the scene file (a --set), else empty
+};
+
 struct SceneDesc {
   std::string path, name;
   double duration = 0.0;      // s
@@ -88,15 +99,32 @@ struct SceneDesc {
   std::vector<RenderDesc> renders;  // [[render]] views
   std::string startFrom;            // checkpoint to resume from (its grains replace the scene's)
   OutputDesc output;
-  std::uint64_t steps() const;  // integer number of steps the run adds
+  std::vector<SweepDesc> sweeps;  // [[sweep]]: the scene is run once per combination of their values
+  std::vector<std::pair<std::string, std::string>> sweepPoint;  // this run's swept keys and values, if any
+                                                                // (SweepPoint::values)
+  std::uint64_t steps() const;                                  // integer number of steps the run adds
 };
 
 struct Override {
-  std::string path;   // section.key or section.N.key
-  std::string value;  // TOML value text
+  std::string path;    // section.key or section.N.key
+  std::string value;   // TOML value text
+  std::string source;  // where it comes from, for errors: empty for --set, else the scene file ([[sweep]])
+  long line = 0;       // its line there
 };
 // Parses "section.key=value" (from --set); throws SceneError naming --set.
 Override parseOverride(const std::string& text);
+
+// One run of a sweep: its overrides (one per [[sweep]] entry) and its directory name below the sweep's
+// output directory, "key=value" pairs joined by commas (characters other than letters, digits and ._+-
+// become _).
+struct SweepPoint {
+  std::vector<Override> overrides;
+  std::vector<std::pair<std::string, std::string>> values;  // each swept key and its value, as shown
+  std::string label;
+};
+// Every combination of the scene's [[sweep]] values, the first entry's varying slowest (none without
+// [[sweep]]). The scene refuses values of one entry that share a directory name, so the labels differ.
+std::vector<SweepPoint> sweepPoints(const SceneDesc& scene);
 
 // Loads, overrides and validates a scene; fills are expanded into grains. Throws SceneError.
 SceneDesc loadScene(const std::string& path, const std::vector<Override>& overrides = {});
