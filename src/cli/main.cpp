@@ -15,11 +15,15 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   gd::RunOptions run;
-  CLI::App* runCmd =
-      app.add_subcommand("run", "Run a scene file and write its outputs (summary.json, trajectory.csv)");
+  CLI::App* runCmd = app.add_subcommand(
+      "run",
+      "Run a scene file and write its outputs (summary.json, trajectory.csv); a scene with "
+      "[[sweep]] entries runs once per combination of their values, into <out>/<key=value,...>/ "
+      "with an index in <out>/sweep.csv");
   runCmd->add_option("scene", run.scene, "Scene file (TOML), e.g. scenes/quickstart.toml")->required();
   runCmd->add_option("--out", run.outDir,
-                     "Output directory (default: the scene's [output] directory, else renders/<scene name>)");
+                     "Output directory (default: the scene's [output] directory, else renders/<scene name>; "
+                     "a sweep's runs go in directories below it)");
   runCmd
       ->add_option(
           "--set", run.sets,
