@@ -251,7 +251,13 @@ RunResult analyzeRun(const std::string& run, const AnalyzeOptions& o) {
 
 }  // namespace
 
-int analyzeCommand(const AnalyzeOptions& o) {
+int analyzeCommand(const AnalyzeOptions& options) {
+  // Run directories without trailing slashes ("renders/x/*/" from a shell), so that "next to the first run"
+  // is its parent.
+  AnalyzeOptions o = options;
+  for (std::string& run : o.runs)
+    while (run.size() > 1 && run.back() == '/')
+      run.pop_back();
   try {
     std::vector<double> forces, lambdas;
     for (const std::string& run : o.runs) {
@@ -261,11 +267,15 @@ int analyzeCommand(const AnalyzeOptions& o) {
     }
     if (o.runs.size() > 1) {
       const double stress = fitDropletStress(forces, lambdas);
+      std::size_t fitted = 0;  // the runs the fit can use: droplets (a lambda_0) and F_coh > 0
+      for (std::size_t k = 0; k < forces.size(); ++k)
+        fitted += std::isfinite(lambdas[k]) && forces[k] > 0.0 ? 1 : 0;
       Json j;
       j.begin();
       j.field("fit", "lambda0 = (F_coh / s)^(1/2)")
           .field("s_N_per_m2", stress)
-          .field("s_nN_per_mm2", stress * 1e3);
+          .field("s_nN_per_mm2", stress * 1e3)
+          .field("runs_fitted", std::uint64_t(fitted));
       j.key("runs").begin();
       for (std::size_t k = 0; k < o.runs.size(); ++k)
         j.key(o.runs[k]).begin().field("cohesion_force_N", forces[k]).field("lambda0_m", lambdas[k]).end();
@@ -274,8 +284,12 @@ int analyzeCommand(const AnalyzeOptions& o) {
       const std::string path =
           (std::filesystem::path(o.runs[0]).parent_path() / "analysis_lambda0.json").string();
       writeFileAtomically(path, j.str());
-      std::cerr << "graindrop: lambda0 = (F_coh/s)^(1/2) over " << o.runs.size()
-                << " runs: s = " << stress * 1e3 << " nN/mm^2 (" << path << ")\n";
+      if (std::isfinite(stress))
+        std::cerr << "graindrop: lambda0 = (F_coh/s)^(1/2) over " << fitted << " of " << o.runs.size()
+                  << " runs: s = " << stress * 1e3 << " nN/mm^2 (" << path << ")\n";
+      else
+        std::cerr << "graindrop: lambda0 = (F_coh/s)^(1/2): no fit, no run has both droplets and F_coh > 0 ("
+                  << path << ")\n";
     }
   } catch (const std::exception& e) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
