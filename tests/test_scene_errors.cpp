@@ -14,6 +14,7 @@
 
 #include "io/output.hpp"
 #include "scene/scene.hpp"
+#include "scene/units.hpp"
 #include "support.hpp"
 
 using gd::test::withinLimit;
@@ -241,6 +242,31 @@ TEST_CASE("values with units and overrides are read in SI", "[scene]") {
   CHECK(s.walls[0].motion.removeAt == 5e-6);
   CHECK(s.steps() == 50);
   CHECK(s.wallContacts.cohesionForce == 0.0);  // grain-wall cohesion is its own parameter, default 0
+}
+
+TEST_CASE("a value with a unit is the decimal number it names, to the bit", "[scene]") {
+  // "100 nN" must read as 100e-9 does (strtod, correctly rounded), not as 100 * 1e-9, which rounds twice
+  // (1.0000000000000001e-07): a scene written with units then runs bit for bit as one written in SI.
+  struct Case {
+    const char* text;
+    gd::Quantity q;
+    const char* decimal;
+  };
+  const Case cases[] = {
+      {"100 nN", gd::Quantity::Force, "100e-9"},      {"300 nN", gd::Quantity::Force, "300e-9"},
+      {"1.5e2 nN", gd::Quantity::Force, "1.5e-7"},    {"3 pN", gd::Quantity::Force, "3e-12"},
+      {"0.2 mm", gd::Quantity::Length, "0.2e-3"},     {"12.5 \xC2\xB5m", gd::Quantity::Length, "12.5e-6"},
+      {"100 nm", gd::Quantity::Length, "100e-9"},     {"0.2 us", gd::Quantity::Time, "0.2e-6"},
+      {"-3 cm/s", gd::Quantity::Velocity, "-3e-2"},   {"2.5 g/cm^3", gd::Quantity::Density, "2.5e3"},
+      {"7.1 kN/m", gd::Quantity::Stiffness, "7.1e3"}, {"9.81 m/s^2", gd::Quantity::Acceleration, "9.81"}};
+  for (const Case& c : cases) {
+    double v = 0.0;
+    std::string why;
+    INFO(c.text);
+    REQUIRE(gd::parseQuantity(c.text, c.q, v, why));
+    CHECK(v == std::strtod(c.decimal, nullptr));
+  }
+  CHECK(100.0 * 1e-9 != 100e-9);  // the double rounding the reading avoids
 }
 
 TEST_CASE("a trajectory whose writes fail (a full disk) is an error and never left under its name",
