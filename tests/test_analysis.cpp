@@ -263,3 +263,24 @@ TEST_CASE("graindrop analyze labels a stream that loses contacts a spray and one
       "synthetic_drip", [](double z) { return std::min(1.0, z / 12e-3); }, 0.5);
   CHECK(analyzeRegime("synthetic_drip") == "drip");
 }
+
+TEST_CASE("graindrop analyze of several runs writes the lambda_0 fit next to them, trailing slashes or not",
+          "[analysis][cli]") {
+  // A sweep's layout: runs in directories below one (as `renders/x/*/` hands them over from a shell).
+  std::filesystem::remove_all("synthetic_sweep");
+  writeSyntheticRun(
+      "synthetic_sweep/a", [](double) { return 0.0; }, 0.0);
+  writeSyntheticRun(
+      "synthetic_sweep/b", [](double) { return 0.0; }, 0.0);
+  const std::string cmd = std::string(GRAINDROP_BINARY) +
+                          " analyze synthetic_sweep/a/ synthetic_sweep/b/ --no-plots --transient 0 2> "
+                          "synthetic_sweep.err";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  CHECK_FALSE(std::filesystem::exists("synthetic_sweep/a/analysis_lambda0.json"));
+  const std::string fit = slurpFile("synthetic_sweep/analysis_lambda0.json");
+  INFO(fit);
+  // Isolated grains only: no droplets, so no lambda_0 and no fit, and the message says so.
+  CHECK(fit.find("\"runs_fitted\": 0") != std::string::npos);
+  CHECK(fit.find("\"s_N_per_m2\": null") != std::string::npos);
+  CHECK(slurpFile("synthetic_sweep.err").find("no fit") != std::string::npos);
+}
