@@ -754,8 +754,10 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     if (!values || !values->as_array() || values->as_array()->empty())
       w.error("values", "expected a non-empty array of the values to run");
     d.line = w.lineOfKey("values");
-    if (const auto set = c.overridden.find(w.keyName("values")); set != c.overridden.end())
-      d.source = "--set " + set->second.path + "=" + set->second.value, d.line = 0;
+    if (const auto set = c.overridden.find(w.keyName("values")); set != c.overridden.end()) {
+      d.source = "--set " + set->second.path + "=" + set->second.value;
+      d.line = 0;
+    }
     std::set<std::string> labels;
     for (const toml::node& e : *values->as_array()) {
       std::string asText;

@@ -100,16 +100,17 @@ struct SceneDesc {
   std::string startFrom;            // checkpoint to resume from (its grains replace the scene's)
   OutputDesc output;
   std::vector<SweepDesc> sweeps;  // [[sweep]]: the scene is run once per combination of their values
-  std::vector<std::pair<std::string, std::string>> sweepPoint;  // this run's swept keys and values, if any
-                                                                // (SweepPoint::values)
-  std::uint64_t steps() const;                                  // integer number of steps the run adds
+  // This run's swept keys and values, if it is one of a sweep's (SweepPoint::values).
+  std::vector<std::pair<std::string, std::string>> sweepPoint;
+  std::uint64_t steps() const;  // integer number of steps the run adds
 };
 
 struct Override {
   std::string path;    // section.key or section.N.key
   std::string value;   // TOML value text
-  std::string source;  // where it comes from, for errors: empty for --set, else the scene file ([[sweep]])
-  long line = 0;       // its line there
+  std::string source;  // where it comes from, for errors: empty for --set; for a [[sweep]] value, the scene
+                       // file, or the --set that gave the entry's values
+  long line = 0;       // its line there (0: none)
 };
 // Parses "section.key=value" (from --set); throws SceneError naming --set.
 Override parseOverride(const std::string& text);
