@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 
 namespace gd::test {
 
@@ -115,6 +117,13 @@ HeadOn headOn(const HeadOnSetup& in) {
   out.contactTime = (tIn >= 0 && tOut >= 0) ? tOut - tIn : 0.0;
   if (!in.againstWall) out.momentumChange = norm(momentum(w.grains()) - momentumBefore);
   return out;
+}
+
+std::string slurpFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
 }
 
 }  // namespace gd::test

@@ -60,4 +60,7 @@ double kineticEnergy(const Grains& g);
 // bench/speed_vs_error/run.py (the margin of every hard case).
 bool withinLimit(const std::string& hardCase, const std::string& criterion, double measured, double limit);
 
+// The whole text of a file ("" if it cannot be read).
+std::string slurpFile(const std::string& path);
+
 }  // namespace gd::test

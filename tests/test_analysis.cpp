@@ -10,6 +10,7 @@
 #include "analysis/observables.hpp"
 #include "analysis/stream.hpp"
 #include "io/h5md.hpp"
+#include "support.hpp"
 
 using namespace gd;
 
@@ -171,12 +172,7 @@ TEST_CASE("snapshots written as H5MD read back exactly", "[analysis][h5md]") {
 
 namespace {
 
-std::string slurpFile(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using gd::test::slurpFile;
 
 // A run directory as `graindrop run` leaves it: snapshots.h5, summary.json and stream.csv. A steady stream
 // of 200 um grains 0.6 to 12 mm below the aperture, in slabs 0.25 mm apart of 8 grains 1 mm apart (isolated);

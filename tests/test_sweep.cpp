@@ -14,15 +14,11 @@
 #include <vector>
 
 #include "contact/laws.hpp"
+#include "support.hpp"
 
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using gd::test::slurpFile;
 
 // Two equal grains approaching head-on at 0.1 m/s, no gravity, no friction; e and k_n are swept.
 const char* kScene = R"([simulation]
@@ -82,7 +78,7 @@ TEST_CASE("a [[sweep]] runs every combination, each with its own values", "[scen
   std::ofstream("sweep.toml") << kScene;
   const int status = std::system(
       (std::string(GRAINDROP_BINARY) + " run sweep.toml --quiet --out " + out + " 2> sweep.err").c_str());
-  INFO(slurp("sweep.err"));
+  INFO(slurpFile("sweep.err"));
   REQUIRE(WIFEXITED(status));
   REQUIRE(WEXITSTATUS(status) == 0);
 
@@ -99,7 +95,7 @@ TEST_CASE("a [[sweep]] runs every combination, each with its own values", "[scen
   for (const Point& p : points)
     index += "\"" + p.dir + "\"," + (p.e == 0.4 ? "0.4" : "0.88") + "," +
              (p.kn == 500.0 ? "500 N/m" : "2000") + ",done\n";
-  CHECK(slurp(out + "/sweep.csv") == index);
+  CHECK(slurpFile(out + "/sweep.csv") == index);
 
   const double m = 2500.0 * gd::sphereVolume(200e-6), meff = 0.5 * m;
   for (const Point& p : points) {
@@ -114,7 +110,7 @@ TEST_CASE("a [[sweep]] runs every combination, each with its own values", "[scen
     // ln^2 e), omega_0 = sqrt(k_n / m_eff).
     const double l = std::log(p.e), zeta = -l / std::sqrt(M_PI * M_PI + l * l);
     const double tc = M_PI / (std::sqrt(p.kn / meff) * std::sqrt(1.0 - zeta * zeta));
-    const std::string summary = slurp(dir + "/summary.json");
+    const std::string summary = slurpFile(dir + "/summary.json");
     const auto at = summary.find("\"contact_time_s\": ");
     REQUIRE(at != std::string::npos);
     CHECK(std::stod(summary.substr(at + 18, 30)) == Approx(tc).epsilon(1e-12));

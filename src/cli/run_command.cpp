@@ -191,6 +191,14 @@ void writeStreamCsv(const std::string& path, const HopperController& h) {
 
 using Clock = std::chrono::steady_clock;
 
+// Bad input: its message (a SceneError names the file, the line and the key; anything else gets the scene's
+// name) and exit code 2.
+int refuseInput(const std::exception& e, const std::string& scenePath) {
+  const bool named = dynamic_cast<const SceneError*>(&e) != nullptr;
+  std::cerr << "graindrop: error: " << (named ? std::string() : scenePath + ": ") << e.what() << "\n";
+  return 2;
+}
+
 std::string outputDirectory(const RunOptions& options, const SceneDesc& scene) {
   if (!options.outDir.empty()) return options.outDir;
   if (!scene.output.directory.empty()) return scene.output.directory;
@@ -213,12 +221,8 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
       hopper->addWalls(*world);
     }
     if (resume) readCheckpoint(scene.startFrom, *world, hopper.get());
-  } catch (const SceneError& e) {
-    std::cerr << "graindrop: error: " << e.what() << "\n";
-    return 2;
   } catch (const std::exception& e) {
-    std::cerr << "graindrop: error: " << options.scene << ": " << e.what() << "\n";
-    return 2;
+    return refuseInput(e, options.scene);
   }
 
   try {
@@ -453,12 +457,8 @@ int runCommand(const RunOptions& options) {
     for (const auto& s : options.sets)
       overrides.push_back(parseOverride(s));
     scene = loadScene(options.scene, overrides);
-  } catch (const SceneError& e) {
-    std::cerr << "graindrop: error: " << e.what() << "\n";
-    return 2;
   } catch (const std::exception& e) {
-    std::cerr << "graindrop: error: " << options.scene << ": " << e.what() << "\n";
-    return 2;
+    return refuseInput(e, options.scene);
   }
   if (!scene.sweeps.empty()) return runSweep(options, overrides, scene);
   return runScene(options, scene, outputDirectory(options, scene), start);
