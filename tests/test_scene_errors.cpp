@@ -198,6 +198,14 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
         run("sweep_set", std::string(kGood) + sweep + "0.5]\n", "--set material.restitution=0.3");
     expectError(set, "", 0, "material.restitution", "swept by [[sweep]] (sweep_set.toml:31)");
     CHECK(set.err.find("--set material.restitution=0.3") != std::string::npos);
+    // Keys that move together take one value each per step.
+    expectError(run("sweep_zip", std::string(kGood) +
+                                     "[[sweep]]\nkeys = [\"material.restitution\", \"material.kn\"]\n"
+                                     "values = [[0.4, 500.0], [0.5]]\n"),
+                "sweep_zip.toml", 31, "sweep[0].values", "an array of 2 values, one per key");
+    expectError(run("sweep_both", std::string(kGood) + "[[sweep]]\nkey = \"material.kn\"\n"
+                                                       "keys = [\"material.kt\"]\nvalues = [1.0]\n"),
+                "sweep_both.toml", 30, "sweep[0].key", "either key (one) or keys");
     // Values given by --set are that --set's.
     const Outcome values =
         run("sweep_values", std::string(kGood) + sweep + "0.5]\n", "--set 'sweep.0.values=[0.5, 1.5]'");

@@ -21,7 +21,7 @@ namespace {
 using gd::test::slurpFile;
 
 // Two equal grains approaching head-on at 0.1 m/s, no gravity, no friction; e and k_n are swept.
-const char* kScene = R"([simulation]
+const char* kBase = R"([simulation]
 duration = 4e-5
 dt_over_tc = 0.02
 gravity = [0.0, 0.0, 0.0]
@@ -39,12 +39,6 @@ position = [201e-6, 0.0, 0.0]
 velocity = [-0.05, 0.0, 0.0]
 [output]
 trajectory = true
-[[sweep]]
-key = "material.restitution"
-values = [0.4, 0.88]
-[[sweep]]
-key = "material.kn"
-values = ["500 N/m", 2000.0]
 )";
 
 // x velocities of grains 0 and 1 in the last frame of a trajectory.csv.
@@ -70,52 +64,76 @@ std::pair<double, double> finalVelocities(const std::string& path) {
   return {vx(last0), vx(last1)};
 }
 
+// Runs the head-on scene with the given [[sweep]] entries into `out`; the exit code.
+int runSweep(const std::string& name, const std::string& sweep, const std::string& out) {
+  std::filesystem::remove_all(out);
+  std::ofstream(name + ".toml") << kBase << sweep;
+  const int status = std::system(
+      (std::string(GRAINDROP_BINARY) + " run " + name + ".toml --quiet --out " + out + " 2> " + name + ".err")
+          .c_str());
+  INFO(slurpFile(name + ".err"));
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// One run of the sweep: its restitution and contact time are those of its own e and k_n, and its summary
+// names its e (shown as `eText`).
+void checkRun(const std::string& dir, double e, double kn, const std::string& eText) {
+  INFO(dir);
+  REQUIRE(std::filesystem::exists(dir + "/trajectory.csv"));
+  // Restitution of the run's own e (Silbert's gamma_n from e, so e is exact up to the time step's error,
+  // 0.5 % at t_c/50 as in test_collisions).
+  const auto [v0, v1] = finalVelocities(dir + "/trajectory.csv");
+  CHECK((v1 - v0) / 0.1 == Approx(e).epsilon(0.005));
+  // Contact time of its own k_n and e: t_c = pi / (omega_0 sqrt(1 - zeta^2)), zeta = -ln e / sqrt(pi^2 +
+  // ln^2 e), omega_0 = sqrt(k_n / m_eff).
+  const double meff = 0.5 * 2500.0 * gd::sphereVolume(200e-6);
+  const double l = std::log(e), zeta = -l / std::sqrt(M_PI * M_PI + l * l);
+  const double tc = M_PI / (std::sqrt(kn / meff) * std::sqrt(1.0 - zeta * zeta));
+  const std::string summary = slurpFile(dir + "/summary.json");
+  const auto at = summary.find("\"contact_time_s\": ");
+  REQUIRE(at != std::string::npos);
+  CHECK(std::stod(summary.substr(at + 18, 30)) == Approx(tc).epsilon(1e-12));
+  CHECK(summary.find("\"material.restitution\": \"" + eText + "\"") != std::string::npos);
+}
+
 }  // namespace
 
 TEST_CASE("a [[sweep]] runs every combination, each with its own values", "[scene][cli][sweep]") {
   const std::string out = "sweep_out";
-  std::filesystem::remove_all(out);
-  std::ofstream("sweep.toml") << kScene;
-  const int status = std::system(
-      (std::string(GRAINDROP_BINARY) + " run sweep.toml --quiet --out " + out + " 2> sweep.err").c_str());
-  INFO(slurpFile("sweep.err"));
-  REQUIRE(WIFEXITED(status));
-  REQUIRE(WEXITSTATUS(status) == 0);
-
+  REQUIRE(runSweep("sweep",
+                   "[[sweep]]\nkey = \"material.restitution\"\nvalues = [0.4, 0.88]\n"
+                   "[[sweep]]\nkey = \"material.kn\"\nvalues = [\"500 N/m\", 2000.0]\n",
+                   out) == 0);
   // The index: one row per combination, the first entry's values varying slowest, all done.
   struct Point {
     double e, kn;
-    std::string dir;
+    std::string eText, knText, dir;
   };
-  const std::vector<Point> points = {{0.4, 500.0, "material.restitution=0.4,material.kn=500_N_m"},
-                                     {0.4, 2000.0, "material.restitution=0.4,material.kn=2000"},
-                                     {0.88, 500.0, "material.restitution=0.88,material.kn=500_N_m"},
-                                     {0.88, 2000.0, "material.restitution=0.88,material.kn=2000"}};
+  const std::vector<Point> points = {
+      {0.4, 500.0, "0.4", "500 N/m", "material.restitution=0.4,material.kn=500_N_m"},
+      {0.4, 2000.0, "0.4", "2000", "material.restitution=0.4,material.kn=2000"},
+      {0.88, 500.0, "0.88", "500 N/m", "material.restitution=0.88,material.kn=500_N_m"},
+      {0.88, 2000.0, "0.88", "2000", "material.restitution=0.88,material.kn=2000"}};
   std::string index = "directory,material.restitution,material.kn,status\n";
   for (const Point& p : points)
-    index += "\"" + p.dir + "\"," + (p.e == 0.4 ? "0.4" : "0.88") + "," +
-             (p.kn == 500.0 ? "500 N/m" : "2000") + ",done\n";
+    index += "\"" + p.dir + "\"," + p.eText + "," + p.knText + ",done\n";
   CHECK(slurpFile(out + "/sweep.csv") == index);
+  for (const Point& p : points)
+    checkRun(out + "/" + p.dir, p.e, p.kn, p.eText);
+}
 
-  const double m = 2500.0 * gd::sphereVolume(200e-6), meff = 0.5 * m;
-  for (const Point& p : points) {
-    INFO(p.dir);
-    const std::string dir = out + "/" + p.dir;
-    REQUIRE(std::filesystem::exists(dir + "/trajectory.csv"));
-    // Restitution of the run's own e (Silbert's gamma_n from e, so e is exact up to the time step's error,
-    // 0.5 % at t_c/50 as in test_collisions).
-    const auto [v0, v1] = finalVelocities(dir + "/trajectory.csv");
-    CHECK((v1 - v0) / 0.1 == Approx(p.e).epsilon(0.005));
-    // Contact time of its own k_n and e: t_c = pi / (omega_0 sqrt(1 - zeta^2)), zeta = -ln e / sqrt(pi^2 +
-    // ln^2 e), omega_0 = sqrt(k_n / m_eff).
-    const double l = std::log(p.e), zeta = -l / std::sqrt(M_PI * M_PI + l * l);
-    const double tc = M_PI / (std::sqrt(p.kn / meff) * std::sqrt(1.0 - zeta * zeta));
-    const std::string summary = slurpFile(dir + "/summary.json");
-    const auto at = summary.find("\"contact_time_s\": ");
-    REQUIRE(at != std::string::npos);
-    CHECK(std::stod(summary.substr(at + 18, 30)) == Approx(tc).epsilon(1e-12));
-    // The summary names the run's values.
-    CHECK(summary.find(std::string("\"material.restitution\": \"") + (p.e == 0.4 ? "0.4" : "0.88") + "\"") !=
-          std::string::npos);
-  }
+TEST_CASE("a [[sweep]] entry with keys moves them together", "[scene][cli][sweep]") {
+  // Two runs, (e, k_n) = (0.4, 2000 N/m) and (0.88, 500 N/m): not the four combinations.
+  const std::string out = "sweep_zip_out";
+  REQUIRE(runSweep("sweep_zip",
+                   "[[sweep]]\nkeys = [\"material.restitution\", \"material.kn\"]\n"
+                   "values = [[0.4, 2000.0], [0.88, \"500 N/m\"]]\n",
+                   out) == 0);
+  CHECK(slurpFile(out + "/sweep.csv") ==
+        "directory,material.restitution,material.kn,status\n"
+        "\"material.restitution=0.4,material.kn=2000\",0.4,2000,done\n"
+        "\"material.restitution=0.88,material.kn=500_N_m\",0.88,500 N/m,done\n");
+  checkRun(out + "/material.restitution=0.4,material.kn=2000", 0.4, 2000.0, "0.4");
+  checkRun(out + "/material.restitution=0.88,material.kn=500_N_m", 0.88, 500.0, "0.88");
+  CHECK_FALSE(std::filesystem::exists(out + "/material.restitution=0.4,material.kn=500_N_m"));
 }

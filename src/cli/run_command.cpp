@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -377,7 +378,7 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
   try {
     for (const Override& o : sets)
       for (const SweepDesc& d : base.sweeps)
-        if (o.path == d.key)
+        if (std::find(d.keys.begin(), d.keys.end(), o.path) != d.keys.end())
           throw SceneError("--set " + o.path + "=" + o.value, 0, o.path,
                            "this key is swept by [[sweep]] (" +
                                (d.source.empty() ? base.path + ":" + std::to_string(d.line) : d.source) +
@@ -403,7 +404,8 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
   auto writeIndex = [&] {
     std::string csv = "directory";
     for (const SweepDesc& d : base.sweeps)
-      csv += "," + csvField(d.key);
+      for (const std::string& key : d.keys)
+        csv += "," + csvField(key);
     csv += ",status\n";
     for (std::size_t k = 0; k < points.size(); ++k) {
       csv += csvField(points[k].label);

@@ -405,9 +405,12 @@ std::vector<SweepPoint> sweepPoints(const SceneDesc& scene) {
     for (const SweepPoint& p : points)
       for (std::size_t v = 0; v < d.values.size(); ++v) {
         SweepPoint q = p;
-        q.overrides.push_back({d.key, d.values[v], d.source.empty() ? scene.path : d.source, d.line});
-        q.values.emplace_back(d.key, d.shown[v]);
-        q.label += (q.label.empty() ? "" : ",") + pathSafe(d.key) + "=" + pathSafe(d.shown[v]);
+        for (std::size_t key = 0; key < d.keys.size(); ++key) {
+          q.overrides.push_back(
+              {d.keys[key], d.values[v][key], d.source.empty() ? scene.path : d.source, d.line});
+          q.values.emplace_back(d.keys[key], d.shown[v][key]);
+          q.label += (q.label.empty() ? "" : ",") + pathSafe(d.keys[key]) + "=" + pathSafe(d.shown[v][key]);
+        }
         next.push_back(std::move(q));
       }
     points = std::move(next);
@@ -744,11 +747,27 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   for (const toml::table* t : tableArray(c, root, "sweep")) {
     Section w(c, t, "sweep[" + std::to_string(k++) + "]", lineOf(t));
     SweepDesc d;
-    d.key = w.text("key");
-    const auto dots = std::count(d.key.begin(), d.key.end(), '.');
-    if ((dots != 1 && dots != 2) || d.key.rfind("sweep.", 0) == 0)
-      w.error("key", "expected a key as --set names it (section.key or section.N.key), not one of [[sweep]]");
-    if (!swept.insert(d.key).second) w.error("key", "'" + d.key + "' is swept twice");
+    const bool zipped = w.has("keys");
+    if (zipped == w.has("key")) w.error("key", "give either key (one) or keys (several that move together)");
+    if (zipped) {
+      w.use("keys");
+      const toml::array* keys = t->get("keys")->as_array();
+      if (!keys || keys->empty()) w.error("keys", "expected a non-empty array of keys");
+      for (const toml::node& e : *keys) {
+        if (!e.is_string()) w.error("keys", "expected strings");
+        d.keys.push_back(e.as_string()->get());
+      }
+    } else {
+      d.keys.push_back(w.text("key"));
+    }
+    const std::string keyField = zipped ? "keys" : "key";
+    for (const std::string& key : d.keys) {
+      const auto dots = std::count(key.begin(), key.end(), '.');
+      if ((dots != 1 && dots != 2) || key.rfind("sweep.", 0) == 0)
+        w.error(keyField,
+                "expected keys as --set names them (section.key or section.N.key), not one of [[sweep]]");
+      if (!swept.insert(key).second) w.error(keyField, "'" + key + "' is swept twice");
+    }
     w.use("values");
     const toml::node* values = t->get("values");
     if (!values || !values->as_array() || values->as_array()->empty())
@@ -760,12 +779,30 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     }
     std::set<std::string> labels;
     for (const toml::node& e : *values->as_array()) {
-      std::string asText;
-      if (!valueText(e, asText)) w.error("values", "expected numbers, strings, booleans or arrays of them");
-      const std::string shown = e.is_string() ? e.as_string()->get() : asText;
-      if (!labels.insert(pathSafe(shown)).second)
-        w.error("values", "two values give the same run directory name '" + pathSafe(shown) + "'");
-      d.values.push_back(asText);
+      // One value per key: with keys, each element is an array of as many values.
+      std::vector<const toml::node*> step{&e};
+      if (zipped) {
+        const toml::array* tuple = e.as_array();
+        if (!tuple || tuple->size() != d.keys.size())
+          w.error("values", "each element must be an array of " + std::to_string(d.keys.size()) +
+                                " values, one per key");
+        step.clear();
+        for (const toml::node& x : *tuple)
+          step.push_back(&x);
+      }
+      std::vector<std::string> texts, shown;
+      std::string label;
+      for (std::size_t q = 0; q < step.size(); ++q) {
+        std::string asText;
+        if (!valueText(*step[q], asText))
+          w.error("values", "expected numbers, strings, booleans or arrays of them");
+        texts.push_back(asText);
+        shown.push_back(step[q]->is_string() ? step[q]->as_string()->get() : asText);
+        label += (q ? "," : "") + pathSafe(shown.back());
+      }
+      if (!labels.insert(label).second)
+        w.error("values", "two values give the same run directory name '" + label + "'");
+      d.values.push_back(texts);
       d.shown.push_back(shown);
     }
     w.finish();

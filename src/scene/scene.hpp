@@ -66,14 +66,15 @@ struct OutputDesc {
   double snapshotEvery = 2e-4;   // s: the paper samples every 0.2 ms
 };
 
-// One [[sweep]] entry: a key as --set names it (section.key, section.N.key) and the values it takes, as
-// TOML value text.
+// One [[sweep]] entry: its keys as --set names them (section.key, section.N.key; one with `key`, several
+// that move together with `keys`) and the values they take, one value per key in each step, as TOML value
+// text.
 struct SweepDesc {
-  std::string key;
-  std::vector<std::string> values;
-  std::vector<std::string> shown;  // each value as reported: a string's text, else the value's TOML text
-  long line = 0;                   // of `values`
-  std::string source;              // where `values` came from, if not the scene file (a --set), else empty
+  std::vector<std::string> keys;
+  std::vector<std::vector<std::string>> values;
+  std::vector<std::vector<std::string>> shown;  // as reported: a string's text, else the value's TOML text
+  long line = 0;                                // of `values`
+  std::string source;  // where `values` came from, if not the scene file (a --set), else empty
 };
 
 struct SceneDesc {
