@@ -64,6 +64,47 @@ std::pair<double, double> finalVelocities(const std::string& path) {
   return {vx(last0), vx(last1)};
 }
 
+// sweep.csv's rows after the header: for each, its first `fields` columns as text (directory, values,
+// status), then the largest overlap over the diameter (max_overlap_over_diameter).
+struct IndexRow {
+  std::string head;
+  double maxOverlap;
+};
+std::vector<IndexRow> indexRows(const std::string& path, const std::string& header, int fields) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  CHECK(line == header + ",status,steps,wall_time_s,max_overlap_over_diameter");
+  std::vector<IndexRow> rows;
+  while (std::getline(in, line)) {
+    // Split on commas outside quotes.
+    std::vector<std::string> cells(1);
+    bool quoted = false;
+    for (const char ch : line)
+      if (ch == '"')
+        quoted = !quoted, cells.back() += ch;
+      else if (ch == ',' && !quoted)
+        cells.emplace_back();
+      else
+        cells.back() += ch;
+    REQUIRE(cells.size() == std::size_t(fields + 3));
+    std::string head;
+    for (int k = 0; k < fields; ++k)
+      head += (k ? "," : "") + cells[std::size_t(k)];
+    rows.push_back({head, std::stod(cells.back())});
+  }
+  return rows;
+}
+
+// The largest overlap of the head-on contact, over the diameter: the damped oscillator delta'' + 2 zeta
+// omega_0 delta' + omega_0^2 delta = 0 from delta = 0 at the approach speed v peaks at (v / omega_0)
+// exp(-zeta / sqrt(1 - zeta^2) atan(sqrt(1 - zeta^2) / zeta)).
+double peakOverlapOverDiameter(double e, double kn) {
+  const double meff = 0.5 * 2500.0 * gd::sphereVolume(200e-6), w0 = std::sqrt(kn / meff);
+  const double l = std::log(e), zeta = -l / std::sqrt(M_PI * M_PI + l * l), r = std::sqrt(1.0 - zeta * zeta);
+  return 0.1 / w0 * std::exp(-zeta / r * std::atan(r / zeta)) / 200e-6;
+}
+
 // Runs the head-on scene with the given [[sweep]] entries into `out`; the exit code.
 int runSweep(const std::string& name, const std::string& sweep, const std::string& out) {
   std::filesystem::remove_all(out);
@@ -114,10 +155,15 @@ TEST_CASE("a [[sweep]] runs every combination, each with its own values", "[scen
       {0.4, 2000.0, "0.4", "2000", "material.restitution=0.4,material.kn=2000"},
       {0.88, 500.0, "0.88", "500 N/m", "material.restitution=0.88,material.kn=500_N_m"},
       {0.88, 2000.0, "0.88", "2000", "material.restitution=0.88,material.kn=2000"}};
-  std::string index = "directory,material.restitution,material.kn,status\n";
-  for (const Point& p : points)
-    index += "\"" + p.dir + "\"," + p.eText + "," + p.knText + ",done\n";
-  CHECK(slurpFile(out + "/sweep.csv") == index);
+  const std::vector<IndexRow> rows =
+      indexRows(out + "/sweep.csv", "directory,material.restitution,material.kn", 4);
+  REQUIRE(rows.size() == points.size());
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const Point& p = points[k];
+    CHECK(rows[k].head == "\"" + p.dir + "\"," + p.eText + "," + p.knText + ",done");
+    // Its results: the largest overlap, sampled at t_c/50 steps (within (pi/50)^2/2 = 0.2 % of the peak).
+    CHECK(rows[k].maxOverlap == Approx(peakOverlapOverDiameter(p.e, p.kn)).epsilon(0.005));
+  }
   for (const Point& p : points)
     checkRun(out + "/" + p.dir, p.e, p.kn, p.eText);
 }
@@ -129,10 +175,11 @@ TEST_CASE("a [[sweep]] entry with keys moves them together", "[scene][cli][sweep
                    "[[sweep]]\nkeys = [\"material.restitution\", \"material.kn\"]\n"
                    "values = [[0.4, 2000.0], [0.88, \"500 N/m\"]]\n",
                    out) == 0);
-  CHECK(slurpFile(out + "/sweep.csv") ==
-        "directory,material.restitution,material.kn,status\n"
-        "\"material.restitution=0.4,material.kn=2000\",0.4,2000,done\n"
-        "\"material.restitution=0.88,material.kn=500_N_m\",0.88,500 N/m,done\n");
+  const std::vector<IndexRow> rows =
+      indexRows(out + "/sweep.csv", "directory,material.restitution,material.kn", 4);
+  REQUIRE(rows.size() == 2);
+  CHECK(rows[0].head == "\"material.restitution=0.4,material.kn=2000\",0.4,2000,done");
+  CHECK(rows[1].head == "\"material.restitution=0.88,material.kn=500_N_m\",0.88,500 N/m,done");
   checkRun(out + "/material.restitution=0.4,material.kn=2000", 0.4, 2000.0, "0.4");
   checkRun(out + "/material.restitution=0.88,material.kn=500_N_m", 0.88, 500.0, "0.88");
   CHECK_FALSE(std::filesystem::exists(out + "/material.restitution=0.4,material.kn=500_N_m"));

@@ -206,9 +206,17 @@ std::string outputDirectory(const RunOptions& options, const SceneDesc& scene) {
   return (std::filesystem::path("renders") / scene.name).string();
 }
 
-// One run of a loaded scene into outDir; `start` is when its wall time began. The exit code as runCommand's.
+// A run's headline results, for a sweep's index (as in its summary.json).
+struct RunRecord {
+  bool done = false, hopper = false;
+  std::uint64_t steps = 0;
+  double wallTime = 0.0, maxOverlap = 0.0, flowRate = 0.0, vz0 = 0.0;
+};
+
+// One run of a loaded scene into outDir; `start` is when its wall time began. The exit code as runCommand's;
+// `record`, if given, gets the run's results once its summary is written.
 int runScene(const RunOptions& options, const SceneDesc& scene, const std::string& outDir,
-             Clock::time_point start) {
+             Clock::time_point start, RunRecord* record = nullptr) {
   using clock = Clock;
   std::unique_ptr<World> world;
   std::unique_ptr<HopperController> hopper;
@@ -350,6 +358,12 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     const double wallTime = std::chrono::duration<double>(clock::now() - start).count();
     writeFileAtomically(outDir + "/summary.json", summaryJson(scene, *world, hopper.get(), wallTime, stepTime,
                                                               openedWall, interrupted, threads, from));
+    if (record) {
+      record->done = true, record->hopper = hopper != nullptr;
+      record->steps = world->stepCount() - from.step;
+      record->wallTime = wallTime, record->maxOverlap = world->tally().maxOverlapRatio;
+      if (hopper) record->flowRate = hopper->meanFlowRate(), record->vz0 = hopper->meanApertureVelocity();
+    }
   } catch (const std::exception& e) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
     return 1;
@@ -401,17 +415,33 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
     return 1;
   }
   std::vector<std::string> status(points.size(), "not run");
+  std::vector<RunRecord> records(points.size());
+  auto number = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return std::string(buf);
+  };
   auto writeIndex = [&] {
     std::string csv = "directory";
     for (const SweepDesc& d : base.sweeps)
       for (const std::string& key : d.keys)
         csv += "," + csvField(key);
-    csv += ",status\n";
+    csv += ",status,steps,wall_time_s,max_overlap_over_diameter";
+    if (base.hopper.enabled) csv += ",mass_flow_rate_kg_per_s,aperture_velocity_vz0_m_per_s";
+    csv += "\n";
     for (std::size_t k = 0; k < points.size(); ++k) {
       csv += csvField(points[k].label);
       for (const auto& v : points[k].values)
         csv += "," + csvField(v.second);
-      csv += "," + status[k] + "\n";
+      csv += "," + status[k];
+      const RunRecord& r = records[k];
+      if (r.done) {
+        csv += "," + std::to_string(r.steps) + "," + number(r.wallTime) + "," + number(r.maxOverlap);
+        if (base.hopper.enabled) csv += "," + number(r.flowRate) + "," + number(r.vz0);
+      } else {
+        csv += base.hopper.enabled ? ",,,,," : ",,,";
+      }
+      csv += "\n";
     }
     writeFileAtomically(outDir + "/sweep.csv", csv);
   };
@@ -433,7 +463,7 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
       all.insert(all.end(), points[k].overrides.begin(), points[k].overrides.end());
       SceneDesc scene = loadScene(options.scene, all);
       scene.sweepPoint = points[k].values;
-      code = runScene(options, scene, outDir + "/" + points[k].label, start);
+      code = runScene(options, scene, outDir + "/" + points[k].label, start, &records[k]);
       status[k] = code == 0 ? "done" : code == 130 ? "interrupted" : "failed";
       writeIndex();
     }
