@@ -208,7 +208,7 @@ std::string outputDirectory(const RunOptions& options, const SceneDesc& scene) {
 
 // A run's headline results, for a sweep's index (as in its summary.json).
 struct RunRecord {
-  bool done = false, hopper = false;
+  bool done = false;
   std::uint64_t steps = 0;
   double wallTime = 0.0, maxOverlap = 0.0, flowRate = 0.0, vz0 = 0.0;
 };
@@ -359,7 +359,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     writeFileAtomically(outDir + "/summary.json", summaryJson(scene, *world, hopper.get(), wallTime, stepTime,
                                                               openedWall, interrupted, threads, from));
     if (record) {
-      record->done = true, record->hopper = hopper != nullptr;
+      record->done = true;
       record->steps = world->stepCount() - from.step;
       record->wallTime = wallTime, record->maxOverlap = world->tally().maxOverlapRatio;
       if (hopper) record->flowRate = hopper->meanFlowRate(), record->vz0 = hopper->meanApertureVelocity();
