@@ -260,8 +260,10 @@ TEST_CASE("graindrop analyze labels a stream that loses contacts a spray and one
   CHECK(analyzeRegime("synthetic_drip") == "drip");
 }
 
-TEST_CASE("graindrop analyze of several runs writes the lambda_0 fit next to them, trailing slashes or not",
-          "[analysis][cli]") {
+TEST_CASE(
+    "graindrop analyze of several runs writes the lambda_0 fit next to them, trailing slashes or not, "
+    "and takes a sweep's directory for its finished runs",
+    "[analysis][cli]") {
   // A sweep's layout: runs in directories below one (as `renders/x/*/` hands them over from a shell).
   std::filesystem::remove_all("synthetic_sweep");
   writeSyntheticRun(
@@ -279,4 +281,17 @@ TEST_CASE("graindrop analyze of several runs writes the lambda_0 fit next to the
   CHECK(fit.find("\"runs_fitted\": 0") != std::string::npos);
   CHECK(fit.find("\"s_N_per_m2\": null") != std::string::npos);
   CHECK(slurpFile("synthetic_sweep.err").find("no fit") != std::string::npos);
+
+  // The sweep's directory itself stands for its finished runs, as its sweep.csv lists them.
+  std::filesystem::remove("synthetic_sweep/analysis_lambda0.json");
+  std::ofstream("synthetic_sweep/sweep.csv") << "directory,material.cohesion_force,status\n"
+                                                "a,\"100 nN\",done\nb,200 nN,done\nc,300 nN,not run\n";
+  REQUIRE(std::system((std::string(GRAINDROP_BINARY) +
+                       " analyze synthetic_sweep --no-plots --transient 0 2> synthetic_sweep.err")
+                          .c_str()) == 0);
+  const std::string both = slurpFile("synthetic_sweep/analysis_lambda0.json");
+  INFO(both);
+  CHECK(both.find("\"synthetic_sweep/a\"") != std::string::npos);
+  CHECK(both.find("\"synthetic_sweep/b\"") != std::string::npos);
+  CHECK(both.find("synthetic_sweep/c") == std::string::npos);
 }

@@ -4,12 +4,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <vector>
 
 #include "analysis/stream.hpp"
 #include "contact/laws.hpp"
@@ -28,6 +30,43 @@ std::string slurp(const std::string& path) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// One line of CSV as its cells (quoted cells may hold commas; "" is a quote inside them).
+std::vector<std::string> csvCells(const std::string& line) {
+  std::vector<std::string> cells(1);
+  bool quoted = false;
+  for (std::size_t k = 0; k < line.size(); ++k) {
+    const char ch = line[k];
+    if (quoted && ch == '"' && k + 1 < line.size() && line[k + 1] == '"')
+      cells.back() += '"', ++k;
+    else if (ch == '"')
+      quoted = !quoted;
+    else if (ch == ',' && !quoted)
+      cells.emplace_back();
+    else
+      cells.back() += ch;
+  }
+  return cells;
+}
+
+// The finished runs of a sweep's directory (its sweep.csv rows with status done), as run directories.
+std::vector<std::string> sweepRuns(const std::string& dir) {
+  std::ifstream in(dir + "/sweep.csv");
+  std::string line;
+  std::getline(in, line);
+  const std::vector<std::string> header = csvCells(line);
+  const auto status = std::find(header.begin(), header.end(), "status");
+  if (header.empty() || header[0] != "directory" || status == header.end())
+    throw std::runtime_error(dir + "/sweep.csv: not a sweep's index (directory, ..., status)");
+  std::vector<std::string> runs;
+  while (std::getline(in, line)) {
+    const std::vector<std::string> cells = csvCells(line);
+    const std::size_t at = std::size_t(status - header.begin());
+    if (cells.size() > at && cells[at] == "done") runs.push_back(dir + "/" + cells[0]);
+  }
+  if (runs.empty()) throw std::runtime_error(dir + "/sweep.csv: no finished run to analyse");
+  return runs;
 }
 
 // The number after "key": in our own summary.json (flat keys are unique within it).
@@ -255,10 +294,19 @@ int analyzeCommand(const AnalyzeOptions& options) {
   // Run directories without trailing slashes ("renders/x/*/" from a shell), so that "next to the first run"
   // is its parent.
   AnalyzeOptions o = options;
-  for (std::string& run : o.runs)
-    while (run.size() > 1 && run.back() == '/')
-      run.pop_back();
+  o.runs.clear();
   try {
+    for (std::string run : options.runs) {
+      while (run.size() > 1 && run.back() == '/')
+        run.pop_back();
+      // A sweep's directory stands for its finished runs.
+      if (!std::filesystem::exists(run + "/snapshots.h5") && std::filesystem::exists(run + "/sweep.csv")) {
+        const std::vector<std::string> runs = sweepRuns(run);
+        o.runs.insert(o.runs.end(), runs.begin(), runs.end());
+      } else {
+        o.runs.push_back(run);
+      }
+    }
     std::vector<double> forces, lambdas;
     for (const std::string& run : o.runs) {
       const RunResult r = analyzeRun(run, o);

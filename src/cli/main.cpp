@@ -66,8 +66,10 @@ int main(int argc, char** argv) {
                                             "The paper's stream observables from runs with snapshots: "
                                             "profiles, droplets, separations, fits, plots");
   analyzeCmd
-      ->add_option("runs", analyze.runs,
-                   "Run directories (with snapshots.h5 and summary.json); several: the lambda0 fit")
+      ->add_option(
+          "runs", analyze.runs,
+          "Run directories (with snapshots.h5 and summary.json), or a sweep's directory (its finished "
+          "runs, from sweep.csv); several runs: the lambda0 fit")
       ->required();
   analyzeCmd->add_option("--transient", analyze.transient,
                          "s after the hopper opened left out (default 0.02)");
