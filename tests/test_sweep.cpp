@@ -65,7 +65,7 @@ std::pair<double, double> finalVelocities(const std::string& path) {
 }
 
 // sweep.csv's rows after the header: for each, its first `fields` columns as text (directory, values,
-// status), then the largest overlap over the diameter (max_overlap_over_diameter).
+// status), then the run's largest overlap over the diameter (max_overlap_over_diameter_this_invocation).
 struct IndexRow {
   std::string head;
   double maxOverlap;
@@ -74,7 +74,7 @@ std::vector<IndexRow> indexRows(const std::string& path, const std::string& head
   std::ifstream in(path);
   std::string line;
   std::getline(in, line);
-  CHECK(line == header + ",status,steps,wall_time_s,max_overlap_over_diameter");
+  CHECK(line == header + ",status,steps,wall_time_s,max_overlap_over_diameter_this_invocation");
   std::vector<IndexRow> rows;
   while (std::getline(in, line)) {
     // Split on commas outside quotes.
@@ -183,4 +183,35 @@ TEST_CASE("a [[sweep]] entry with keys moves them together", "[scene][cli][sweep
   checkRun(out + "/material.restitution=0.4,material.kn=2000", 0.4, 2000.0, "0.4");
   checkRun(out + "/material.restitution=0.88,material.kn=500_N_m", 0.88, 500.0, "0.88");
   CHECK_FALSE(std::filesystem::exists(out + "/material.restitution=0.4,material.kn=500_N_m"));
+}
+
+TEST_CASE("a resumed run reports its own largest overlap beside the whole run's",
+          "[scene][cli][checkpoint]") {
+  // The head-on collision (e = 0.4) is over by 3e-5 s; a checkpoint there, then 1e-5 s more with the grains
+  // apart. The resumed run's summary keeps the whole run's peak (as a straight run reports it), and its own,
+  // this invocation's, is zero.
+  auto field = [](const std::string& json, const std::string& key) {
+    const auto at = json.find("\"" + key + "\": ");
+    REQUIRE(at != std::string::npos);
+    return std::stod(json.substr(at + key.size() + 4, 30));
+  };
+  std::filesystem::remove_all("resume_first");
+  std::filesystem::remove_all("resume_second");
+  std::ofstream("resume.toml") << kBase;
+  const std::string run =
+      std::string(GRAINDROP_BINARY) + " run resume.toml --quiet --set material.restitution=0.4 ";
+  REQUIRE(std::system(
+              (run + "--out resume_first --set simulation.duration=3e-5 --set output.checkpoint_every=3e-5")
+                  .c_str()) == 0);
+  REQUIRE(std::system((run + "--out resume_second --set simulation.duration=1e-5 "
+                             "--set simulation.start_from='\"resume_first/checkpoint.bin\"'")
+                          .c_str()) == 0);
+  const std::string first = slurpFile("resume_first/summary.json"),
+                    second = slurpFile("resume_second/summary.json");
+  const double peak = peakOverlapOverDiameter(0.4, 500.0);
+  CHECK(field(first, "max_overlap_over_diameter") == Approx(peak).epsilon(0.005));
+  CHECK(field(first, "max_overlap_over_diameter_this_invocation") ==
+        field(first, "max_overlap_over_diameter"));
+  CHECK(field(second, "max_overlap_over_diameter") == field(first, "max_overlap_over_diameter"));
+  CHECK(field(second, "max_overlap_over_diameter_this_invocation") == 0.0);
 }

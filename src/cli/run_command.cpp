@@ -107,6 +107,7 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.field("wall_time_s", wallTime).field("grains", std::uint64_t(g.size()));
   j.field("particle_steps_per_s", stepTime > 0 ? double(g.size()) * double(steps) / stepTime : 0.0);
   j.field("max_overlap_over_diameter", world.tally().maxOverlapRatio);
+  j.field("max_overlap_over_diameter_this_invocation", world.maxOverlapRatioHere());
   j.field("dt", world.dt()).field("dt_over_tc", world.dt() / world.contactTime());
   j.field("contact_time_s", world.contactTime());
   j.field("integrator", integratorName(world.settings().integrator)).field("threads", threads);
@@ -361,7 +362,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     if (record) {
       record->done = true;
       record->steps = world->stepCount() - from.step;
-      record->wallTime = wallTime, record->maxOverlap = world->tally().maxOverlapRatio;
+      record->wallTime = wallTime, record->maxOverlap = world->maxOverlapRatioHere();
       if (hopper) record->flowRate = hopper->meanFlowRate(), record->vz0 = hopper->meanApertureVelocity();
     }
   } catch (const std::exception& e) {
@@ -426,7 +427,7 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
     for (const SweepDesc& d : base.sweeps)
       for (const std::string& key : d.keys)
         csv += "," + csvField(key);
-    csv += ",status,steps,wall_time_s,max_overlap_over_diameter";
+    csv += ",status,steps,wall_time_s,max_overlap_over_diameter_this_invocation";
     if (base.hopper.enabled) csv += ",mass_flow_rate_kg_per_s,aperture_velocity_vz0_m_per_s";
     csv += "\n";
     for (std::size_t k = 0; k < points.size(); ++k) {

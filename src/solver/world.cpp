@@ -469,6 +469,7 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
   for (const auto& t : tallies_)
     total.merge(t);
   tally_.maxOverlapRatio = std::max(tally_.maxOverlapRatio, total.maxOverlapRatio);
+  maxOverlapRatioHere_ = std::max(maxOverlapRatioHere_, total.maxOverlapRatio);
   tally_.wallCrossings += total.wallCrossings;
   tally_.activeContacts = total.activeContacts;
   tally_.eventContacts += total.eventContacts;

@@ -128,6 +128,9 @@ class World {
   std::size_t wallCount() const { return walls_.size(); }
   StageProfile& profile() { return profile_; }
   const RunTally& tally() const { return tally_; }
+  // The largest delta / d over this World's own force passes: for a run resumed from a checkpoint, since the
+  // checkpoint (tally().maxOverlapRatio carries the earlier steps' over, as a straight run would report).
+  double maxOverlapRatioHere() const { return maxOverlapRatioHere_; }
   const PairFinderStats& pairFinderStats() const { return bullet_->stats(); }
   // Grains whose skin reference is a free-fall path now (collision/skin_paths.hpp).
   std::size_t grainsInFlight() const {
@@ -220,6 +223,7 @@ class World {
   ForcePass forcePass_ = nullptr;
   StageProfile profile_;
   RunTally tally_;
+  double maxOverlapRatioHere_ = 0.0;  // not in checkpoints (maxOverlapRatioHere)
   std::uint64_t steps_ = 0;
   std::uint64_t stepOrigin_ = 0;  // step count at which time() == timeOrigin_
   double timeOrigin_ = 0.0;
