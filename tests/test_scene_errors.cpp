@@ -198,6 +198,10 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
         run("sweep_set", std::string(kGood) + sweep + "0.5]\n", "--set material.restitution=0.3");
     expectError(set, "", 0, "material.restitution", "swept by [[sweep]] (sweep_set.toml:31)");
     CHECK(set.err.find("--set material.restitution=0.3") != std::string::npos);
+    // A float stays a float: an integer key refuses 2.0 from a sweep as it would in the scene.
+    expectError(
+        run("sweep_float", std::string(kGood) + "[[sweep]]\nkey = \"simulation.seed\"\nvalues = [1, 2.0]\n"),
+        "sweep_float.toml", 31, "simulation.seed", "expected an integer");
     // Keys that move together take one value each per step.
     expectError(run("sweep_zip", std::string(kGood) +
                                      "[[sweep]]\nkeys = [\"material.restitution\", \"material.kn\"]\n"

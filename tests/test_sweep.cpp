@@ -152,9 +152,9 @@ TEST_CASE("a [[sweep]] runs every combination, each with its own values", "[scen
   };
   const std::vector<Point> points = {
       {0.4, 500.0, "0.4", "500 N/m", "material.restitution=0.4,material.kn=500_N_m"},
-      {0.4, 2000.0, "0.4", "2000", "material.restitution=0.4,material.kn=2000"},
+      {0.4, 2000.0, "0.4", "2000.0", "material.restitution=0.4,material.kn=2000.0"},
       {0.88, 500.0, "0.88", "500 N/m", "material.restitution=0.88,material.kn=500_N_m"},
-      {0.88, 2000.0, "0.88", "2000", "material.restitution=0.88,material.kn=2000"}};
+      {0.88, 2000.0, "0.88", "2000.0", "material.restitution=0.88,material.kn=2000.0"}};
   const std::vector<IndexRow> rows =
       indexRows(out + "/sweep.csv", "directory,material.restitution,material.kn", 4);
   REQUIRE(rows.size() == points.size());
@@ -178,9 +178,9 @@ TEST_CASE("a [[sweep]] entry with keys moves them together", "[scene][cli][sweep
   const std::vector<IndexRow> rows =
       indexRows(out + "/sweep.csv", "directory,material.restitution,material.kn", 4);
   REQUIRE(rows.size() == 2);
-  CHECK(rows[0].head == "\"material.restitution=0.4,material.kn=2000\",0.4,2000,done");
+  CHECK(rows[0].head == "\"material.restitution=0.4,material.kn=2000.0\",0.4,2000.0,done");
   CHECK(rows[1].head == "\"material.restitution=0.88,material.kn=500_N_m\",0.88,500 N/m,done");
-  checkRun(out + "/material.restitution=0.4,material.kn=2000", 0.4, 2000.0, "0.4");
+  checkRun(out + "/material.restitution=0.4,material.kn=2000.0", 0.4, 2000.0, "0.4");
   checkRun(out + "/material.restitution=0.88,material.kn=500_N_m", 0.88, 500.0, "0.88");
   CHECK_FALSE(std::filesystem::exists(out + "/material.restitution=0.4,material.kn=500_N_m"));
 }

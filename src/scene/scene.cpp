@@ -86,6 +86,8 @@ bool valueText(const toml::node& n, std::string& out) {
     char buf[64];
     const auto r = std::to_chars(buf, buf + sizeof buf, f->get());  // shortest text that reads back exactly
     out.assign(buf, r.ptr);
+    // Still a TOML float ("3" would read as an integer, "-0" lose its sign); inf and nan contain an 'n'.
+    if (out.find_first_of(".eEn") == std::string::npos) out += ".0";
     return true;
   }
   if (const auto* i = n.as_integer()) return out = std::to_string(i->get()), true;
