@@ -417,11 +417,6 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
   }
   std::vector<std::string> status(points.size(), "not run");
   std::vector<RunRecord> records(points.size());
-  auto number = [](double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    return std::string(buf);
-  };
   auto writeIndex = [&] {
     std::string csv = "directory";
     for (const SweepDesc& d : base.sweeps)
@@ -437,8 +432,9 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
       csv += "," + status[k];
       const RunRecord& r = records[k];
       if (r.done) {
-        csv += "," + std::to_string(r.steps) + "," + number(r.wallTime) + "," + number(r.maxOverlap);
-        if (base.hopper.enabled) csv += "," + number(r.flowRate) + "," + number(r.vz0);
+        csv += "," + std::to_string(r.steps) + "," + fullPrecision(r.wallTime) + "," +
+               fullPrecision(r.maxOverlap);
+        if (base.hopper.enabled) csv += "," + fullPrecision(r.flowRate) + "," + fullPrecision(r.vz0);
       } else {
         csv += base.hopper.enabled ? ",,,,," : ",,,";
       }

@@ -98,8 +98,13 @@ void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
   }
   for (long c = 0; c < chunks; ++c)
     std::fwrite(chunks_[std::size_t(c)].data(), 1, used_[std::size_t(c)], file_.handle());
-  file_
-      .check();  // a write that failed (a full disk) stops the run at this frame, not hours later at commit()
+  // A write that failed (a full disk) stops the run at this frame, not hours later at commit().
+  file_.check();
+}
+
+std::string fullPrecision(double v) {
+  char buf[kDoubleChars];
+  return std::string(buf, putDouble(buf, v));
 }
 
 void Json::separator() {
@@ -143,8 +148,7 @@ Json& Json::value(double v) {
     s_ += "null";
     return *this;
   }
-  char buf[kDoubleChars];
-  s_.append(buf, putDouble(buf, v));
+  s_ += fullPrecision(v);
   return *this;
 }
 

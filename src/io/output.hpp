@@ -44,6 +44,10 @@ class TrajectoryCsv {
   std::vector<std::size_t> used_;          // characters of each chunk's rows in this frame
 };
 
+// A double in 17 significant digits: the text of printf's "%.17g" (as trajectory.csv and summary.json write
+// it), so that it reads back to the bit.
+std::string fullPrecision(double v);
+
 // Minimal JSON object writer (numbers in full precision).
 class Json {
  public:

@@ -136,7 +136,7 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
                 std::string& why) {
   // A lattice's sites keep its largest grains inside the region; a random grain's centre keeps its own
   // radius from the region's faces.
-  const double largest = fill.diameter * (1.0 + fill.spread), r = 0.5 * largest;
+  const double largest = fill.largestDiameter(), r = 0.5 * largest;
   const Vec3 lo = fill.min + Vec3{r, r, r}, hi = fill.max - Vec3{r, r, r};
   if (!(hi.x >= lo.x && hi.y >= lo.y && hi.z >= lo.z)) {
     why = "the region is smaller than one grain";

@@ -556,7 +556,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     d.spread = f.number("diameter_spread", Quantity::Dimensionless, 0.0);
     if (!(d.spread >= 0.0 && d.spread < 1.0))
       f.error("diameter_spread", "must be in [0, 1), got " + show(d.spread));
-    const double largest = d.diameter * (1.0 + d.spread);
+    const double largest = d.largestDiameter();
     d.velocity = f.vector("velocity", Quantity::Velocity, Vec3{});
     if (d.kind == FillDesc::Kind::Lattice) {
       d.spacing = f.number("spacing", Quantity::Length, largest);

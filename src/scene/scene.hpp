@@ -48,6 +48,7 @@ struct FillDesc {
   double jitter = 0.0;        // lattice: random displacement amplitude, m
   bool allowOverlap = false;  // lattice spacing below the diameter (a pre-compressed packing)
   long line = 0;
+  double largestDiameter() const { return diameter * (1.0 + spread); }  // m
 };
 
 struct WallDesc {
