@@ -48,16 +48,24 @@ bool withinLimit(const std::string& hardCase, const std::string& criterion, doub
   return measured <= limit;
 }
 
+namespace {
+
+// The second grain's radius, m: the setup's, else the first's.
+double secondRadius(const HeadOnSetup& in) {
+  return in.secondRadius > 0 ? in.secondRadius : 0.5 * kDiameter;
+}
+
+}  // namespace
+
 double effectiveMass(const HeadOnSetup& in) {
-  const double m = grainMass(), rb = in.secondRadius > 0 ? in.secondRadius : 0.5 * kDiameter;
-  const double mb = grainMass(2 * rb);
+  const double m = grainMass(), mb = grainMass(2 * secondRadius(in));
   return in.againstWall ? m : m * mb / (m + mb);
 }
 
 HeadOn headOn(const HeadOnSetup& in) {
   WorldSettings s = in.settings;
   const double r = 0.5 * kDiameter, m = grainMass();
-  const double rb = in.secondRadius > 0 ? in.secondRadius : r, mb = grainMass(2 * rb);
+  const double rb = secondRadius(in), mb = grainMass(2 * rb);
   const InteractionParameters& law = in.againstWall ? s.wallContacts : s.grainContacts;
   const double tc = law.contactTime(effectiveMass(in));
   if (s.dt <= 0) s.dt = tc / 50.0;

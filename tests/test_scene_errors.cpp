@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 
@@ -84,6 +85,29 @@ void expectError(const Outcome& o, const std::string& file, int line, const std:
   if (line > 0) CHECK(o.err.find(file + ":" + std::to_string(line) + ":") != std::string::npos);
   if (!key.empty()) CHECK(o.err.find("'" + key + "'") != std::string::npos);
   CHECK(o.err.find(what) != std::string::npos);
+}
+
+// A scene's grains checked by brute force: those not wholly inside their fill's region (fillOf(i): the
+// index of grain i's fill, or -1 for an explicit grain), and the pairs that overlap.
+struct Placement {
+  std::size_t outside = 0, overlapping = 0;
+};
+Placement placement(const gd::SceneDesc& s, const std::function<int(std::size_t)>& fillOf) {
+  Placement p;
+  for (std::size_t i = 0; i < s.grains.size(); ++i) {
+    const gd::GrainDesc& a = s.grains[i];
+    const double r = 0.5 * a.diameter;
+    if (const int k = fillOf(i); k >= 0) {
+      const gd::FillDesc& f = s.fills[std::size_t(k)];
+      for (int c = 0; c < 3; ++c) {
+        const double x = (&a.position.x)[c];
+        p.outside += x - r < (&f.min.x)[c] || x + r > (&f.max.x)[c] ? 1 : 0;
+      }
+    }
+    for (std::size_t j = 0; j < i; ++j)
+      p.overlapping += gd::norm(a.position - s.grains[j].position) < r + 0.5 * s.grains[j].diameter ? 1 : 0;
+  }
+  return p;
 }
 
 }  // namespace
@@ -342,24 +366,9 @@ diameter = 150e-6
 )";
   const gd::SceneDesc s = gd::parseScene(text, "fills.toml", {});
   REQUIRE(s.grains.size() == 1 + 150 + 700);
-  std::size_t overlapping = 0, outside = 0;
-  for (std::size_t i = 0; i < s.grains.size(); ++i) {
-    const gd::GrainDesc& a = s.grains[i];
-    const double ra = 0.5 * a.diameter;
-    if (i > 0) {
-      const auto& f = s.fills[i <= 150 ? 0 : 1];
-      for (int c = 0; c < 3; ++c) {
-        const double x = (&a.position.x)[c];
-        outside += x - ra < (&f.min.x)[c] || x + ra > (&f.max.x)[c] ? 1 : 0;
-      }
-    }
-    for (std::size_t j = 0; j < i; ++j) {
-      const gd::GrainDesc& b = s.grains[j];
-      overlapping += gd::norm(a.position - b.position) < ra + 0.5 * b.diameter ? 1 : 0;
-    }
-  }
-  CHECK(outside == 0);
-  CHECK(overlapping == 0);
+  const Placement p = placement(s, [](std::size_t i) { return i == 0 ? -1 : i <= 150 ? 0 : 1; });
+  CHECK(p.outside == 0);
+  CHECK(p.overlapping == 0);
   // The second fill's grains do crowd the first's: some lie within a small diameter of one.
   std::size_t close = 0;
   for (std::size_t i = 151; i < s.grains.size(); ++i)
@@ -397,25 +406,18 @@ diameter_spread = 0.5
   // The lattice's default spacing is the largest diameter, 150 um: 13 sites a side in 2 mm.
   CHECK(lattice == 13 * 13 * 13);
   double sum = 0.0;
-  std::size_t small = 0, outsideRange = 0, outsideRegion = 0, overlapping = 0;
+  std::size_t small = 0, outsideRange = 0;
   for (std::size_t i = 0; i < s.grains.size(); ++i) {
     const gd::GrainDesc& a = s.grains[i];
     const bool first = i < random;
     const double d = first ? 200e-6 : 100e-6, w = first ? 0.25 : 0.5;
     outsideRange += a.diameter < d * (1 - w) || a.diameter > d * (1 + w) ? 1 : 0;
     if (first) sum += a.diameter, small += a.diameter < d ? 1 : 0;
-    const gd::FillDesc& f = s.fills[first ? 0 : 1];
-    for (int c = 0; c < 3; ++c) {
-      const double x = (&a.position.x)[c], r = 0.5 * a.diameter;
-      outsideRegion += x - r < (&f.min.x)[c] || x + r > (&f.max.x)[c] ? 1 : 0;
-    }
-    for (std::size_t j = 0; j < i; ++j)
-      overlapping +=
-          gd::norm(a.position - s.grains[j].position) < 0.5 * (a.diameter + s.grains[j].diameter) ? 1 : 0;
   }
+  const Placement p = placement(s, [&](std::size_t i) { return i < random ? 0 : 1; });
   CHECK(outsideRange == 0);
-  CHECK(outsideRegion == 0);
-  CHECK(overlapping == 0);
+  CHECK(p.outside == 0);
+  CHECK(p.overlapping == 0);
   // Uniform in [150, 250] um: mean 200 um (standard error 0.75 um over 1,500), half of them below it (+- 1.3
   // %).
   CHECK(std::fabs(sum / double(random) / 200e-6 - 1.0) < 0.015);
