@@ -54,13 +54,6 @@ every = 2e-3
 trajectory = true
 )";
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 }  // namespace
 
 TEST_CASE("a 1,000-grain settling run is bit-identical on 1 and 2 threads", "[determinism]") {
@@ -118,7 +111,7 @@ TEST_CASE("the command line writes identical trajectories for --threads 1 and 2"
                             std::to_string(t);
     REQUIRE(std::system(cmd.c_str()) == 0);
   }
-  const std::string a = slurp(dir + "_1/trajectory.csv"), b = slurp(dir + "_2/trajectory.csv");
+  const std::string a = slurpFile(dir + "_1/trajectory.csv"), b = slurpFile(dir + "_2/trajectory.csv");
   CHECK(a.size() > 100000);
   CHECK(a == b);
 }
@@ -163,7 +156,7 @@ TEST_CASE("trajectory.csv holds every grain's state to the bit, in printf's %.17
       csv.write(step + 1, time, g);
       csv.commit();
     }
-    std::istringstream in(slurp(path));
+    std::istringstream in(slurpFile(path));
     std::string line;
     REQUIRE(std::getline(in, line));
     CHECK(line == "step,t,id,x,y,z,vx,vy,vz,wx,wy,wz");
@@ -198,5 +191,5 @@ TEST_CASE("trajectory.csv holds every grain's state to the bit, in printf's %.17
     CHECK(exact == rows);
     CHECK(printfText == rows);
   }
-  CHECK(slurp("trajectory_bits_1.csv") == slurp("trajectory_bits_2.csv"));
+  CHECK(slurpFile("trajectory_bits_1.csv") == slurpFile("trajectory_bits_2.csv"));
 }

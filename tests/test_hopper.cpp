@@ -10,6 +10,7 @@
 
 #include "scene/hopper.hpp"
 #include "scene/scene.hpp"
+#include "support.hpp"
 
 using namespace gd;
 
@@ -179,14 +180,9 @@ TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][c
   const std::string a = lastFrame("ckpt_full/trajectory.csv"), b = lastFrame("ckpt_resumed/trajectory.csv");
   CHECK(a.size() > 10000);
   CHECK(a == b);
-  const auto read = [](const char* path) {
-    std::ifstream in(path);
-    std::stringstream j;
-    j << in.rdbuf();
-    return j.str();
-  };
-  const std::string ja = read("ckpt_full/summary.json"), jh = read("ckpt_half/summary.json"),
-                    jb = read("ckpt_resumed/summary.json");
+  const std::string ja = gd::test::slurpFile("ckpt_full/summary.json"),
+                    jh = gd::test::slurpFile("ckpt_half/summary.json"),
+                    jb = gd::test::slurpFile("ckpt_resumed/summary.json");
   const auto number = [](const std::string& j, const std::string& k) {  // the text of key k's value
     return j.substr(j.find(':', j.find('"' + k + '"')) + 2, 24);
   };

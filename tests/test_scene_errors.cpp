@@ -71,10 +71,8 @@ Outcome run(const std::string& name, const std::string& scene, const std::string
   const std::string cmd = std::string(GRAINDROP_BINARY) + " run " + file + " --quiet --out " + out + " " +
                           extra + " 2> " + name + ".err";
   const int status = std::system(cmd.c_str());
-  std::ifstream in(name + ".err");
-  std::stringstream err;
-  err << in.rdbuf();
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, err.str(), std::filesystem::exists(out)};
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, gd::test::slurpFile(name + ".err"),
+          std::filesystem::exists(out)};
 }
 
 void expectError(const Outcome& o, const std::string& file, int line, const std::string& key,
