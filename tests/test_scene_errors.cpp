@@ -177,6 +177,21 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     CHECK(withinLimit("a start with overlapping grains (50 um overlap)",
                       "runs accepted (must be a clear error)", o.code == 2 ? 0.0 : 1.0, 0.0));
   }
+  SECTION("a grain behind a plane, explicit or filled") {
+    // The plane's normal turned away from the grains: both centres are on its solid side.
+    expectError(run("behind", replace(kGood, "normal = [0.0, 0.0, 1.0]", "normal = [0.0, 0.0, -1.0]")),
+                "behind.toml", 17, "grains[0].position", "is behind walls[0] (the plane of line 22");
+    // A lattice whose box reaches 400 um below the plane at z = -100 um.
+    expectError(
+        run("fill_behind", std::string(kGood) + "[[fill]]\ntype = \"lattice\"\nmin = [1e-3, 0.0, -5e-4]\n"
+                                                "max = [2e-3, 1e-3, 1e-3]\n"),
+        "fill_behind.toml", 31, "fill[0].min", "reaches behind a plane");
+    // Pressed into the plane by half its radius, its centre on the free side: a start the scene may want.
+    const Outcome pressed =
+        run("pressed", replace(kGood, "position = [0.0, 0.0, 0.0]", "position = [0.0, 0.0, -5e-5]"));
+    INFO(pressed.err);
+    CHECK(pressed.code == 0);
+  }
   SECTION("dt above the limit states the limit") {
     const Outcome o = run("dt", replace(kGood, "dt = 2e-7", "dt = 2e-6"));
     expectError(o, "dt.toml", 3, "simulation.dt", "above the limit t_c/10 = 1.02914e-06 s");

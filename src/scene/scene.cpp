@@ -536,10 +536,13 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
 
   // [[fill]]
   k = 0;
+  std::vector<std::size_t> fillBegin;  // each fill's first grain
+  std::vector<long> fillMinLines;
   for (const toml::table* t : tableArray(c, root, "fill")) {
     Section f(c, t, "fill[" + std::to_string(k) + "]", lineOf(t));
     FillDesc d;
     d.line = lineOf(t);
+    fillMinLines.push_back(f.lineOfKey("min"));
     const std::string type = f.text("type");
     if (type == "lattice")
       d.kind = FillDesc::Kind::Lattice;
@@ -578,6 +581,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     }
     f.finish();
     const std::size_t before = scene.grains.size();
+    fillBegin.push_back(before);
     std::string why;
     if (!expandFill(d, scene.seed, k, scene.grains, why))
       f.error(d.kind == FillDesc::Kind::Random ? "count" : "max", why);
@@ -592,6 +596,27 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   for (const toml::table* t : tableArray(c, root, "walls")) {
     Section w(c, t, "walls[" + std::to_string(k++) + "]", lineOf(t));
     scene.walls.push_back(readWall(w, c, sceneDir));
+  }
+  // No grain may start with its centre behind a plane (on its solid side, more than a radius into it): a
+  // plane's normal pointing away from the grains, or a fill's box reaching through it. A cylinder has grains
+  // on either side, and a plate or a mesh two free sides, so only planes have a side that no grain can be on.
+  for (std::size_t w = 0; w < scene.walls.size(); ++w) {
+    const WallGeometry& g = scene.walls[w].geometry;
+    if (g.kind != WallKind::Plane || !(scene.walls[w].motion.removeAt > 0.0)) continue;
+    for (std::size_t i = 0; i < scene.grains.size(); ++i) {
+      const Vec3& x = scene.grains[i].position;
+      if (!(dot(x - g.point, g.axis) < 0.0)) continue;
+      const std::string where = "centre (" + show(x.x) + ", " + show(x.y) + ", " + show(x.z) +
+                                ") m is behind walls[" + std::to_string(w) + "] (the plane of line " +
+                                std::to_string(scene.walls[w].line) + ", normal (" + show(g.axis.x) + ", " +
+                                show(g.axis.y) + ", " + show(g.axis.z) + "), which points to its free side)";
+      if (i < grainLines.size())
+        fail(c, grainLines[i], "grains[" + std::to_string(i) + "].position", "the grain's " + where);
+      const std::size_t f =
+          std::size_t(std::upper_bound(fillBegin.begin(), fillBegin.end(), i) - fillBegin.begin()) - 1;
+      fail(c, fillMinLines[f], "fill[" + std::to_string(f) + "].min",
+           "the box reaches behind a plane: a filled grain's " + where);
+    }
   }
 
   // [hopper]
