@@ -18,6 +18,7 @@ add_executable(graindrop_tests
   test_analysis.cpp
   test_kernels.cpp
   test_sweep.cpp
+  test_wall_forces.cpp
 )
 target_link_libraries(graindrop_tests PRIVATE graindrop_scene Catch2::Catch2)
 target_compile_definitions(graindrop_tests PRIVATE

@@ -78,6 +78,13 @@ TEST_CASE("a 1,000-grain settling run is bit-identical on 1 and 2 threads", "[de
                 a.angularVelocity[i] == b.angularVelocity[i];
   CHECK(identical);
   CHECK(one->tally().activeContacts > 500);  // a bed is forming: grains are in contact
+  // The walls' impulses too (the plane carries the bed).
+  REQUIRE(one->wallCount() == 2);
+  CHECK(one->wallImpulse(0).z < 0.0);
+  for (std::uint32_t w = 0; w < 2; ++w) {
+    CHECK(one->wallImpulse(w) == two->wallImpulse(w));
+    CHECK(one->wallForce(w) == two->wallForce(w));
+  }
 }
 
 TEST_CASE("reading the grains between steps does not change the run", "[determinism]") {
@@ -107,13 +114,19 @@ TEST_CASE("the command line writes identical trajectories for --threads 1 and 2"
   std::ofstream(dir + ".toml") << kSettle;
   for (int t : {1, 2}) {
     const std::string cmd = std::string(GRAINDROP_BINARY) + " run " + dir + ".toml --quiet --threads " +
-                            std::to_string(t) + " --set simulation.duration=4e-3 --out " + dir + "_" +
-                            std::to_string(t);
+                            std::to_string(t) +
+                            " --set simulation.duration=4e-3 --set output.wall_forces=true --out " + dir +
+                            "_" + std::to_string(t);
     REQUIRE(std::system(cmd.c_str()) == 0);
   }
   const std::string a = slurpFile(dir + "_1/trajectory.csv"), b = slurpFile(dir + "_2/trajectory.csv");
   CHECK(a.size() > 100000);
   CHECK(a == b);
+  // The walls' forces too (written in the same full precision; the library test above has the threads
+  // share the force pass).
+  const std::string wa = slurpFile(dir + "_1/walls.csv"), wb = slurpFile(dir + "_2/walls.csv");
+  CHECK(wa.find("walls[1]") != std::string::npos);
+  CHECK(wa == wb);
 }
 
 TEST_CASE("trajectory.csv holds every grain's state to the bit, in printf's %.17g, for any thread count",

@@ -17,7 +17,7 @@ int main(int argc, char** argv) {
   gd::RunOptions run;
   CLI::App* runCmd = app.add_subcommand(
       "run",
-      "Run a scene file and write its outputs (summary.json, trajectory.csv); a scene with "
+      "Run a scene file and write its outputs (summary.json, trajectory.csv, walls.csv); a scene with "
       "[[sweep]] entries runs once per combination of their values, into <out>/<key=value,...>/ "
       "with an index in <out>/sweep.csv");
   runCmd->add_option("scene", run.scene, "Scene file (TOML), e.g. scenes/quickstart.toml")->required();

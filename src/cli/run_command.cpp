@@ -89,10 +89,62 @@ struct RunStart {
   std::uint64_t step = 0, pairUpdates = 0, spatialSorts = 0, relayouts = 0;
 };
 
+// The names of the world's walls: the scene's [[walls]] in their order, then a hopper's two.
+std::string wallName(const SceneDesc& scene, std::size_t w) {
+  if (w < scene.walls.size()) return "walls[" + std::to_string(w) + "]";
+  const std::size_t h = w - scene.walls.size();
+  if (scene.hopper.enabled && h < 2) return h == 0 ? "hopper.wall" : "hopper.base";
+  return "wall " + std::to_string(w);
+}
+
+// The grains' mean force on each wall over spans of the run (World::wallImpulse's difference over the
+// span's length), N: walls.csv's rows, one per wall at each output after the first, and the whole run's.
+class WallForces {
+ public:
+  WallForces(const World& world, bool rows) : rows_(rows) {
+    start_ = last_ = impulses(world);
+    startTime_ = lastTime_ = world.time();
+    if (rows_) text_ << "step,t,wall,fx,fy,fz\n";
+  }
+  // The rows of the span since the last call (none for an empty span).
+  void sample(const World& world, const SceneDesc& scene) {
+    const std::vector<Vec3> now = impulses(world);
+    const double t = world.time();
+    if (rows_ && t > lastTime_)
+      for (std::size_t w = 0; w < now.size(); ++w) {
+        const Vec3 f = (now[w] - (w < last_.size() ? last_[w] : Vec3{})) * (1.0 / (t - lastTime_));
+        text_ << world.stepCount() << ',' << fullPrecision(t) << ',' << wallName(scene, w) << ','
+              << fullPrecision(f.x) << ',' << fullPrecision(f.y) << ',' << fullPrecision(f.z) << '\n';
+      }
+    last_ = now, lastTime_ = t;
+  }
+  // The mean force on wall w since the run's start, N (zero over an empty run).
+  Vec3 runMean(const World& world, std::size_t w) const {
+    const double span = world.time() - startTime_;
+    const Vec3 j = world.wallImpulse(std::uint32_t(w)) - (w < start_.size() ? start_[w] : Vec3{});
+    return span > 0.0 ? j * (1.0 / span) : Vec3{};
+  }
+  void write(const std::string& path) const {
+    if (rows_) writeFileAtomically(path, text_.str());
+  }
+
+ private:
+  static std::vector<Vec3> impulses(const World& world) {
+    std::vector<Vec3> j(world.wallCount());
+    for (std::size_t w = 0; w < j.size(); ++w)
+      j[w] = world.wallImpulse(std::uint32_t(w));
+    return j;
+  }
+  bool rows_;
+  std::vector<Vec3> start_, last_;
+  double startTime_ = 0.0, lastTime_ = 0.0;
+  std::ostringstream text_;
+};
+
 // openedWall: s of wall time from the run's start to the plug's removal (NaN: not removed in this run).
 std::string summaryJson(const SceneDesc& scene, World& world, const HopperController* hopper, double wallTime,
                         double stepTime, double openedWall, bool interrupted, int threads,
-                        const RunStart& from) {
+                        const RunStart& from, const WallForces& wallForces) {
   const Grains& g = world.grains();
   const StageProfile& p = world.profile();
   double meanHeight = 0.0;
@@ -141,6 +193,18 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.field("grains_in_flight", std::uint64_t(world.grainsInFlight()));
   j.field("wall_crossings", world.tally().wallCrossings);
   j.field("event_contact_steps", world.tally().eventContacts);
+  j.end();
+  // Each wall's mean force over this invocation and its force at the last step, N.
+  j.key("walls").begin();
+  auto vector = [&j](const std::string& k, const Vec3& v) {
+    j.key(k).begin().field("x", v.x).field("y", v.y).field("z", v.z).end();
+  };
+  for (std::size_t w = 0; w < world.wallCount(); ++w) {
+    j.key(wallName(scene, w)).begin();
+    vector("mean_force_N", wallForces.runMean(world, w));
+    vector("force_at_end_N", world.wallForce(std::uint32_t(w)));
+    j.end();
+  }
   j.end();
   if (hopper) {
     j.key("hopper").begin();
@@ -290,9 +354,11 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
       StageTimer t(world->profile().output);
       if (snapshots) snapshots->append(world->stepCount(), world->time(), world->grains());
     };
+    WallForces wallForces(*world, scene.output.wallForces);
     auto output = [&] {
       StageTimer t(world->profile().output);
       if (trajectory) trajectory->write(world->stepCount(), world->time(), world->grains());
+      wallForces.sample(*world, scene);
     };
     // Views: frames in <out>/<view>/, drawn when due.
     std::vector<std::unique_ptr<RenderView>> views;
@@ -349,6 +415,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
                (world->profile().output - outputBefore);
     progress.update(world->stepCount() - first, true);
     if (trajectory) trajectory->commit();
+    wallForces.write(outDir + "/walls.csv");
     if (snapshots) snapshots->close();
     if (checkpoints || interrupted) checkpoint();
     for (auto& v : views) {
@@ -357,8 +424,9 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     }
     if (hopper) writeStreamCsv(outDir + "/stream.csv", *hopper);
     const double wallTime = std::chrono::duration<double>(clock::now() - start).count();
-    writeFileAtomically(outDir + "/summary.json", summaryJson(scene, *world, hopper.get(), wallTime, stepTime,
-                                                              openedWall, interrupted, threads, from));
+    writeFileAtomically(outDir + "/summary.json",
+                        summaryJson(scene, *world, hopper.get(), wallTime, stepTime, openedWall, interrupted,
+                                    threads, from, wallForces));
     if (record) {
       record->done = true;
       record->steps = world->stepCount() - from.step;

@@ -28,10 +28,12 @@ namespace gd {
 
 constexpr std::uint32_t kNoGrain = UINT32_MAX;
 
-// A velocity jump to apply after the kick: impulse on grain i (and its opposite on j), N s.
+// A velocity jump to apply after the kick: impulse on grain i (and its opposite on j, or on wall `wall` for
+// a grain-wall contact), N s.
 struct EventImpulse {
   std::uint32_t i, j;
   Vec3 impulse;
+  std::uint32_t wall = kNoGrain;
 };
 
 // Per-task results the run reports.
@@ -780,9 +782,9 @@ namespace kernel_detail {
 // history; returns whether it acts, and then the force on the grain, N, and the torque lever n x F_t, N. A
 // shadowed mesh contact (another triangle of the mesh is nearer) is idle and keeps only its flag.
 template <class Law, bool Events, bool Uniform>
-inline bool wallScalar(const Law& law, const KernelGrains& g, const KernelWall& wall, ContactHistory& h,
-                       std::uint32_t q, std::uint32_t i, const SurfacePoint& s, double r, bool mesh,
-                       bool shadowed, double dt, const PairCoefficients& uniform,
+inline bool wallScalar(const Law& law, const KernelGrains& g, const KernelWall& wall, std::uint32_t wallIndex,
+                       ContactHistory& h, std::uint32_t q, std::uint32_t i, const SurfacePoint& s, double r,
+                       bool mesh, bool shadowed, double dt, const PairCoefficients& uniform,
                        std::vector<EventImpulse>& events, Vec3& force, Vec3& lever) {
   ContactState st = h.state(q);
   const double overlap = r - s.distance;
@@ -805,7 +807,7 @@ inline bool wallScalar(const Law& law, const KernelGrains& g, const KernelWall& 
                                        Uniform ? 0.0 : g.inverseMass[i], dt, uniform, force, lever, impulse);
   h.setState(q, st);
   if constexpr (Law::kFriction) h.setSpring(q, spring);
-  if (Events && impulse != 0.0) events.push_back({i, kNoGrain, s.normal * impulse});
+  if (Events && impulse != 0.0) events.push_back({i, kNoGrain, s.normal * impulse, wallIndex});
   return acts;
 }
 
@@ -815,7 +817,7 @@ inline bool wallScalar(const Law& law, const KernelGrains& g, const KernelWall& 
 template <class Law, bool Events, bool Uniform>
 void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, WallContacts& t, Segment seg,
                 double dt, const PairCoefficients& uniform, std::vector<EventImpulse>& events,
-                KernelTally& tally) {
+                KernelTally& tally, Vec3* onWalls) {
   constexpr std::uint32_t kChunk = 128;
   // Rows: the closest point's distance (m) and normal (3), velocity relative to the wall (3, m/s), w_i r_i
   // (3, m/s), 1/m_i (1/kg), r_i (m); then the laws' results.
@@ -876,15 +878,17 @@ void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, 
         s.distance = dist[q];
         s.normal = {nx[q], ny[q], nz[q]};
         Vec3 f, lever;
-        kernel_detail::wallScalar<Law, Events, Uniform>(law, g, walls[key[q].wall], h, c0 + std::uint32_t(q),
-                                                        key[q].grain, s, radiusOf(q), false, false, dt,
-                                                        uniform, events, f, lever);
+        kernel_detail::wallScalar<Law, Events, Uniform>(law, g, walls[key[q].wall], key[q].wall, h,
+                                                        c0 + std::uint32_t(q), key[q].grain, s, radiusOf(q),
+                                                        false, false, dt, uniform, events, f, lever);
         fx[q] = f.x, fy[q] = f.y, fz[q] = f.z, wx[q] = lever.x, wy[q] = lever.y, wz[q] = lever.z;
       }
-    // The sums, in contact order.
+    // The sums, in contact order; each wall takes the opposite of its contacts' forces (onWalls, N).
     for (std::size_t q = 0; q < n; ++q) {
       const std::uint32_t i = key[q].grain;
-      g.force[i] += Vec3{fx[q], fy[q], fz[q]};
+      const Vec3 f{fx[q], fy[q], fz[q]};
+      g.force[i] += f;
+      onWalls[key[q].wall] -= f;
       if constexpr (Law::kFriction) g.torque[i] -= Vec3{wx[q], wy[q], wz[q]} * radiusOf(q);
     }
   }
@@ -900,9 +904,9 @@ void wallChunks(const Law& law, const KernelGrains& g, const KernelWall* walls, 
 template <class Law, bool Events, bool Uniform>
 void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, WallContacts& t, Segment seg,
                 double dt, const PairCoefficients& uniform, std::vector<EventImpulse>& events,
-                KernelTally& tally, bool meshes) {
+                KernelTally& tally, bool meshes, Vec3* onWalls) {
   if (!meshes) {
-    wallChunks<Law, Events, Uniform>(law, g, walls, t, seg, dt, uniform, events, tally);
+    wallChunks<Law, Events, Uniform>(law, g, walls, t, seg, dt, uniform, events, tally, onWalls);
     return;
   }
   constexpr std::uint32_t kGroupMax = 32;
@@ -928,11 +932,13 @@ void wallForces(const Law& law, const KernelGrains& g, const KernelWall* walls, 
     for (std::uint32_t q = c; q < e; ++q) {
       const SurfacePoint& s = point[q - c];
       Vec3 f, lever;
-      if (!kernel_detail::wallScalar<Law, Events, Uniform>(law, g, wall, t.history, q, i, s, r, mesh,
-                                                           shadowed[q - c], dt, uniform, events, f, lever))
+      if (!kernel_detail::wallScalar<Law, Events, Uniform>(law, g, wall, t.key[c].wall, t.history, q, i, s, r,
+                                                           mesh, shadowed[q - c], dt, uniform, events, f,
+                                                           lever))
         continue;
       if (s.distance < 0.0) ++tally.wallCrossings;
       g.force[i] += f;
+      onWalls[t.key[c].wall] -= f;
       if constexpr (Law::kFriction) g.torque[i] -= lever * r;
       const double overlap = r - s.distance;
       if (overlap > 0.0) {

@@ -759,6 +759,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   scene.output.every = out.number("every", Quantity::Time, 0.0);
   out.nonNegative("every", scene.output.every);
   scene.output.trajectory = out.boolean("trajectory", false);
+  scene.output.wallForces = out.boolean("wall_forces", false);
   scene.output.directory = out.text("directory", std::string());
   scene.output.checkpointEvery = out.number("checkpoint_every", Quantity::Time, 0.0);
   out.nonNegative("checkpoint_every", scene.output.checkpointEvery);

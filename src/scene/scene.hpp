@@ -61,6 +61,7 @@ struct WallDesc {
 struct OutputDesc {
   double every = 0.0;            // s between outputs; 0: only at the end
   bool trajectory = false;       // trajectory.csv
+  bool wallForces = false;       // walls.csv: each wall's mean force over each output interval
   std::string directory;         // empty: renders/<scene name>
   double checkpointEvery = 0.0;  // s between checkpoints (also written at the end and on Ctrl-C); 0: none
   bool snapshots = false;        // snapshots.h5 (H5MD): positions, velocities, ids, radii

@@ -257,6 +257,8 @@ void World::initialise() {
   computeForces();
   for (auto& e : events_)
     e.clear();
+  // Impulses count from the first step's force pass on.
+  std::fill(wallImpulseSum_.begin(), wallImpulseSum_.end(), Vec3{});
 }
 
 void World::updateWalls(double t) {
@@ -409,13 +411,19 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
   const bool meshes = std::any_of(walls_.begin(), walls_.end(), [](const Wall& w) {
     return w.active && w.geometry->kind == WallKind::Mesh;
   });
-  auto walls = [&](Segment seg, std::vector<EventImpulse>& events, KernelTally& tally) {
+  // Each block's sums of the forces on the walls, N, in its contacts' order (added in block order below).
+  const std::size_t W = walls_.size();
+  wallForceBlocks_.resize(std::size_t(B) * W);
+  auto walls = [&](std::uint32_t b, std::vector<EventImpulse>& events, KernelTally& tally) {
+    Vec3* onWalls = wallForceBlocks_.data() + std::size_t(b) * W;
+    std::fill(onWalls, onWalls + W, Vec3{});
+    const Segment seg = wallContacts_.perBlock[b];
     if (uniform)
       wallForces<WallLaw, Events, true>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK,
-                                        events, tally, meshes);
+                                        events, tally, meshes, onWalls);
     else
       wallForces<WallLaw, Events, false>(wallLaw, g, kernelWalls_.data(), wallContacts_, seg, dt, wallK,
-                                         events, tally, meshes);
+                                         events, tally, meshes, onWalls);
   };
   // Each thread takes its own run of blocks (splitBlocks), whose grains it also integrates: per block,
   // gravity, then its internal contacts, then its grains' wall contacts. Then the contacts across the even
@@ -445,7 +453,7 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
           else
             start([&](std::uint32_t i) { return gravity * grains_.mass[i]; });
           pairs(pairs_.internal[b], events_[b], tallies_[b]);
-          walls(wallContacts_.perBlock[b], events_[b], tallies_[b]);
+          walls(b, events_[b], tallies_[b]);
         });
     auto boundaries = [&](const std::vector<Segment>& cross, std::size_t task0, std::uint32_t lowerOf0) {
       for (int part = first; part < threads; part += stride)
@@ -474,6 +482,14 @@ void World::forcesWith(const PairLaw& pairLaw, const WallLaw& wallLaw) {
   tally_.activeContacts = total.activeContacts;
   tally_.eventContacts += total.eventContacts;
   misplacedPairs_ = total.misplacedPairs;
+  // The walls' forces of this pass, and their sum over the passes times dt (wallImpulse).
+  wallForce_.assign(W, Vec3{});
+  wallImpulseSum_.resize(W);
+  for (std::uint32_t b = 0; b < B; ++b)
+    for (std::size_t w = 0; w < W; ++w)
+      wallForce_[w] += wallForceBlocks_[std::size_t(b) * W + w];
+  for (std::size_t w = 0; w < W; ++w)
+    wallImpulseSum_[w] += wallForce_[w] * dt;
 }
 
 namespace {
@@ -540,7 +556,12 @@ void World::applyEvents() {
     for (const EventImpulse& e : list) {
       grains_.velocity[e.i] += e.impulse * grains_.inverseMass[e.i];
       if (e.j != kNoGrain) grains_.velocity[e.j] -= e.impulse * grains_.inverseMass[e.j];
+      if (e.wall != kNoGrain) wallImpulseSum_[e.wall] -= e.impulse;
     }
+}
+
+Vec3 World::wallImpulse(std::uint32_t wall) const {
+  return wall < wallImpulseSum_.size() ? wallImpulseSum_[wall] : Vec3{};
 }
 
 Stepping World::stepping() const {

@@ -92,6 +92,13 @@ class World {
   // their history and its neighbours are found again at the next step.
   void reshapeWall(std::uint32_t wall, const WallGeometry& geometry);
   bool wallActive(std::uint32_t wall) const { return walls_[wall].active; }
+  // The grains' force on a wall at the last force pass, N, and their impulse on it over the steps since the
+  // world started stepping (or was loaded from a checkpoint), N s: each step's force pass times dt (its two
+  // half kicks), plus the contact events' impulses. Over steps in which a contact begins and ends, it is
+  // the opposite of the momentum the wall gave the grains; over (t_a, t_b], its difference divided by
+  // t_b - t_a is the mean of the passes' forces.
+  Vec3 wallForce(std::uint32_t wall) const { return wall < wallForce_.size() ? wallForce_[wall] : Vec3{}; }
+  Vec3 wallImpulse(std::uint32_t wall) const;
 
   // Removes grains whose flag is set; returns how many.
   std::size_t removeGrains(const std::vector<char>& remove);
@@ -220,6 +227,9 @@ class World {
   std::vector<std::vector<EventImpulse>> events_;  // per task, in canonical order
   std::vector<KernelTally> tallies_;
   std::vector<KernelWall> kernelWalls_;
+  std::vector<Vec3> wallForceBlocks_;  // per block and wall: the force pass's sums (blocks x walls), N
+  std::vector<Vec3> wallForce_;        // per wall, at the last force pass, N
+  std::vector<Vec3> wallImpulseSum_;   // per wall: the steps' passes' forces times dt, and events', N s
   ForcePass forcePass_ = nullptr;
   StageProfile profile_;
   RunTally tally_;
