@@ -69,7 +69,8 @@ std::vector<std::string> sweepRuns(const std::string& dir) {
   return runs;
 }
 
-// The number after "key": in our own summary.json (flat keys are unique within it).
+// The number after "key": in our own summary.json (the keys read here are unique within it; the walls'
+// vectors repeat x, y and z).
 double jsonNumber(const std::string& json, const std::string& key, double fallback = NAN) {
   const auto at = json.find("\"" + key + "\":");
   if (at == std::string::npos) return fallback;
