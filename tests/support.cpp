@@ -124,6 +124,10 @@ HeadOn headOn(const HeadOnSetup& in) {
   out.restitution = speedPrev / before;
   out.contactTime = (tIn >= 0 && tOut >= 0) ? tOut - tIn : 0.0;
   if (!in.againstWall) out.momentumChange = norm(momentum(w.grains()) - momentumBefore);
+  if (in.againstWall) {
+    out.grainMomentumGained = m * (speedPrev + before);
+    out.wallImpulseAlong = dot(w.wallImpulse(0), n);
+  }
   return out;
 }
 

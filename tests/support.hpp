@@ -29,6 +29,9 @@ struct HeadOn {
   double finalSpeed = 0.0;      // m/s, relative normal speed at the end (positive: separating)
   std::size_t flying = 0;       // most grains whose skin reference was a free-fall path, over the run
   double momentumChange = 0.0;  // kg m/s, |total momentum after - before| (grain-grain)
+  // Against a wall: the grain's momentum gained along the line of centres, and the wall's impulse from the
+  // grain along it (World::wallImpulse), kg m/s; opposite once the contact is over.
+  double grainMomentumGained = 0.0, wallImpulseAlong = 0.0;
 };
 
 struct HeadOnSetup {

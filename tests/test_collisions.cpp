@@ -27,6 +27,8 @@ TEST_CASE("head-on restitution and contact time match the analytic spring-dashpo
                              ", e = " + std::to_string(e).substr(0, 4) + ", dt = t_c/50";
     CHECK(withinLimit(name, "|e_measured / e - 1|", std::fabs(h.restitution / e - 1.0), 0.005));
     CHECK(withinLimit(name, "|t_c measured / t_c - 1|", std::fabs(h.contactTime / tc - 1.0), 0.005));
+    // The wall takes the opposite of the momentum it gives the grain (its forces and event impulses).
+    if (wall) CHECK(-h.wallImpulseAlong == Approx(h.grainMomentumGained).epsilon(1e-12));
   }
 }
 

@@ -429,6 +429,8 @@ TEST_CASE(
                   << h.restitution << ", t_c = " << h.contactTime << " s (analytic " << tc << " s)");
       CHECK(std::fabs(h.restitution / e - 1.0) < 0.005);
       CHECK(std::fabs(h.contactTime / tc - 1.0) < 0.005);
+      // The mesh's share, through the grouped mesh path: the opposite of the grain's momentum change.
+      CHECK(-h.wallImpulseAlong == Approx(h.grainMomentumGained).epsilon(1e-12));
     }
 }
 
