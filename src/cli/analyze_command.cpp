@@ -59,10 +59,10 @@ std::vector<std::string> sweepRuns(const std::string& dir) {
   const auto status = std::find(header.begin(), header.end(), "status");
   if (header.empty() || header[0] != "directory" || status == header.end())
     throw std::runtime_error(dir + "/sweep.csv: not a sweep's index (directory, ..., status)");
+  const std::size_t at = std::size_t(status - header.begin());
   std::vector<std::string> runs;
   while (std::getline(in, line)) {
     const std::vector<std::string> cells = csvCells(line);
-    const std::size_t at = std::size_t(status - header.begin());
     if (cells.size() > at && cells[at] == "done") runs.push_back(dir + "/" + cells[0]);
   }
   if (runs.empty()) throw std::runtime_error(dir + "/sweep.csv: no finished run to analyse");

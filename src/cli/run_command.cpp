@@ -271,6 +271,17 @@ std::string outputDirectory(const RunOptions& options, const SceneDesc& scene) {
   return (std::filesystem::path("renders") / scene.name).string();
 }
 
+// Creates dir (and its parents); false, with the error on stderr, if it cannot.
+bool createOutputDirectory(const std::string& dir) {
+  try {
+    std::filesystem::create_directories(dir);
+    return true;
+  } catch (const std::exception& e) {
+    std::cerr << "graindrop: error: cannot create output directory " << dir << ": " << e.what() << "\n";
+    return false;
+  }
+}
+
 // A run's headline results, for a sweep's index (as in its summary.json).
 struct RunRecord {
   bool done = false;
@@ -299,12 +310,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     return refuseInput(e, options.scene);
   }
 
-  try {
-    std::filesystem::create_directories(outDir);
-  } catch (const std::exception& e) {
-    std::cerr << "graindrop: error: cannot create output directory " << outDir << ": " << e.what() << "\n";
-    return 1;
-  }
+  if (!createOutputDirectory(outDir)) return 1;
 
   // Ctrl-C stops after the current step (a sweep's handler, if any, comes back at the end).
   const auto previousInt = std::signal(SIGINT, onSignal), previousTerm = std::signal(SIGTERM, onSignal);
@@ -453,6 +459,13 @@ std::string csvField(const std::string& text) {
   return out + "\"";
 }
 
+// The --set overrides, then a sweep run's own.
+std::vector<Override> overridesOf(const std::vector<Override>& sets, const SweepPoint& point) {
+  std::vector<Override> all = sets;
+  all.insert(all.end(), point.overrides.begin(), point.overrides.end());
+  return all;
+}
+
 // A scene with [[sweep]]: every combination, each checked before any runs, each run into its own directory
 // below the sweep's, with sweep.csv indexing them (rewritten after each run). Stops at the first run that
 // does not finish (failed or interrupted) and returns its code.
@@ -462,27 +475,18 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
     for (const Override& o : sets)
       for (const SweepDesc& d : base.sweeps)
         if (std::find(d.keys.begin(), d.keys.end(), o.path) != d.keys.end())
-          throw SceneError("--set " + o.path + "=" + o.value, 0, o.path,
+          throw SceneError("--set " + o.text(), 0, o.path,
                            "this key is swept by [[sweep]] (" +
                                (d.source.empty() ? base.path + ":" + std::to_string(d.line) : d.source) +
                                ")");
     points = sweepPoints(base);
-    for (const SweepPoint& p : points) {
-      std::vector<Override> all = sets;
-      all.insert(all.end(), p.overrides.begin(), p.overrides.end());
-      loadScene(options.scene, all);
-    }
+    for (const SweepPoint& p : points)
+      loadScene(options.scene, overridesOf(sets, p));
   } catch (const SceneError& e) {
-    std::cerr << "graindrop: error: " << e.what() << "\n";
-    return 2;
+    return refuseInput(e, options.scene);
   }
   const std::string outDir = outputDirectory(options, base);
-  try {
-    std::filesystem::create_directories(outDir);
-  } catch (const std::exception& e) {
-    std::cerr << "graindrop: error: cannot create output directory " << outDir << ": " << e.what() << "\n";
-    return 1;
-  }
+  if (!createOutputDirectory(outDir)) return 1;
   std::vector<std::string> status(points.size(), "not run");
   std::vector<RunRecord> records(points.size());
   auto writeIndex = [&] {
@@ -524,9 +528,7 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
         std::cerr << "graindrop: sweep run " << k + 1 << " of " << points.size() << ": " << points[k].label
                   << "\n";
       const auto start = Clock::now();
-      std::vector<Override> all = sets;
-      all.insert(all.end(), points[k].overrides.begin(), points[k].overrides.end());
-      SceneDesc scene = loadScene(options.scene, all);
+      SceneDesc scene = loadScene(options.scene, overridesOf(sets, points[k]));
       scene.sweepPoint = points[k].values;
       code = runScene(options, scene, outDir + "/" + points[k].label, start, &records[k]);
       status[k] = code == 0 ? "done" : code == 130 ? "interrupted" : "failed";

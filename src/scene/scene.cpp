@@ -49,9 +49,8 @@ struct Context {
 // An error in an overridden value names where the value came from: the --set text, or the scene file's
 // [[sweep]] line.
 [[noreturn]] void refuseOverride(const Override& o, const std::string& key, const std::string& message) {
-  const std::string text = o.path + "=" + o.value;
-  if (o.source.empty()) throw SceneError("--set " + text, 0, key, message);
-  throw SceneError(o.source, o.line, key, message + " (the [[sweep]] value " + text + ")");
+  if (o.source.empty()) throw SceneError("--set " + o.text(), 0, key, message);
+  throw SceneError(o.source, o.line, key, message + " (the [[sweep]] value " + o.text() + ")");
 }
 
 [[noreturn]] void fail(const Context& c, long line, const std::string& key, const std::string& message) {
@@ -802,7 +801,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       w.error("values", "expected a non-empty array of the values to run");
     d.line = w.lineOfKey("values");
     if (const auto set = c.overridden.find(w.keyName("values")); set != c.overridden.end()) {
-      d.source = "--set " + set->second.path + "=" + set->second.value;
+      d.source = "--set " + set->second.text();
       d.line = 0;
     }
     std::set<std::string> labels;

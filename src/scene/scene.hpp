@@ -114,6 +114,7 @@ struct Override {
   std::string source;  // where it comes from, for errors: empty for --set; for a [[sweep]] value, the scene
                        // file, or the --set that gave the entry's values
   long line = 0;       // its line there (0: none)
+  std::string text() const { return path + "=" + value; }  // as --set takes it
 };
 // Parses "section.key=value" (from --set); throws SceneError naming --set.
 Override parseOverride(const std::string& text);
