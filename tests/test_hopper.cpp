@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -199,6 +200,80 @@ TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][c
   CHECK(std::stod(number(ja, "opened_at_wall_s")) > 0.0);
   CHECK(std::stod(number(ja, "opened_at_wall_s")) < std::stod(number(ja, "wall_time_s")));
   CHECK(number(jb, "opened_at_wall_s").rfind("null", 0) == 0);
+}
+
+namespace {
+
+// A CSV's rows grouped by their first column (the step), each group's text whole.
+std::map<std::string, std::string> rowsByStep(const std::string& csv) {
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);  // header
+  std::map<std::string, std::string> rows;
+  while (std::getline(in, line))
+    rows[line.substr(0, line.find(','))] += line + "\n";
+  return rows;
+}
+
+}  // namespace
+
+TEST_CASE("a resumed run writes its rows at the steps of a run straight through", "[checkpoint][cli]") {
+  // A cohesive, frictional column of 4 x 4 x 3 grains pressed onto a plane and sliding on it; outputs every
+  // 1e-4 s (500 steps of 2e-7 s). The first
+  // part ends at 1.53e-3 s, step 7650, no multiple of 500 (as a run stopped by Ctrl-C may); the rest
+  // resumes from its checkpoint to step 15000.
+  std::ofstream("grid.toml") << R"([simulation]
+duration = 3e-3
+dt = 2e-7
+seed = 2
+[material]
+diameter = 200e-6
+friction = 0.5
+cohesion_force = 100e-9
+[[fill]]
+type = "lattice"
+min = [0.0, 0.0, 0.0]
+max = [0.8e-3, 0.8e-3, 0.6e-3]
+velocity = [0.01, 0.0, 0.0]
+[[walls]]
+type = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+[output]
+every = 1e-4
+trajectory = true
+wall_forces = true
+)";
+  REQUIRE(run("grid.toml --out grid_full") == 0);
+  REQUIRE(
+      run("grid.toml --out grid_first --set simulation.duration=1.53e-3 --set output.checkpoint_every=1") ==
+      0);
+  REQUIRE(run("grid.toml --out grid_rest --set simulation.duration=1.47e-3 "
+              "--set simulation.start_from='\"grid_first/checkpoint.bin\"'") == 0);
+  for (const std::string file : {"trajectory.csv", "walls.csv"}) {
+    INFO(file);
+    const auto full = rowsByStep("grid_full/" + file), rest = rowsByStep("grid_rest/" + file);
+    // Straight through: rows at steps 0 (trajectory.csv only), 500, ..., 15000.
+    REQUIRE(full.size() == (file == "walls.csv" ? 30u : 31u));
+    // Resumed: its first row (step 7650, trajectory.csv only) is its own; every other one is at a step of
+    // the straight run's, with the same text (walls.csv: but for its first interval, which starts at 7650,
+    // the same to the bit: the checkpoint holds the walls' impulse sums).
+    std::size_t same = 0;
+    for (const auto& [step, text] : rest) {
+      if (step == "7650") continue;
+      INFO("step " << step);
+      REQUIRE(full.count(step) == 1);
+      if (file == "walls.csv" && step == "8000") continue;
+      CHECK(full.at(step) == text);
+      ++same;
+    }
+    CHECK(same == (file == "walls.csv" ? 14u : 15u));
+  }
+  // The rows carry forces (rows of zeros would be the same whatever the resume did).
+  for (const auto& [step, text] : rowsByStep("grid_full/walls.csv")) {
+    INFO("step " << step << ": " << text);
+    CHECK(text.find(",0\n") == std::string::npos);
+  }
 }
 
 TEST_CASE("the force pass's time is shared between hopper and stream by each block's grains", "[hopper]") {

@@ -404,15 +404,18 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
       }
       world->step();
       if (hopper) hopper->afterStep(*world);
-      const std::uint64_t s = world->stepCount(), done = s - first;
-      if (done % every == 0 || s == total) output();
-      if (done % snapshotEvery == 0) snapshot();
+      // Outputs fall on multiples of their periods counted from step 0 (World::clockSteps), not from this
+      // invocation's first step: a run resumed from any checkpoint (one written on Ctrl-C too) writes its
+      // rows at the steps a run straight through would.
+      const std::uint64_t s = world->stepCount(), done = s - first, c = world->clockSteps();
+      if (c % every == 0 || s == total) output();
+      if (c % snapshotEvery == 0) snapshot();
       draw(s == total);
-      if (checkpoints && done % checkpointEvery == 0 && s != total) checkpoint();
+      if (checkpoints && c % checkpointEvery == 0 && s != total) checkpoint();
       progress.update(done);
       if (gStop.load()) {
         interrupted = true;
-        if (done % every != 0 && s != total) output();
+        if (c % every != 0 && s != total) output();
         if (s != total) draw(true);
         break;
       }

@@ -689,6 +689,8 @@ void World::save(BinaryWriter& out) const {
   out.put(minimumBlock_);
   out.tag("skin paths");
   bullet_->paths().forEachDefining([&out](const auto& a) { out.putVector(a); });
+  out.tag("wall impulses");
+  out.putVector(wallImpulseSum_);
   out.tag("end of world");
 }
 
@@ -759,8 +761,18 @@ void World::load(BinaryReader& in) {
       in.fail("the checkpoint has another number of skin paths than grains");
     tag = in.getString();
   }
+  wallImpulseSum_.assign(walls_.size(), Vec3{});  // older checkpoints: the sums start at the checkpoint
+  if (tag == "wall impulses") {
+    std::vector<Vec3> sums;
+    in.getVector(sums);
+    if (!sums.empty() && sums.size() != walls_.size())
+      in.fail("the checkpoint has another number of wall impulses than walls");
+    if (!sums.empty()) wallImpulseSum_ = sums;
+    tag = in.getString();
+  }
   if (tag != "end of world")
-    in.fail("expected section 'layout', 'skin paths' or 'end of world', found '" + tag + "'");
+    in.fail("expected section 'layout', 'skin paths', 'wall impulses' or 'end of world', found '" + tag +
+            "'");
 
   layout_ = BlockLayout::forGrains(grains_.size(), minimumBlock_);
   // A different dt continues the clock from the checkpoint's time.

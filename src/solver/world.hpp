@@ -93,7 +93,8 @@ class World {
   void reshapeWall(std::uint32_t wall, const WallGeometry& geometry);
   bool wallActive(std::uint32_t wall) const { return walls_[wall].active; }
   // The grains' force on a wall at the last force pass, N, and their impulse on it over the steps since the
-  // world started stepping (or was loaded from a checkpoint), N s: each step's force pass times dt (its two
+  // world started stepping (a world loaded from a checkpoint goes on from the checkpoint's sum), N s: each
+  // step's force pass times dt (its two
   // half kicks), plus the contact events' impulses. Over steps in which a contact begins and ends, it is
   // the opposite of the momentum the wall gave the grains; over (t_a, t_b], its difference divided by
   // t_b - t_a is the mean of the passes' forces.
@@ -122,6 +123,8 @@ class World {
   // Simulated time: an integer number of steps times dt (from the time of the checkpoint, if resumed with
   // another dt).
   double time() const { return timeOrigin_ + double(steps_ - stepOrigin_) * settings_.dt; }
+  // Steps of the current dt: since step 0, or since the checkpoint of a world resumed with another dt.
+  std::uint64_t clockSteps() const { return steps_ - stepOrigin_; }
   double dt() const { return settings_.dt; }
   const WorldSettings& settings() const { return settings_; }
   const PairContacts& pairContacts() const { return pairs_; }
