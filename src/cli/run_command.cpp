@@ -474,6 +474,7 @@ std::vector<Override> overridesOf(const std::vector<Override>& sets, const Sweep
 // does not finish (failed or interrupted) and returns its code.
 int runSweep(const RunOptions& options, const std::vector<Override>& sets, const SceneDesc& base) {
   std::vector<SweepPoint> points;
+  std::vector<SceneDesc> scenes;  // each combination as checked; the runs take these, not a second load
   try {
     for (const Override& o : sets)
       for (const SweepDesc& d : base.sweeps)
@@ -483,8 +484,10 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
                                (d.source.empty() ? base.path + ":" + std::to_string(d.line) : d.source) +
                                ")");
     points = sweepPoints(base);
-    for (const SweepPoint& p : points)
-      loadScene(options.scene, overridesOf(sets, p));
+    for (const SweepPoint& p : points) {
+      scenes.push_back(loadScene(options.scene, overridesOf(sets, p)));
+      scenes.back().sweepPoint = p.values;
+    }
   } catch (const SceneError& e) {
     return refuseInput(e, options.scene);
   }
@@ -531,9 +534,7 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
         std::cerr << "graindrop: sweep run " << k + 1 << " of " << points.size() << ": " << points[k].label
                   << "\n";
       const auto start = Clock::now();
-      SceneDesc scene = loadScene(options.scene, overridesOf(sets, points[k]));
-      scene.sweepPoint = points[k].values;
-      code = runScene(options, scene, outDir + "/" + points[k].label, start, &records[k]);
+      code = runScene(options, scenes[k], outDir + "/" + points[k].label, start, &records[k]);
       status[k] = code == 0 ? "done" : code == 130 ? "interrupted" : "failed";
       writeIndex();
     }
