@@ -138,4 +138,30 @@ std::string slurpFile(const std::string& path) {
   return s.str();
 }
 
+std::vector<CsvRow> csvRows(const std::string& path) {
+  std::istringstream in(slurpFile(path));
+  std::vector<CsvRow> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    CsvRow cells(1);
+    bool quoted = false;
+    for (const char ch : line)
+      if (ch == '"')
+        quoted = !quoted, cells.back() += ch;
+      else if (ch == ',' && !quoted)
+        cells.emplace_back();
+      else
+        cells.back() += ch;
+    rows.push_back(std::move(cells));
+  }
+  return rows;
+}
+
+std::string joinCells(const CsvRow& cells, std::size_t first) {
+  std::string line;
+  for (std::size_t k = first; k < cells.size(); ++k)
+    line += (k > first ? "," : "") + cells[k];
+  return line;
+}
+
 }  // namespace gd::test

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "solver/world.hpp"
 
@@ -65,5 +66,11 @@ bool withinLimit(const std::string& hardCase, const std::string& criterion, doub
 
 // The whole text of a file ("" if it cannot be read).
 std::string slurpFile(const std::string& path);
+
+// A CSV file's lines, each split into its cells at the commas outside double quotes (the quotes stay in the
+// cells, so that joinCells gives the line back); the header is the first. Empty if the file cannot be read.
+using CsvRow = std::vector<std::string>;
+std::vector<CsvRow> csvRows(const std::string& path);
+std::string joinCells(const CsvRow& cells, std::size_t first = 0);  // cells from `first` on, comma-joined
 
 }  // namespace gd::test

@@ -152,15 +152,13 @@ int run(const std::string& args) {
 }
 
 std::string lastFrame(const std::string& csv) {
-  std::ifstream in(csv);
-  std::string line, step, frame;
-  while (std::getline(in, line)) {
-    const std::string s = line.substr(0, line.find(','));
-    if (s != step) {
-      step = s;
+  std::string step, frame;
+  for (const test::CsvRow& row : test::csvRows(csv)) {
+    if (row.at(0) != step) {
+      step = row[0];
       frame.clear();
     }
-    frame += line.substr(line.find(',', line.find(',') + 1)) + "\n";  // without step and time
+    frame += test::joinCells(row, 2) + "\n";  // without step and time
   }
   return frame;
 }
@@ -206,12 +204,10 @@ namespace {
 
 // A CSV's rows grouped by their first column (the step), each group's text whole.
 std::map<std::string, std::string> rowsByStep(const std::string& csv) {
-  std::ifstream in(csv);
-  std::string line;
-  std::getline(in, line);  // header
+  const std::vector<test::CsvRow> lines = test::csvRows(csv);
   std::map<std::string, std::string> rows;
-  while (std::getline(in, line))
-    rows[line.substr(0, line.find(','))] += line + "\n";
+  for (std::size_t r = 1; r < lines.size(); ++r)  // after the header
+    rows[lines[r].at(0)] += test::joinCells(lines[r]) + "\n";
   return rows;
 }
 

@@ -43,25 +43,13 @@ trajectory = true
 
 // x velocities of grains 0 and 1 in the last frame of a trajectory.csv.
 std::pair<double, double> finalVelocities(const std::string& path) {
-  std::ifstream in(path);
-  std::string line, last0, last1;
-  std::getline(in, line);  // header
-  while (std::getline(in, line)) {
-    std::stringstream s(line);
-    std::string step, t, id;
-    std::getline(s, step, ',');
-    std::getline(s, t, ',');
-    std::getline(s, id, ',');
-    (id == "0" ? last0 : last1) = line;
-  }
-  auto vx = [](const std::string& row) {
-    std::stringstream s(row);
-    std::string field;
-    for (int k = 0; k < 7; ++k)
-      std::getline(s, field, ',');  // step, t, id, x, y, z, vx
-    return std::stod(field);
-  };
-  return {vx(last0), vx(last1)};
+  const std::vector<gd::test::CsvRow> rows = gd::test::csvRows(path);
+  const gd::test::CsvRow *last0 = nullptr, *last1 = nullptr;
+  for (std::size_t r = 1; r < rows.size(); ++r)  // after the header
+    (rows[r].at(2) == "0" ? last0 : last1) = &rows[r];
+  REQUIRE(last0);
+  REQUIRE(last1);
+  return {std::stod(last0->at(6)), std::stod(last1->at(6))};  // step, t, id, x, y, z, vx
 }
 
 // sweep.csv's rows after the header: for each, its first `fields` columns as text (directory, values,
@@ -71,22 +59,13 @@ struct IndexRow {
   double maxOverlap;
 };
 std::vector<IndexRow> indexRows(const std::string& path, const std::string& header, int fields) {
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  CHECK(line == header + ",status,steps,wall_time_s,max_overlap_over_diameter_this_invocation");
+  const std::vector<gd::test::CsvRow> lines = gd::test::csvRows(path);
+  REQUIRE(!lines.empty());
+  CHECK(gd::test::joinCells(lines[0]) ==
+        header + ",status,steps,wall_time_s,max_overlap_over_diameter_this_invocation");
   std::vector<IndexRow> rows;
-  while (std::getline(in, line)) {
-    // Split on commas outside quotes.
-    std::vector<std::string> cells(1);
-    bool quoted = false;
-    for (const char ch : line)
-      if (ch == '"')
-        quoted = !quoted, cells.back() += ch;
-      else if (ch == ',' && !quoted)
-        cells.emplace_back();
-      else
-        cells.back() += ch;
+  for (std::size_t r = 1; r < lines.size(); ++r) {
+    const gd::test::CsvRow& cells = lines[r];
     REQUIRE(cells.size() == std::size_t(fields + 3));
     std::string head;
     for (int k = 0; k < fields; ++k)

@@ -13,7 +13,10 @@
 
 namespace {
 
+using gd::test::CsvRow;
+using gd::test::csvRows;
 using gd::test::grainMass;
+using gd::test::joinCells;
 using gd::test::slurpFile;
 
 struct WallRow {
@@ -24,16 +27,13 @@ struct WallRow {
 
 // walls.csv's rows (step,t,wall,fx,fy,fz).
 std::vector<WallRow> wallRows(const std::string& path) {
-  std::istringstream in(slurpFile(path));
-  std::string line;
-  std::getline(in, line);
-  REQUIRE(line == "step,t,wall,fx,fy,fz");
+  const std::vector<CsvRow> lines = csvRows(path);
+  REQUIRE(!lines.empty());
+  REQUIRE(joinCells(lines[0]) == "step,t,wall,fx,fy,fz");
   std::vector<WallRow> rows;
-  while (std::getline(in, line)) {
-    std::istringstream cells(line);
-    std::string c[6];
-    for (auto& x : c)
-      std::getline(cells, x, ',');
+  for (std::size_t r = 1; r < lines.size(); ++r) {
+    const CsvRow& c = lines[r];
+    REQUIRE(c.size() == 6);
     rows.push_back({std::stod(c[1]), c[2], std::stod(c[3]), std::stod(c[4]), std::stod(c[5])});
   }
   return rows;
@@ -41,15 +41,9 @@ std::vector<WallRow> wallRows(const std::string& path) {
 
 // The last row's value of column `k` (0-based) of trajectory.csv.
 double lastTrajectoryValue(const std::string& path, int k) {
-  std::istringstream in(slurpFile(path));
-  std::string line, last;
-  while (std::getline(in, line))
-    if (!line.empty()) last = line;
-  std::istringstream cells(last);
-  std::string x;
-  for (int i = 0; i <= k; ++i)
-    std::getline(cells, x, ',');
-  return std::stod(x);
+  const std::vector<CsvRow> lines = csvRows(path);
+  REQUIRE(!lines.empty());
+  return std::stod(lines.back().at(std::size_t(k)));
 }
 
 int run(const std::string& scene, const std::string& name, const std::string& options) {
