@@ -1,5 +1,7 @@
 #include "support.hpp"
 
+#include <sys/wait.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -136,6 +138,11 @@ std::string slurpFile(const std::string& path) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+int graindrop(const std::string& args) {
+  const int status = std::system((std::string(GRAINDROP_BINARY) + " " + args).c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 std::vector<CsvRow> csvRows(const std::string& path) {

@@ -67,6 +67,10 @@ bool withinLimit(const std::string& hardCase, const std::string& criterion, doub
 // The whole text of a file ("" if it cannot be read).
 std::string slurpFile(const std::string& path);
 
+// Runs the built command line, `graindrop ARGS`, through the shell (ARGS may redirect); its exit code, or -1
+// if it did not exit.
+int graindrop(const std::string& args);
+
 // A CSV file's lines, each split into its cells at the commas outside double quotes (the quotes stay in the
 // cells, so that joinCells gives the line back); the header is the first. Empty if the file cannot be read.
 using CsvRow = std::vector<std::string>;

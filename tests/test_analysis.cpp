@@ -215,9 +215,7 @@ void writeSyntheticRun(const std::string& dir, const std::function<double(double
 }
 
 std::string analyzeRegime(const std::string& dir) {
-  const std::string cmd =
-      std::string(GRAINDROP_BINARY) + " analyze " + dir + " --no-plots --transient 0 2> " + dir + ".err";
-  REQUIRE(std::system(cmd.c_str()) == 0);
+  REQUIRE(gd::test::graindrop("analyze " + dir + " --no-plots --transient 0 2> " + dir + ".err") == 0);
   const std::string json = slurpFile(dir + "/analysis/analysis.json");
   const auto at = json.find("\"regime\": \"");
   REQUIRE(at != std::string::npos);
@@ -270,10 +268,8 @@ TEST_CASE(
       "synthetic_sweep/a", [](double) { return 0.0; }, 0.0);
   writeSyntheticRun(
       "synthetic_sweep/b", [](double) { return 0.0; }, 0.0);
-  const std::string cmd = std::string(GRAINDROP_BINARY) +
-                          " analyze synthetic_sweep/a/ synthetic_sweep/b/ --no-plots --transient 0 2> "
-                          "synthetic_sweep.err";
-  REQUIRE(std::system(cmd.c_str()) == 0);
+  REQUIRE(gd::test::graindrop("analyze synthetic_sweep/a/ synthetic_sweep/b/ --no-plots --transient 0 2> "
+                              "synthetic_sweep.err") == 0);
   CHECK_FALSE(std::filesystem::exists("synthetic_sweep/a/analysis_lambda0.json"));
   const std::string fit = slurpFile("synthetic_sweep/analysis_lambda0.json");
   INFO(fit);
@@ -286,9 +282,8 @@ TEST_CASE(
   std::filesystem::remove("synthetic_sweep/analysis_lambda0.json");
   std::ofstream("synthetic_sweep/sweep.csv") << "directory,material.cohesion_force,status\n"
                                                 "a,\"100 nN\",done\nb,200 nN,done\nc,300 nN,not run\n";
-  REQUIRE(std::system((std::string(GRAINDROP_BINARY) +
-                       " analyze synthetic_sweep --no-plots --transient 0 2> synthetic_sweep.err")
-                          .c_str()) == 0);
+  REQUIRE(gd::test::graindrop("analyze synthetic_sweep --no-plots --transient 0 2> synthetic_sweep.err") ==
+          0);
   const std::string both = slurpFile("synthetic_sweep/analysis_lambda0.json");
   INFO(both);
   CHECK(both.find("\"synthetic_sweep/a\"") != std::string::npos);

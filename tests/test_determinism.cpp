@@ -113,11 +113,9 @@ TEST_CASE("the command line writes identical trajectories for --threads 1 and 2"
   const std::string dir = "determinism_cli";
   std::ofstream(dir + ".toml") << kSettle;
   for (int t : {1, 2}) {
-    const std::string cmd = std::string(GRAINDROP_BINARY) + " run " + dir + ".toml --quiet --threads " +
-                            std::to_string(t) +
-                            " --set simulation.duration=4e-3 --set output.wall_forces=true --out " + dir +
-                            "_" + std::to_string(t);
-    REQUIRE(std::system(cmd.c_str()) == 0);
+    REQUIRE(gd::test::graindrop("run " + dir + ".toml --quiet --threads " + std::to_string(t) +
+                                " --set simulation.duration=4e-3 --set output.wall_forces=true --out " + dir +
+                                "_" + std::to_string(t)) == 0);
   }
   const std::string a = slurpFile(dir + "_1/trajectory.csv"), b = slurpFile(dir + "_2/trajectory.csv");
   CHECK(a.size() > 100000);

@@ -1,6 +1,5 @@
 // The hopper machinery of issue "The hopper stream": rain-in, replenishment, plug, sink, ids, and
 // checkpoint/restart, on a tiny hopper (400 grains of 200 um, D_0 = 1.4 mm).
-#include <sys/wait.h>
 
 #include <catch2/catch.hpp>
 #include <cstdlib>
@@ -147,8 +146,7 @@ TEST_CASE("a plugged, settled bed loses no grain", "[hopper]") {
 namespace {
 
 int run(const std::string& args) {
-  const int status = std::system((std::string(GRAINDROP_BINARY) + " run " + args + " --quiet").c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return test::graindrop("run " + args + " --quiet");
 }
 
 std::string lastFrame(const std::string& csv) {

@@ -2,7 +2,6 @@
 // nothing; a file whose writes fail is not kept. Scenes are written inline and run through the real command
 // line. Also what a scene's values and random fills produce.
 #include <sys/resource.h>
-#include <sys/wait.h>
 
 #include <catch2/catch.hpp>
 #include <csignal>
@@ -68,11 +67,9 @@ Outcome run(const std::string& name, const std::string& scene, const std::string
   const std::string file = name + ".toml", out = name + "_out";
   std::filesystem::remove_all(out);
   std::ofstream(file) << scene;
-  const std::string cmd = std::string(GRAINDROP_BINARY) + " run " + file + " --quiet --out " + out + " " +
-                          extra + " 2> " + name + ".err";
-  const int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, gd::test::slurpFile(name + ".err"),
-          std::filesystem::exists(out)};
+  const int code =
+      gd::test::graindrop("run " + file + " --quiet --out " + out + " " + extra + " 2> " + name + ".err");
+  return {code, gd::test::slurpFile(name + ".err"), std::filesystem::exists(out)};
 }
 
 void expectError(const Outcome& o, const std::string& file, int line, const std::string& key,
@@ -272,10 +269,7 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
 TEST_CASE("a failed run keeps what an earlier run wrote", "[scene][cli][errors]") {
   REQUIRE(run("keep", kGood).code == 0);
   const auto before = std::filesystem::file_size("keep_out/trajectory.csv");
-  const std::string cmd = std::string(GRAINDROP_BINARY) +
-                          " run keep.toml --quiet --out keep_out --set material.kn=-1 2>/dev/null";
-  const int status = std::system(cmd.c_str());
-  CHECK(WEXITSTATUS(status) == 2);
+  CHECK(gd::test::graindrop("run keep.toml --quiet --out keep_out --set material.kn=-1 2>/dev/null") == 2);
   CHECK(std::filesystem::file_size("keep_out/trajectory.csv") == before);
 }
 

@@ -2,7 +2,6 @@
 // directory, indexed by sweep.csv. Checked through the real command line against the analytic head-on
 // collision of each combination (its restitution and contact time), so that a value that did not reach its
 // run fails the test. The sweep's errors are in test_scene_errors.cpp.
-#include <sys/wait.h>
 
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -88,11 +87,9 @@ double peakOverlapOverDiameter(double e, double kn) {
 int runSweep(const std::string& name, const std::string& sweep, const std::string& out) {
   std::filesystem::remove_all(out);
   std::ofstream(name + ".toml") << kBase << sweep;
-  const int status = std::system(
-      (std::string(GRAINDROP_BINARY) + " run " + name + ".toml --quiet --out " + out + " 2> " + name + ".err")
-          .c_str());
+  const int code = gd::test::graindrop("run " + name + ".toml --quiet --out " + out + " 2> " + name + ".err");
   INFO(slurpFile(name + ".err"));
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return code;
 }
 
 // One run of the sweep: its restitution and contact time are those of its own e and k_n, and its summary
@@ -177,14 +174,12 @@ TEST_CASE("a resumed run reports its own largest overlap beside the whole run's"
   std::filesystem::remove_all("resume_first");
   std::filesystem::remove_all("resume_second");
   std::ofstream("resume.toml") << kBase;
-  const std::string run =
-      std::string(GRAINDROP_BINARY) + " run resume.toml --quiet --set material.restitution=0.4 ";
-  REQUIRE(std::system(
-              (run + "--out resume_first --set simulation.duration=3e-5 --set output.checkpoint_every=3e-5")
-                  .c_str()) == 0);
-  REQUIRE(std::system((run + "--out resume_second --set simulation.duration=1e-5 "
-                             "--set simulation.start_from='\"resume_first/checkpoint.bin\"'")
-                          .c_str()) == 0);
+  const std::string run = "run resume.toml --quiet --set material.restitution=0.4 ";
+  REQUIRE(gd::test::graindrop(
+              run + "--out resume_first --set simulation.duration=3e-5 --set output.checkpoint_every=3e-5") ==
+          0);
+  REQUIRE(gd::test::graindrop(run + "--out resume_second --set simulation.duration=1e-5 "
+                                    "--set simulation.start_from='\"resume_first/checkpoint.bin\"'") == 0);
   const std::string first = slurpFile("resume_first/summary.json"),
                     second = slurpFile("resume_second/summary.json");
   const double peak = peakOverlapOverDiameter(0.4, 500.0);

@@ -48,9 +48,7 @@ double lastTrajectoryValue(const std::string& path, int k) {
 
 int run(const std::string& scene, const std::string& name, const std::string& options) {
   std::ofstream(name + ".toml") << scene;
-  return std::system(
-      (std::string(GRAINDROP_BINARY) + " run " + name + ".toml --quiet --out " + name + "_out " + options)
-          .c_str());
+  return gd::test::graindrop("run " + name + ".toml --quiet --out " + name + "_out " + options);
 }
 
 }  // namespace
