@@ -167,6 +167,24 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
                           "count = 10\ndiameter_spread = 1.0\n"),
         "spread.toml", 34, "fill[0].diameter_spread", "must be in [0, 1)");
   }
+  SECTION("nan and inf, which TOML writes as numbers") {
+    // Once accepted: a nan position ran to the end (exit 0), an inf one too.
+    expectError(
+        run("nan_position", replace(kGood, "position = [0.0, 0.0, 0.0]", "position = [nan, 0.0, 0.0]")),
+        "nan_position.toml", 17, "grains[0].position", "must be a finite number, got nan");
+    expectError(
+        run("inf_velocity", replace(kGood, "velocity = [0.0, 0.0, 0.0]", "velocity = [0.0, -inf, 0.0]")),
+        "inf_velocity.toml", 18, "grains[0].velocity", "must be a finite number, got -inf");
+    expectError(run("inf_duration", replace(kGood, "duration = 1e-5", "duration = inf")), "inf_duration.toml",
+                2, "simulation.duration", "must be a finite number, got inf");
+    expectError(
+        run("nan_gravity", replace(kGood, "gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, 0.0, nan]")),
+        "nan_gravity.toml", 4, "simulation.gravity", "must be a finite number, got nan");
+    // A key whose default is infinite says so.
+    expectError(run("inf_remove",
+                    replace(kGood, "normal = [0.0, 0.0, 1.0]", "normal = [0.0, 0.0, 1.0]\nremove_at = inf")),
+                "inf_remove.toml", 26, "walls[0].remove_at", "leave the key out for infinite");
+  }
   SECTION("overlapping explicit grains") {
     const Outcome o =
         run("overlap", replace(kGood, "position = [0.0, 0.0, 3e-4]", "position = [0.0, 0.0, 1.5e-4]"));

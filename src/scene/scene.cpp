@@ -143,7 +143,7 @@ class Section {
       if (!fallback) error(key, std::string("missing required value") + unitHint(q));
       return *fallback;
     }
-    return toNumber(key, *n, q);
+    return toNumber(key, *n, q, fallback && *fallback == std::numeric_limits<double>::infinity());
   }
 
   Vec3 vector(const std::string& key, Quantity q, std::optional<Vec3> fallback = std::nullopt) {
@@ -226,9 +226,22 @@ class Section {
       known += (known.empty() ? "" : ", ") + k;
     return known.empty() ? std::string() : " (known here: " + known + ")";
   }
-  double toNumber(const std::string& key, const toml::node& n, Quantity q) const {
+  // A finite number: TOML also writes nan and inf, which no key takes (`infiniteDefault`: the key's default
+  // is infinite, as a cylinder's length or a removal time, which the message then says).
+  double toNumber(const std::string& key, const toml::node& n, Quantity q,
+                  bool infiniteDefault = false) const {
     if (n.is_integer()) return double(n.as_integer()->get());
-    if (n.is_floating_point()) return n.as_floating_point()->get();
+    if (n.is_floating_point()) {
+      const double v = n.as_floating_point()->get();
+      if (!std::isfinite(v))
+        fail(c_, lineOf(&n), keyName(key),
+             std::string("must be a finite number, got ") +
+                 (std::isnan(v) ? "nan"
+                  : v > 0.0     ? "inf"
+                                : "-inf") +
+                 (infiniteDefault ? " (leave the key out for infinite, its default)" : ""));
+      return v;
+    }
     if (n.is_string()) {
       double v;
       std::string why;
