@@ -3,44 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-#include <unordered_map>
 
 namespace gd {
 
 namespace {
 
-// Hash grid over grain centres with cells of the largest diameter.
-class Grid {
- public:
-  explicit Grid(double cell) : cell_(cell) {}
-  void insert(const Vec3& p, std::size_t index) { cells_[key(cellOf(p))].push_back(index); }
-  template <class F>
-  bool anyNear(const Vec3& p, F&& f) const {
-    const auto c = cellOf(p);
-    for (long dx = -1; dx <= 1; ++dx)
-      for (long dy = -1; dy <= 1; ++dy)
-        for (long dz = -1; dz <= 1; ++dz) {
-          auto it = cells_.find(key({c[0] + dx, c[1] + dy, c[2] + dz}));
-          if (it == cells_.end()) continue;
-          for (std::size_t j : it->second)
-            if (f(j)) return true;
-        }
-    return false;
-  }
-
- private:
-  std::array<long, 3> cellOf(const Vec3& p) const {
-    return {long(std::floor(p.x / cell_)), long(std::floor(p.y / cell_)), long(std::floor(p.z / cell_))};
-  }
-  static std::uint64_t key(const std::array<long, 3>& c) {
-    return (std::uint64_t(c[0] & 0x1FFFFF) << 42) | (std::uint64_t(c[1] & 0x1FFFFF) << 21) |
-           std::uint64_t(c[2] & 0x1FFFFF);
-  }
-  double cell_;
-  std::unordered_map<std::uint64_t, std::vector<std::size_t>> cells_;
-};
-
-// A dense grid over a box, for random insertion: cells at least `reach` wide (at most 2^22 of them), each
+// A dense grid over a box, for the overlap checks and random insertion: cells at least `reach` wide (at most 2^22 of them), each
 // cell's grains a linked list (head per cell, next per grain). Grains outside the box are not inserted: a
 // centre within the box, the one anyNear is asked about, lies more than a cell from them.
 class BoxGrid {
@@ -116,7 +84,10 @@ bool overlaps(const GrainDesc& a, const GrainDesc& b) {
 
 bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std::size_t& a, std::size_t& b) {
   if (grains.empty()) return false;
-  Grid grid(largestDiameter(grains, 0.0));
+  Vec3 lo = grains[0].position, hi = lo;  // the centres' box
+  for (const GrainDesc& g : grains)
+    lo = min(lo, g.position), hi = max(hi, g.position);
+  BoxGrid grid(lo, hi, largestDiameter(grains, 0.0));
   for (std::size_t i = 0; i < grains.size(); ++i) {
     std::size_t hit = 0;
     if (i >= firstNew && grid.anyNear(grains[i].position, [&](std::size_t j) {
