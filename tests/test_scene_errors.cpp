@@ -13,6 +13,7 @@
 #include <string>
 
 #include "io/output.hpp"
+#include "scene/fill.hpp"
 #include "scene/scene.hpp"
 #include "scene/units.hpp"
 #include "support.hpp"
@@ -360,6 +361,33 @@ TEST_CASE("a trajectory whose writes fail (a full disk) is an error and never le
   CHECK(atFrame);
   CHECK_FALSE(std::filesystem::exists(path));
   CHECK_FALSE(std::filesystem::exists(path + ".tmp"));
+}
+
+TEST_CASE("the overlap check finds the overlapping grains, also on the faces of the centres' box",
+          "[scene]") {
+  // A row of grains 210 um apart along x from x = 1 mm, on the low face of the centres' box in y and z: the
+  // grid's cell of a centre there is a rounding away from the cell below (a grain alone at (1 mm, 0, 0) once
+  // made the check read outside its grid).
+  std::vector<gd::GrainDesc> grains(1);
+  grains[0].position = {1e-3, 0.0, 0.0}, grains[0].diameter = 200e-6;
+  std::size_t a = 99, b = 99;
+  CHECK_FALSE(gd::findOverlap(grains, 0, a, b));
+  for (int k = 1; k < 40; ++k) {
+    gd::GrainDesc g = grains[0];
+    g.position.x += 210e-6 * k;
+    grains.push_back(g);
+  }
+  CHECK_FALSE(gd::findOverlap(grains, 0, a, b));
+  // One more, 150 um from grain 17 (closer than its diameter), found from the grains before it too.
+  gd::GrainDesc extra = grains[17];
+  extra.position.y += 150e-6;
+  grains.push_back(extra);
+  for (const std::size_t firstNew : {std::size_t(0), grains.size() - 1}) {
+    INFO("firstNew " << firstNew);
+    REQUIRE(gd::findOverlap(grains, firstNew, a, b));
+    CHECK(a == 17);
+    CHECK(b == grains.size() - 1);
+  }
 }
 
 TEST_CASE("random fills place their count inside their boxes, overlapping no grain placed before",

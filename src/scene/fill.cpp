@@ -8,25 +8,26 @@ namespace gd {
 
 namespace {
 
-// A dense grid over a box, for the overlap checks and random insertion: cells at least `reach` wide (at most 2^22 of them), each
-// cell's grains a linked list (head per cell, next per grain). Grains outside the box are not inserted: a
-// centre within the box, the one anyNear is asked about, lies more than a cell from them.
+// A dense grid over a box, for the overlap checks and random insertion: cells at least `reach` wide (at most
+// 2^22 of them), each cell's grains a linked list (head per cell, next per grain). Grains outside the grid
+// are not inserted: a centre within the box, the one anyNear is asked about, lies more than a cell from them.
 class BoxGrid {
  public:
   BoxGrid(const Vec3& lo, const Vec3& hi, double reach) {
     const Vec3 extent = hi - lo;
-    // The box's cells and one layer around it, and one more against rounding at its far faces.
+    // The box's cells and two layers around it: the neighbours of a centre on a face, and one more against
+    // rounding there (a centre at lo itself can fall in the cell below lo's).
     auto cells = [&](double c) {
       double total = 1.0;
       for (int a = 0; a < 3; ++a)
-        total *= std::floor((&extent.x)[a] / c) + 4.0;
+        total *= std::floor((&extent.x)[a] / c) + 5.0;
       return total;
     };
     for (cell_ = reach; cells(cell_) > double(1 << 22);)
       cell_ *= 1.25;
-    origin_ = lo - Vec3{cell_, cell_, cell_};
+    origin_ = lo - Vec3{2.0 * cell_, 2.0 * cell_, 2.0 * cell_};
     for (int a = 0; a < 3; ++a)
-      n_[a] = long(std::floor((&extent.x)[a] / cell_)) + 4;
+      n_[a] = long(std::floor((&extent.x)[a] / cell_)) + 5;
     head_.assign(std::size_t(n_[0] * n_[1] * n_[2]), kEnd);
   }
   void insert(const Vec3& p, std::size_t index) {

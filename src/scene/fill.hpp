@@ -16,7 +16,7 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
                 std::string& why);
 
 // Finds a pair of overlapping grains among grains[firstNew, N) and between those and grains[0, firstNew).
-// Returns true and the pair (a < b) if one exists. Uses a hash grid: no all-pairs pass.
+// Returns true and the pair (a < b) if one exists. Over a grid of the centres' box: no all-pairs pass.
 bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std::size_t& a, std::size_t& b);
 
 }  // namespace gd
