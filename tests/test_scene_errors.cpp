@@ -122,6 +122,19 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     expectError(run("unknown", replace(kGood, "friction = 0.5", "friction = 0.5\nfrictoin = 0.3")),
                 "unknown.toml", 14, "material.frictoin", "unknown key");
   }
+  SECTION("no scene file, or a directory") {
+    std::filesystem::create_directories("scene_dir");
+    for (const auto& [path, what] :
+         {std::pair<std::string, std::string>{"no_such_scene.toml", "cannot open scene file"},
+          {"scene_dir", "is a directory, not a scene file"}}) {
+      INFO(path);
+      Outcome o;
+      o.code = gd::test::graindrop("run " + path + " --quiet --out no_scene_out 2> no_scene.err");
+      o.err = gd::test::slurpFile("no_scene.err");
+      o.wroteOutput = std::filesystem::exists("no_scene_out");
+      expectError(o, path, 0, "", path + ": " + what);
+    }
+  }
   SECTION("unknown section") {
     expectError(run("section", std::string(kGood) + "[materials]\ndensity = 1.0\n"), "section.toml", 29,
                 "materials", "unknown section");

@@ -870,10 +870,14 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
 }
 
 SceneDesc loadScene(const std::string& path, const std::vector<Override>& overrides) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw SceneError(path, 0, "", "is a directory, not a scene file");
   std::ifstream in(path);
   if (!in) throw SceneError(path, 0, "", "cannot open scene file");
   std::stringstream text;
   text << in.rdbuf();
+  if (in.bad()) throw SceneError(path, 0, "", "cannot read scene file");
   return parseScene(text.str(), path, overrides);
 }
 
