@@ -298,6 +298,29 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
   }
 }
 
+TEST_CASE("a bad command line exits with 2 and says what is wrong", "[cli][errors]") {
+  std::ofstream("usage.toml") << kGood;
+  const std::pair<std::string, std::string> cases[] = {
+      {"frobnicate usage.toml", "unknown command 'frobnicate'"},
+      {"run usage.toml --threads 0", "--threads: must be at least 1, got 0"},
+      {"run usage.toml --threads two", "--threads: expected a number, got 'two'"},
+      {"run usage.toml --frob", "--frob"},
+      {"run", "scene is required"},
+      {"movie usage_frames --fps 0", "--fps: must be at least"},
+  };
+  for (const auto& [args, what] : cases) {
+    INFO(args);
+    CHECK(gd::test::graindrop(args + " --quiet 2> usage.err > /dev/null") == 2);
+    const std::string err = gd::test::slurpFile("usage.err");
+    INFO(err);
+    CHECK(err.rfind("graindrop: error: ", 0) == 0);
+    CHECK(err.find(what) != std::string::npos);
+  }
+  CHECK_FALSE(std::filesystem::exists("renders/usage"));
+  CHECK(gd::test::graindrop("run --help > usage.out") == 0);
+  CHECK(gd::test::slurpFile("usage.out").find("--threads") != std::string::npos);
+}
+
 TEST_CASE("a failed run keeps what an earlier run wrote", "[scene][cli][errors]") {
   REQUIRE(run("keep", kGood).code == 0);
   const auto before = std::filesystem::file_size("keep_out/trajectory.csv");

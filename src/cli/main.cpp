@@ -2,11 +2,31 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <cstring>
 #include <exception>
+#include <string>
 
 #include "cli/analyze_command.hpp"
 #include "cli/render_command.hpp"
 #include "cli/run_command.hpp"
+
+namespace {
+
+// A number option's check: at least `least` (CLI::PositiveNumber's message names the range 0 to the largest
+// double, which reads as if 0 were in it).
+CLI::Validator atLeast(double least) {
+  return CLI::Validator(
+      [least](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (end == text.c_str() || *end != '\0') return "expected a number, got '" + text + "'";
+        if (!(v >= least)) return "must be at least " + CLI::detail::to_string(least) + ", got " + text;
+        return "";
+      },
+      "");
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -35,7 +55,7 @@ int main(int argc, char** argv) {
   runCmd
       ->add_option("--threads", run.threads,
                    "Worker threads (default: all hardware threads); results do not depend on it")
-      ->check(CLI::PositiveNumber);
+      ->check(atLeast(1));
   runCmd->add_flag("--quiet,-q", run.quiet, "No progress output");
 
   gd::RenderOptions render;
@@ -59,7 +79,7 @@ int main(int argc, char** argv) {
   movieCmd->add_option("directory", movie.directory, "Directory of frames, e.g. renders/quickstart/contacts")
       ->required();
   movieCmd->add_option("--output,-o", movie.output, "Movie file (default: <directory>.mp4)");
-  movieCmd->add_option("--fps", movie.fps, "Frames per second (default 25)")->check(CLI::PositiveNumber);
+  movieCmd->add_option("--fps", movie.fps, "Frames per second (default 25)")->check(atLeast(1e-3));
 
   gd::AnalyzeOptions analyze;
   CLI::App* analyzeCmd = app.add_subcommand("analyze",
@@ -85,7 +105,25 @@ int main(int argc, char** argv) {
   bool noPlots = false;
   analyzeCmd->add_flag("--no-plots", noPlots, "CSV and JSON only");
 
-  CLI11_PARSE(app, argc, argv);
+  // Usage errors exit with 2, as bad scenes do, after a line that says what is wrong.
+  if (argc > 1 && argv[1][0] != '-') {
+    bool known = false;
+    for (const CLI::App* c : app.get_subcommands([](const CLI::App*) { return true; }))
+      known = known || c->get_name() == argv[1];
+    if (!known) {
+      std::fprintf(stderr,
+                   "graindrop: error: unknown command '%s' (run, render, movie, analyze; see --help)\n",
+                   argv[1]);
+      return 2;
+    }
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    std::fprintf(stderr, "graindrop: error: %s\nRun with --help for more information.\n", e.what());
+    return 2;
+  }
   analyze.plots = !noPlots;
   try {
     if (*analyzeCmd) return gd::analyzeCommand(analyze);
