@@ -221,6 +221,15 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     INFO(pressed.err);
     CHECK(pressed.code == 0);
   }
+  SECTION("dt above the limit of a stiff wall's contact") {
+    // k_n = 1e5 N/m against a wall: t_c = pi (m / k_n)^(1/2) / (1 - zeta^2)^(1/2) = 1.02914e-6 s for the 200
+    // um grain (m = 1.0472e-8 kg, e = 0.61), shorter than the grains' 1.02914e-5 s.
+    const Outcome o = run("dt_wall", std::string(kGood) + "[wall_material]\nkn = 1e5\n");
+    expectError(
+        o, "dt_wall.toml", 3, "simulation.dt",
+        "above the limit t_c/10 = 1.02914e-07 s (contact time t_c = 1.02914e-06 s of a grain against a wall");
+    CHECK(run("dt_wall_soft", std::string(kGood) + "[wall_material]\nkn = 1e3\n").code == 0);
+  }
   SECTION("dt above the limit states the limit") {
     const Outcome o = run("dt", replace(kGood, "dt = 2e-7", "dt = 2e-6"));
     expectError(o, "dt.toml", 3, "simulation.dt", "above the limit t_c/10 = 1.02914e-06 s");

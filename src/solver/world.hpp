@@ -149,7 +149,8 @@ class World {
                : 0;
   }
   double skin() const { return settings_.skin; }
-  // Smallest grain-grain contact time t_c over the grains present (s).
+  // Shortest contact time t_c over the grains present and the walls (s): two of the lightest grains, or one
+  // against a wall.
   double contactTime() const;
   // What the chosen kernel computes.
   bool modelsFriction() const {
