@@ -169,6 +169,11 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     expectError(run("skin_max", replace(kGood, "seed = 1", "seed = 1\nskin_max = \"-40 um\"")),
                 "skin_max.toml", 7, "simulation.skin_max", "must not be negative");
   }
+  SECTION("a hopper narrower than a grain") {
+    expectError(
+        run("narrow", std::string(kGood) + "[hopper]\ndiameter = 1e-4\naperture = 5e-5\ngrains = 10\n"),
+        "narrow.toml", 30, "hopper.diameter", "must exceed the grain diameter");
+  }
   SECTION("a hopper batch of no grains") {
     expectError(run("batch", std::string(kGood) +
                                  "[hopper]\ndiameter = 4e-3\naperture = 1.8e-3\ngrains = 100\nbatch = 0\n"),

@@ -638,6 +638,10 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     d.enabled = true;
     d.diameter = h.number("diameter", Quantity::Length);
     h.positive("diameter", d.diameter);
+    // The grains rain in inside the cylinder: it must hold one (the hopper's grains are the material's).
+    if (!(d.diameter > scene.diameter))
+      h.error("diameter",
+              "must exceed the grain diameter " + show(scene.diameter) + " m, got " + show(d.diameter));
     d.aperture = h.number("aperture", Quantity::Length);
     h.positive("aperture", d.aperture);
     if (!(d.aperture < d.diameter)) h.error("aperture", "must be smaller than the hopper's diameter");
