@@ -169,6 +169,12 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     expectError(run("skin_max", replace(kGood, "seed = 1", "seed = 1\nskin_max = \"-40 um\"")),
                 "skin_max.toml", 7, "simulation.skin_max", "must not be negative");
   }
+  SECTION("a perspective view's field of view outside (0, 180) degrees") {
+    for (const char* fov : {"0.0", "180.0", "-10.0"})
+      expectError(
+          run("fov", std::string(kGood) + "[[render]]\nprojection = \"perspective\"\nfov = " + fov + "\n"),
+          "fov.toml", 31, "render[0].fov", "must be between 0 and 180 degrees");
+  }
   SECTION("a hopper narrower than a grain") {
     expectError(
         run("narrow", std::string(kGood) + "[hopper]\ndiameter = 1e-4\naperture = 5e-5\ngrains = 10\n"),

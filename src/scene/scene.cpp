@@ -731,7 +731,10 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     if (!(window.first > 0 && window.second > 0)) r.error("window", "width and height must be positive");
     v.camera.width = window.first;
     v.camera.height = window.second;
-    v.camera.fovY = r.number("fov", Quantity::Dimensionless, 30.0) * kPi / 180.0;
+    const double fov = r.number("fov", Quantity::Dimensionless, 30.0);  // degrees
+    if (!(fov > 0.0 && fov < 180.0))
+      r.error("fov", "must be between 0 and 180 degrees (exclusive), got " + show(fov));
+    v.camera.fovY = fov * kPi / 180.0;
     v.camera.distance = r.number("distance", Quantity::Length, 0.05);
     r.positive("distance", v.camera.distance);
     const std::string follow = r.text("follow", std::string("fixed"));
