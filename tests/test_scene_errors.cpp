@@ -175,6 +175,13 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
           run("fov", std::string(kGood) + "[[render]]\nprojection = \"perspective\"\nfov = " + fov + "\n"),
           "fov.toml", 31, "render[0].fov", "must be between 0 and 180 degrees");
   }
+  SECTION("a comoving view with nothing to start it") {
+    expectError(run("comoving", std::string(kGood) + "[[render]]\nfollow = \"comoving\"\n"), "comoving.toml",
+                29, "render[0].follow", "needs `start`");
+    CHECK(
+        run("comoving_start", std::string(kGood) + "[[render]]\nfollow = \"comoving\"\nstart = 0.0\n").code ==
+        0);
+  }
   SECTION("a hopper narrower than a grain") {
     expectError(
         run("narrow", std::string(kGood) + "[hopper]\ndiameter = 1e-4\naperture = 5e-5\ngrains = 10\n"),

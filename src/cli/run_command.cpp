@@ -299,6 +299,15 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
   const int threads =
       options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   try {
+    // A co-moving view starts at its `start` or when the hopper opens (`graindrop render` takes --opened):
+    // in a run without a hopper, one without `start` would draw nothing.
+    for (std::size_t k = 0; k < scene.renders.size(); ++k) {
+      const RenderDesc& v = scene.renders[k];
+      if (v.comoving && std::isnan(v.comovingStart) && !scene.hopper.enabled)
+        throw SceneError(scene.path, v.line, "render[" + std::to_string(k) + "].follow",
+                         "a comoving view in a scene without a hopper needs `start` (s): it otherwise starts "
+                         "when the hopper opens, and would draw nothing");
+    }
     const bool resume = !scene.startFrom.empty();
     world = buildWorld(scene, worldSettings(scene, threads), !resume);
     if (scene.hopper.enabled) {
