@@ -348,6 +348,22 @@ TEST_CASE("a bad command line exits with 2 and says what is wrong", "[cli][error
   CHECK(gd::test::slurpFile("usage.out").find("--threads") != std::string::npos);
 }
 
+TEST_CASE("a run warns of overlaps far beyond the linear contact's and of grains through walls", "[cli]") {
+  // 1000 m/s onto a plane: the k_n = 500 N/m spring stops the grain v (m / k_n)^(1/2) = 4.6 mm deep, 23
+  // diameters, its centre far past the wall's surface. At 0.1 m/s, 0.46 um deep: no warning.
+  const std::string scene = replace(kGood, "velocity = [0.0, 0.0, 0.0]", "velocity = [0.0, 0.0, -1000.0]");
+  std::ofstream("warn_fast.toml") << replace(scene, "duration = 1e-5", "duration = 2e-5");
+  REQUIRE(gd::test::graindrop("run warn_fast.toml --quiet --out warn_fast_out 2> warn_fast.err") == 0);
+  const std::string fast = gd::test::slurpFile("warn_fast.err");
+  INFO(fast);
+  CHECK(fast.find("graindrop: warning: the largest overlap was") != std::string::npos);
+  CHECK(fast.find("past a wall's surface") != std::string::npos);
+  std::ofstream("warn_slow.toml") << replace(kGood, "velocity = [0.0, 0.0, 0.0]",
+                                             "velocity = [0.0, 0.0, -0.1]");
+  REQUIRE(gd::test::graindrop("run warn_slow.toml --quiet --out warn_slow_out 2> warn_slow.err") == 0);
+  CHECK(gd::test::slurpFile("warn_slow.err").find("warning") == std::string::npos);
+}
+
 TEST_CASE("a failed run keeps what an earlier run wrote", "[scene][cli][errors]") {
   REQUIRE(run("keep", kGood).code == 0);
   const auto before = std::filesystem::file_size("keep_out/trajectory.csv");

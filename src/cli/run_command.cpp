@@ -291,6 +291,9 @@ struct RunRecord {
 
 // One run of a loaded scene into outDir; `start` is when its wall time began. The exit code as runCommand's;
 // `record`, if given, gets the run's results once its summary is written.
+// The largest overlap, over the diameter, past which a run warns (the paper's streams reach 0.014).
+constexpr double kOverlapWarning = 0.05;
+
 int runScene(const RunOptions& options, const SceneDesc& scene, const std::string& outDir,
              Clock::time_point start, RunRecord* record = nullptr) {
   using clock = Clock;
@@ -326,6 +329,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
   bool interrupted = false;
   try {
     const std::uint64_t first = world->stepCount(), total = first + scene.steps();
+    const std::uint64_t crossingsBefore = world->tally().wallCrossings;
     const RunStart from{first, world->profile().pairUpdates, world->profile().spatialSorts,
                         world->profile().relayouts};
     auto stepsOf = [&](double seconds) {
@@ -445,6 +449,19 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     writeFileAtomically(outDir + "/summary.json",
                         summaryJson(scene, *world, hopper.get(), wallTime, stepTime, openedWall, interrupted,
                                     threads, from, wallForces));
+    // Warnings, also with --quiet: the run's contacts far from the small overlaps the spring-dashpot models.
+    const double overlap = world->maxOverlapRatioHere();
+    if (overlap > kOverlapWarning)
+      std::cerr << "graindrop: warning: the largest overlap was " << overlap
+                << " of a diameter (summary.json: max_overlap_over_diameter_this_invocation); beyond "
+                << kOverlapWarning
+                << " the linear contact is far from the small overlaps it models: stiffer k_n or slower "
+                   "grains\n";
+    if (const std::uint64_t crossings = world->tally().wallCrossings - crossingsBefore)
+      std::cerr
+          << "graindrop: warning: " << crossings
+          << " contact-steps had a grain's centre past a wall's surface (final.wall_crossings): a grain "
+             "pressed that far may pass through; stiffer walls or slower grains\n";
     if (record) {
       record->done = true;
       record->steps = world->stepCount() - from.step;
