@@ -178,6 +178,11 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
   SECTION("a comoving view with nothing to start it") {
     expectError(run("comoving", std::string(kGood) + "[[render]]\nfollow = \"comoving\"\n"), "comoving.toml",
                 29, "render[0].follow", "needs `start`");
+    // A sweep checks it before its first run (nothing written).
+    expectError(
+        run("comoving_sweep", std::string(kGood) + "[[render]]\nfollow = \"comoving\"\n[[sweep]]\n"
+                                                   "key = \"material.restitution\"\nvalues = [0.5, 0.6]\n"),
+        "comoving_sweep.toml", 29, "render[0].follow", "needs `start`");
     CHECK(
         run("comoving_start", std::string(kGood) + "[[render]]\nfollow = \"comoving\"\nstart = 0.0\n").code ==
         0);

@@ -289,11 +289,24 @@ struct RunRecord {
   double wallTime = 0.0, maxOverlap = 0.0, flowRate = 0.0, vz0 = 0.0;
 };
 
-// One run of a loaded scene into outDir; `start` is when its wall time began. The exit code as runCommand's;
-// `record`, if given, gets the run's results once its summary is written.
 // The largest overlap, over the diameter, past which a run warns (the paper's streams reach 0.014).
 constexpr double kOverlapWarning = 0.05;
 
+// What `graindrop run` refuses of a scene that `graindrop render` reads: a co-moving view starts at its
+// `start` or when the hopper opens (render takes --opened), so in a run without a hopper one without `start`
+// would draw nothing. Throws SceneError.
+void checkRunnable(const SceneDesc& scene) {
+  for (std::size_t k = 0; k < scene.renders.size(); ++k) {
+    const RenderDesc& v = scene.renders[k];
+    if (v.comoving && std::isnan(v.comovingStart) && !scene.hopper.enabled)
+      throw SceneError(scene.path, v.line, "render[" + std::to_string(k) + "].follow",
+                       "a comoving view in a scene without a hopper needs `start` (s): it otherwise starts "
+                       "when the hopper opens, and would draw nothing");
+  }
+}
+
+// One run of a loaded scene into outDir; `start` is when its wall time began. The exit code as runCommand's;
+// `record`, if given, gets the run's results once its summary is written.
 int runScene(const RunOptions& options, const SceneDesc& scene, const std::string& outDir,
              Clock::time_point start, RunRecord* record = nullptr) {
   using clock = Clock;
@@ -302,15 +315,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
   const int threads =
       options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   try {
-    // A co-moving view starts at its `start` or when the hopper opens (`graindrop render` takes --opened):
-    // in a run without a hopper, one without `start` would draw nothing.
-    for (std::size_t k = 0; k < scene.renders.size(); ++k) {
-      const RenderDesc& v = scene.renders[k];
-      if (v.comoving && std::isnan(v.comovingStart) && !scene.hopper.enabled)
-        throw SceneError(scene.path, v.line, "render[" + std::to_string(k) + "].follow",
-                         "a comoving view in a scene without a hopper needs `start` (s): it otherwise starts "
-                         "when the hopper opens, and would draw nothing");
-    }
+    checkRunnable(scene);
     const bool resume = !scene.startFrom.empty();
     world = buildWorld(scene, worldSettings(scene, threads), !resume);
     if (scene.hopper.enabled) {
@@ -513,6 +518,7 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
     for (const SweepPoint& p : points) {
       scenes.push_back(loadScene(options.scene, overridesOf(sets, p)));
       scenes.back().sweepPoint = p.values;
+      checkRunnable(scenes.back());
     }
   } catch (const SceneError& e) {
     return refuseInput(e, options.scene);
