@@ -94,10 +94,9 @@ class World {
   bool wallActive(std::uint32_t wall) const { return walls_[wall].active; }
   // The grains' force on a wall at the last force pass, N, and their impulse on it over the steps since the
   // world started stepping (a world loaded from a checkpoint goes on from the checkpoint's sum), N s: each
-  // step's force pass times dt (its two
-  // half kicks), plus the contact events' impulses. Over steps in which a contact begins and ends, it is
-  // the opposite of the momentum the wall gave the grains; over (t_a, t_b], its difference divided by
-  // t_b - t_a is the mean of the passes' forces.
+  // step's force pass times dt (its two half kicks), plus the contact events' impulses. Over steps in which
+  // a contact begins and ends, it is the opposite of the momentum the wall gave the grains; over (t_a, t_b],
+  // its difference divided by t_b - t_a is the mean of the passes' forces.
   Vec3 wallForce(std::uint32_t wall) const { return wall < wallForce_.size() ? wallForce_[wall] : Vec3{}; }
   Vec3 wallImpulse(std::uint32_t wall) const;
 
