@@ -354,8 +354,9 @@ TEST_CASE("a bad command line exits with 2 and says what is wrong", "[cli][error
 }
 
 TEST_CASE("a run warns of overlaps far beyond the linear contact's and of grains through walls", "[cli]") {
-  // 1000 m/s onto a plane: the k_n = 500 N/m spring stops the grain v (m / k_n)^(1/2) = 4.6 mm deep, 23
-  // diameters, its centre far past the wall's surface. At 0.1 m/s, 0.46 um deep: no warning.
+  // 1000 m/s onto a plane: the k_n = 500 N/m spring alone would stop the grain v (m / k_n)^(1/2) = 4.6 mm
+  // deep (23 diameters; the dashpot makes it less), its centre far past the wall's surface. At 0.1 m/s, at
+  // most 0.46 um deep: no warning.
   const std::string scene = replace(kGood, "velocity = [0.0, 0.0, 0.0]", "velocity = [0.0, 0.0, -1000.0]");
   std::ofstream("warn_fast.toml") << replace(scene, "duration = 1e-5", "duration = 2e-5");
   REQUIRE(gd::test::graindrop("run warn_fast.toml --quiet --out warn_fast_out 2> warn_fast.err") == 0);
