@@ -12,6 +12,7 @@
 #include "render/png.hpp"
 #include "render/renderer.hpp"
 #include "render/views.hpp"
+#include "support.hpp"
 
 using namespace gd;
 
@@ -218,4 +219,46 @@ TEST_CASE("graindrop movie encodes frames with ffmpeg and says clearly when ffmp
     REQUIRE(std::system((movie + " 2> /dev/null").c_str()) == 0);
     CHECK(std::filesystem::file_size("movie_frames.mp4") > 100);
   }
+}
+
+TEST_CASE("graindrop render draws a view's frames from a trajectory, and names a bad row's file and line",
+          "[render][cli]") {
+  std::ofstream("render_cli.toml") << R"([simulation]
+duration = 1e-4
+dt = 2e-7
+[material]
+diameter = 200e-6
+[[grains]]
+position = [0.0, 0.0, 0.0]
+[[grains]]
+position = [0.0, 0.0, 3e-4]
+velocity = [0.0, 0.0, -1.0]
+[output]
+every = 2e-5
+trajectory = true
+[[render]]
+name = "v"
+size = [64, 64]
+every = 2e-5
+)";
+  REQUIRE(gd::test::graindrop("run render_cli.toml --quiet --out render_cli_run") == 0);
+  std::filesystem::remove_all("render_cli_frames");
+  REQUIRE(gd::test::graindrop("render render_cli.toml --from render_cli_run/trajectory.csv --out "
+                              "render_cli_frames 2> /dev/null") == 0);
+  // The trajectory's six frames (t = 0, 20, ..., 100 us), one image each.
+  std::size_t images = 0;
+  for (const auto& f : std::filesystem::directory_iterator("render_cli_frames/v"))
+    images += f.path().extension() == ".png" ? 1 : 0;
+  CHECK(images == 6);
+  // Cut off in its sixth line: the error names the file and that line.
+  const std::string text = gd::test::slurpFile("render_cli_run/trajectory.csv");
+  std::size_t cut = 0;
+  for (int k = 0; k < 5; ++k)
+    cut = text.find('\n', cut) + 1;
+  std::ofstream("render_cli_cut.csv") << text.substr(0, cut + 20);
+  CHECK(gd::test::graindrop("render render_cli.toml --from render_cli_cut.csv --out render_cli_frames 2> "
+                            "render_cli.err") == 1);
+  const std::string err = gd::test::slurpFile("render_cli.err");
+  INFO(err);
+  CHECK(err.find("render_cli_cut.csv:6: expected a finite number in column") != std::string::npos);
 }

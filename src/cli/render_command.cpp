@@ -1,5 +1,8 @@
 #include "cli/render_command.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -24,21 +27,31 @@ std::vector<Snapshot> readTrajectory(const std::string& path, double radius) {
     throw std::runtime_error(path + ": not a graindrop trajectory");
   std::vector<Snapshot> frames;
   long lastStep = -1;
-  while (std::getline(in, line)) {
-    std::stringstream s(line);
-    std::string f[12];
-    for (auto& x : f)
-      std::getline(s, x, ',');
-    const long step = std::stol(f[0]);
+  for (long row = 2; std::getline(in, line); ++row) {
+    // Each row's first nine fields as numbers, or an error naming the file and the line (a cut-off file's
+    // last row, say).
+    double v[9];
+    std::size_t at = 0;
+    for (int k = 0; k < 9; ++k) {
+      const std::size_t end = at > line.size() ? at : std::min(line.find(',', at), line.size());
+      const std::string field = at > line.size() ? std::string() : line.substr(at, end - at);
+      char* stop = nullptr;
+      v[k] = std::strtod(field.c_str(), &stop);
+      if (field.empty() || *stop != '\0' || !std::isfinite(v[k]))
+        throw std::runtime_error(path + ":" + std::to_string(row) + ": expected a finite number in column " +
+                                 std::to_string(k + 1) + ", got '" + field + "'");
+      at = end + 1;
+    }
+    const long step = long(v[0]);
     if (step != lastStep) {
       frames.emplace_back();
-      frames.back().time = std::stod(f[1]);
+      frames.back().time = v[1];
       lastStep = step;
     }
     Snapshot& snap = frames.back();
-    snap.id.push_back(std::stoull(f[2]));
-    snap.position.push_back({std::stod(f[3]), std::stod(f[4]), std::stod(f[5])});
-    snap.velocity.push_back({std::stod(f[6]), std::stod(f[7]), std::stod(f[8])});
+    snap.id.push_back(std::uint64_t(v[2]));
+    snap.position.push_back({v[3], v[4], v[5]});
+    snap.velocity.push_back({v[6], v[7], v[8]});
     snap.radius.push_back(radius);
   }
   return frames;
