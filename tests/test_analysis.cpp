@@ -290,3 +290,12 @@ TEST_CASE(
   CHECK(both.find("\"synthetic_sweep/b\"") != std::string::npos);
   CHECK(both.find("synthetic_sweep/c") == std::string::npos);
 }
+
+TEST_CASE("analyze says in one line that a snapshots.h5 is not HDF5", "[analysis][cli]") {
+  std::filesystem::create_directories("junk_snapshots");
+  std::ofstream("junk_snapshots/snapshots.h5") << "not HDF5\n";
+  CHECK(gd::test::graindrop("analyze junk_snapshots --no-plots 2> junk_snapshots.err") == 1);
+  // Ours alone: HDF5's own diagnostic stack (ten lines) is switched off.
+  CHECK(gd::test::slurpFile("junk_snapshots.err") ==
+        "graindrop: error: junk_snapshots/snapshots.h5: not an HDF5 file\n");
+}

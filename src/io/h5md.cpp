@@ -198,6 +198,9 @@ struct H5mdReader::Impl {
 };
 
 H5mdReader::H5mdReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  // Every failure below is reported by its own message: HDF5's diagnostic stack on stderr would only bury
+  // it (a file that is not HDF5 printed ten lines of it before ours).
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   impl_->file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (impl_->file < 0) throw std::runtime_error(path + ": not an HDF5 file");
   auto open = [&](const char* name) {
