@@ -503,9 +503,17 @@ std::vector<Override> overridesOf(const std::vector<Override>& sets, const Sweep
 // A scene with [[sweep]]: every combination, each checked before any runs, each run into its own directory
 // below the sweep's, with sweep.csv indexing them (rewritten after each run). Stops at the first run that
 // does not finish (failed or interrupted) and returns its code.
-int runSweep(const RunOptions& options, const std::vector<Override>& sets, const SceneDesc& base) {
+// `text`: the scene file's, as read once by runCommand: every combination is checked from it before the first
+// run and parsed from it again for its run, so that what runs is what was checked, with one combination in
+// memory at a time.
+int runSweep(const RunOptions& options, const std::vector<Override>& sets, const SceneDesc& base,
+             const std::string& text) {
   std::vector<SweepPoint> points;
-  std::vector<SceneDesc> scenes;  // each combination as checked; the runs take these, not a second load
+  auto sceneOf = [&](const SweepPoint& p) {
+    SceneDesc scene = parseScene(text, options.scene, overridesOf(sets, p));
+    scene.sweepPoint = p.values;
+    return scene;
+  };
   try {
     for (const Override& o : sets)
       for (const SweepDesc& d : base.sweeps)
@@ -515,11 +523,8 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
                                (d.source.empty() ? base.path + ":" + std::to_string(d.line) : d.source) +
                                ")");
     points = sweepPoints(base);
-    for (const SweepPoint& p : points) {
-      scenes.push_back(loadScene(options.scene, overridesOf(sets, p)));
-      scenes.back().sweepPoint = p.values;
-      checkRunnable(scenes.back());
-    }
+    for (const SweepPoint& p : points)
+      checkRunnable(sceneOf(p));
   } catch (const SceneError& e) {
     return refuseInput(e, options.scene);
   }
@@ -566,7 +571,7 @@ int runSweep(const RunOptions& options, const std::vector<Override>& sets, const
         std::cerr << "graindrop: sweep run " << k + 1 << " of " << points.size() << ": " << points[k].label
                   << "\n";
       const auto start = Clock::now();
-      code = runScene(options, scenes[k], outDir + "/" + points[k].label, start, &records[k]);
+      code = runScene(options, sceneOf(points[k]), outDir + "/" + points[k].label, start, &records[k]);
       status[k] = code == 0 ? "done" : code == 130 ? "interrupted" : "failed";
       writeIndex();
     }
@@ -588,14 +593,16 @@ int runCommand(const RunOptions& options) {
   gStop.store(false);
   std::vector<Override> overrides;
   SceneDesc scene;
+  std::string text;
   try {
     for (const auto& s : options.sets)
       overrides.push_back(parseOverride(s));
-    scene = loadScene(options.scene, overrides);
+    text = sceneText(options.scene);
+    scene = parseScene(text, options.scene, overrides);
   } catch (const std::exception& e) {
     return refuseInput(e, options.scene);
   }
-  if (!scene.sweeps.empty()) return runSweep(options, overrides, scene);
+  if (!scene.sweeps.empty()) return runSweep(options, overrides, scene, text);
   return runScene(options, scene, outputDirectory(options, scene), start);
 }
 

@@ -884,6 +884,10 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
 }
 
 SceneDesc loadScene(const std::string& path, const std::vector<Override>& overrides) {
+  return parseScene(sceneText(path), path, overrides);
+}
+
+std::string sceneText(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw SceneError(path, 0, "", "is a directory, not a scene file");
@@ -892,7 +896,7 @@ SceneDesc loadScene(const std::string& path, const std::vector<Override>& overri
   std::stringstream text;
   text << in.rdbuf();
   if (in.bad()) throw SceneError(path, 0, "", "cannot read scene file");
-  return parseScene(text.str(), path, overrides);
+  return text.str();
 }
 
 }  // namespace gd

@@ -133,6 +133,8 @@ std::vector<SweepPoint> sweepPoints(const SceneDesc& scene);
 
 // Loads, overrides and validates a scene; fills are expanded into grains. Throws SceneError.
 SceneDesc loadScene(const std::string& path, const std::vector<Override>& overrides = {});
+// The text of a scene file, for parseScene (loadScene reads it so). Throws SceneError.
+std::string sceneText(const std::string& path);
 SceneDesc parseScene(const std::string& text, const std::string& sourceName,
                      const std::vector<Override>& overrides = {});
 
