@@ -279,6 +279,13 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     const Outcome u = run("set_unknown", kGood, "--set material.colour=2");
     CHECK(u.code == 2);
     CHECK(u.err.find("'material.colour'") != std::string::npos);
+    // Three parts address an entry of an array of tables: [material] is none, [[walls]] has no entry 7.
+    const Outcome deep = run("set_deep", kGood, "--set material.kn.x=1");
+    CHECK(deep.code == 2);
+    CHECK(deep.err.find("[material] is a table, not an array of tables") != std::string::npos);
+    const Outcome entry = run("set_entry", kGood, "--set walls.7.type=plane");
+    CHECK(entry.code == 2);
+    CHECK(entry.err.find("no [[walls]] entry number 7") != std::string::npos);
   }
   SECTION("a bad [[sweep]] value names the scene's [[sweep]] line, and no run starts") {
     // Every combination is checked before the first runs: the good value 0.4 must not have run either.

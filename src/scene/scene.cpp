@@ -325,6 +325,9 @@ void applyOverride(const Context& c, toml::table& root, const Override& o,
     toml::array* a = n ? n->as_array() : nullptr;
     char* end = nullptr;
     const long k = std::strtol(parts[1].c_str(), &end, 10);
+    if (n && n->is_table())  // section.key.more: [section] is a table, and its keys hold no keys
+      refuseOverride(o, o.path,
+                     "expected section.key=value ([" + parts[0] + "] is a table, not an array of tables)");
     if (!a || *end != '\0' || k < 0 || std::size_t(k) >= a->size() || !a->get(std::size_t(k))->is_table())
       refuseOverride(o, o.path, "no [[" + parts[0] + "]] entry number " + parts[1]);
     target = a->get(std::size_t(k))->as_table();
