@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <utility>
 #include <vector>
@@ -404,6 +405,29 @@ TEST_CASE("facets of no area in an STL file add no surface", "[geometry][mesh]")
   // A file of slivers only has no surface at all.
   writeStl(path, standing);
   CHECK_THROWS_WITH(loadStl(path), Catch::Contains(path) && Catch::Contains("no triangles"));
+}
+
+TEST_CASE("a binary STL facet with a corner that is not a finite number is an error naming the facet",
+          "[geometry][mesh]") {
+  // Two facets, the second with a nan corner (binary STL: 80-byte header, count, 50 bytes a facet).
+  const std::string path = "nan_corner.stl";
+  {
+    std::ofstream out(path, std::ios::binary);
+    const std::string header(80, ' ');
+    out.write(header.data(), 80);
+    const std::uint32_t count = 2;
+    out.write(reinterpret_cast<const char*>(&count), 4);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    const float facets[2][12] = {{0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0},
+                                 {0, 0, 1, 0, 0, 0, 1, 0, 0, nan, 1, 0}};
+    for (const auto& f : facets) {
+      out.write(reinterpret_cast<const char*>(f), 48);
+      const std::uint16_t attributes = 0;
+      out.write(reinterpret_cast<const char*>(&attributes), 2);
+    }
+  }
+  CHECK_THROWS_WITH(loadStl(path), Catch::Contains(path) && Catch::Contains("facet 2") &&
+                                       Catch::Contains("not a finite number"));
 }
 
 TEST_CASE(

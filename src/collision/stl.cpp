@@ -1,6 +1,7 @@
 #include "collision/stl.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -42,7 +43,13 @@ std::shared_ptr<TriangleMesh> loadStl(const std::string& path, double scale, con
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   auto mesh = std::make_shared<TriangleMesh>();
   VertexPool pool{{}, *mesh};
-  auto vertex = [&](double x, double y, double z) { return pool.add(Vec3{x, y, z} * scale + offset); };
+  std::size_t facet = 0;  // counted from 1 as read, for errors
+  auto vertex = [&](double x, double y, double z) {
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
+      throw std::runtime_error(path + ": facet " + std::to_string(facet) +
+                               " has a corner that is not a finite number");
+    return pool.add(Vec3{x, y, z} * scale + offset);
+  };
 
   bool binary = false;
   if (bytes.size() >= 84) {
@@ -54,6 +61,7 @@ std::shared_ptr<TriangleMesh> loadStl(const std::string& path, double scale, con
     std::uint32_t count;
     std::memcpy(&count, bytes.data() + 80, 4);
     for (std::uint32_t t = 0; t < count; ++t) {
+      facet = t + 1;
       const char* p = bytes.data() + 84 + std::size_t(t) * 50 + 12;  // skip the stored normal
       std::array<std::uint32_t, 3> tri;
       for (int k = 0; k < 3; ++k) {
@@ -69,6 +77,7 @@ std::shared_ptr<TriangleMesh> loadStl(const std::string& path, double scale, con
     std::array<std::uint32_t, 3> tri{};
     int corner = 0;
     while (text >> word) {
+      if (word == "facet") ++facet;
       if (word == "vertex") {
         double x, y, z;
         if (!(text >> x >> y >> z)) throw std::runtime_error(path + ": malformed vertex in ASCII STL");
