@@ -371,10 +371,15 @@ TEST_CASE("a run warns of overlaps far beyond the linear contact's and of grains
   INFO(fast);
   CHECK(fast.find("graindrop: warning: the largest overlap was") != std::string::npos);
   CHECK(fast.find("past a wall's surface") != std::string::npos);
+  // And in summary.json, by key.
+  const std::string summary = gd::test::slurpFile("warn_fast_out/summary.json");
+  CHECK(summary.find("\"large_overlap\": \"the largest overlap was") != std::string::npos);
+  CHECK(summary.find("\"wall_crossings\": \"") != std::string::npos);
   std::ofstream("warn_slow.toml") << replace(kGood, "velocity = [0.0, 0.0, 0.0]",
                                              "velocity = [0.0, 0.0, -0.1]");
   REQUIRE(gd::test::graindrop("run warn_slow.toml --quiet --out warn_slow_out 2> warn_slow.err") == 0);
   CHECK(gd::test::slurpFile("warn_slow.err").find("warning") == std::string::npos);
+  CHECK(gd::test::slurpFile("warn_slow_out/summary.json").find("\"warnings\": {}") != std::string::npos);
 }
 
 TEST_CASE("a failed run keeps what an earlier run wrote", "[scene][cli][errors]") {

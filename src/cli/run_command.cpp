@@ -142,9 +142,11 @@ class WallForces {
 };
 
 // openedWall: s of wall time from the run's start to the plug's removal (NaN: not removed in this run).
+// warnings: (key, message) of the run's warnings, as printed.
 std::string summaryJson(const SceneDesc& scene, World& world, const HopperController* hopper, double wallTime,
                         double stepTime, double openedWall, bool interrupted, int threads,
-                        const RunStart& from, const WallForces& wallForces) {
+                        const RunStart& from, const WallForces& wallForces,
+                        const std::vector<std::pair<std::string, std::string>>& warnings) {
   const Grains& g = world.grains();
   const StageProfile& p = world.profile();
   double meanHeight = 0.0;
@@ -240,6 +242,10 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
     j.end();
     j.end();
   }
+  j.key("warnings").begin();  // empty when none
+  for (const auto& [key, message] : warnings)
+    j.field(key, message);
+  j.end();
   j.field("machine", machineDescription());
   j.end();
   return j.str();
@@ -451,22 +457,28 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     }
     if (hopper) writeStreamCsv(outDir + "/stream.csv", *hopper);
     const double wallTime = std::chrono::duration<double>(clock::now() - start).count();
+    // Warnings, also with --quiet, and in summary.json: the run's contacts far from the small overlaps the
+    // spring-dashpot models.
+    std::vector<std::pair<std::string, std::string>> warnings;
+    const double overlap = world->maxOverlapRatioHere();
+    if (overlap > kOverlapWarning) {
+      std::ostringstream m;
+      m << "the largest overlap was " << overlap
+        << " of a diameter (max_overlap_over_diameter_this_invocation); beyond " << kOverlapWarning
+        << " the linear contact is far from the small overlaps it models: stiffer k_n or slower grains";
+      warnings.emplace_back("large_overlap", m.str());
+    }
+    if (const std::uint64_t crossings = world->tally().wallCrossings - crossingsBefore)
+      warnings.emplace_back(
+          "wall_crossings",
+          std::to_string(crossings) +
+              " contact-steps had a grain's centre past a wall's surface (final.wall_crossings): "
+              "a grain pressed that far may pass through; stiffer walls or slower grains");
+    for (const auto& w : warnings)
+      std::cerr << "graindrop: warning: " << w.second << "\n";
     writeFileAtomically(outDir + "/summary.json",
                         summaryJson(scene, *world, hopper.get(), wallTime, stepTime, openedWall, interrupted,
-                                    threads, from, wallForces));
-    // Warnings, also with --quiet: the run's contacts far from the small overlaps the spring-dashpot models.
-    const double overlap = world->maxOverlapRatioHere();
-    if (overlap > kOverlapWarning)
-      std::cerr << "graindrop: warning: the largest overlap was " << overlap
-                << " of a diameter (summary.json: max_overlap_over_diameter_this_invocation); beyond "
-                << kOverlapWarning
-                << " the linear contact is far from the small overlaps it models: stiffer k_n or slower "
-                   "grains\n";
-    if (const std::uint64_t crossings = world->tally().wallCrossings - crossingsBefore)
-      std::cerr
-          << "graindrop: warning: " << crossings
-          << " contact-steps had a grain's centre past a wall's surface (final.wall_crossings): a grain "
-             "pressed that far may pass through; stiffer walls or slower grains\n";
+                                    threads, from, wallForces, warnings));
     if (record) {
       record->done = true;
       record->steps = world->stepCount() - from.step;
