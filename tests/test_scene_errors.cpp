@@ -374,7 +374,7 @@ TEST_CASE("a run warns of overlaps far beyond the linear contact's and of grains
   // And in summary.json, by key.
   const std::string summary = gd::test::slurpFile("warn_fast_out/summary.json");
   CHECK(summary.find("\"large_overlap\": \"the largest overlap was") != std::string::npos);
-  CHECK(summary.find("\"wall_crossings\": \"") != std::string::npos);
+  CHECK(summary.find("\"past_walls\": \"") != std::string::npos);
   std::ofstream("warn_slow.toml") << replace(kGood, "velocity = [0.0, 0.0, 0.0]",
                                              "velocity = [0.0, 0.0, -0.1]");
   REQUIRE(gd::test::graindrop("run warn_slow.toml --quiet --out warn_slow_out 2> warn_slow.err") == 0);

@@ -470,7 +470,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     }
     if (const std::uint64_t crossings = world->tally().wallCrossings - crossingsBefore)
       warnings.emplace_back(
-          "wall_crossings",
+          "past_walls",
           std::to_string(crossings) +
               " contact-steps had a grain's centre past a wall's surface (final.wall_crossings): "
               "a grain pressed that far may pass through; stiffer walls or slower grains");
