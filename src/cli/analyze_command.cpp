@@ -32,24 +32,6 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
-// One line of CSV as its cells (quoted cells may hold commas; "" is a quote inside them).
-std::vector<std::string> csvCells(const std::string& line) {
-  std::vector<std::string> cells(1);
-  bool quoted = false;
-  for (std::size_t k = 0; k < line.size(); ++k) {
-    const char ch = line[k];
-    if (quoted && ch == '"' && k + 1 < line.size() && line[k + 1] == '"')
-      cells.back() += '"', ++k;
-    else if (ch == '"')
-      quoted = !quoted;
-    else if (ch == ',' && !quoted)
-      cells.emplace_back();
-    else
-      cells.back() += ch;
-  }
-  return cells;
-}
-
 // The finished runs of a sweep's directory (its sweep.csv rows with status done), as run directories.
 std::vector<std::string> sweepRuns(const std::string& dir) {
   std::ifstream in(dir + "/sweep.csv");

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "io/checkpoint.hpp"
+#include "io/output.hpp"
 #include "render/views.hpp"
 #include "scene/scene.hpp"
 
@@ -30,17 +31,15 @@ std::vector<Snapshot> readTrajectory(const std::string& path, double radius) {
   for (long row = 2; std::getline(in, line); ++row) {
     // Each row's first nine fields as numbers, or an error naming the file and the line (a cut-off file's
     // last row, say).
+    const std::vector<std::string> cells = csvCells(line);
     double v[9];
-    std::size_t at = 0;
-    for (int k = 0; k < 9; ++k) {
-      const std::size_t end = at > line.size() ? at : std::min(line.find(',', at), line.size());
-      const std::string field = at > line.size() ? std::string() : line.substr(at, end - at);
+    for (std::size_t k = 0; k < 9; ++k) {
+      const std::string field = k < cells.size() ? cells[k] : std::string();
       char* stop = nullptr;
       v[k] = std::strtod(field.c_str(), &stop);
       if (field.empty() || *stop != '\0' || !std::isfinite(v[k]))
         throw std::runtime_error(path + ":" + std::to_string(row) + ": expected a finite number in column " +
                                  std::to_string(k + 1) + ", got '" + field + "'");
-      at = end + 1;
     }
     const long step = long(v[0]);
     if (step != lastStep) {

@@ -496,15 +496,6 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
   return interrupted ? 130 : 0;
 }
 
-// A CSV field: quoted when it holds a comma, a quote or a line break.
-std::string csvField(const std::string& text) {
-  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
-  std::string out = "\"";
-  for (const char ch : text)
-    out += ch == '"' ? std::string("\"\"") : std::string(1, ch);
-  return out + "\"";
-}
-
 // The --set overrides, then a sweep run's own.
 std::vector<Override> overridesOf(const std::vector<Override>& sets, const SweepPoint& point) {
   std::vector<Override> all = sets;

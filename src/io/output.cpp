@@ -102,6 +102,31 @@ void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
   file_.check();
 }
 
+std::string csvField(const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
+  std::string out = "\"";
+  for (const char ch : text)
+    out += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+  return out + "\"";
+}
+
+std::vector<std::string> csvCells(const std::string& line) {
+  std::vector<std::string> cells(1);
+  bool quoted = false;
+  for (std::size_t k = 0; k < line.size(); ++k) {
+    const char ch = line[k];
+    if (quoted && ch == '"' && k + 1 < line.size() && line[k + 1] == '"')
+      cells.back() += '"', ++k;
+    else if (ch == '"')
+      quoted = !quoted;
+    else if (ch == ',' && !quoted)
+      cells.emplace_back();
+    else
+      cells.back() += ch;
+  }
+  return cells;
+}
+
 std::string fullPrecision(double v) {
   char buf[kDoubleChars];
   return std::string(buf, putDouble(buf, v));

@@ -44,6 +44,11 @@ class TrajectoryCsv {
   std::vector<std::size_t> used_;          // characters of each chunk's rows in this frame
 };
 
+// A CSV field: quoted when it holds a comma, a quote or a line break (a quote inside doubled).
+std::string csvField(const std::string& text);
+// One line of CSV as its cells, csvField's quoting undone (quoted cells may hold commas).
+std::vector<std::string> csvCells(const std::string& line);
+
 // A double in 17 significant digits: the text of printf's "%.17g" (as trajectory.csv and summary.json write
 // it), so that it reads back to the bit.
 std::string fullPrecision(double v);
