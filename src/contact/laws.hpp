@@ -66,6 +66,23 @@ struct InteractionParameters {
   }
 };
 
+// The shortest contact of grains of mass m (kg, the lightest): two of them (m_eff = m/2, the grains'
+// parameters) or, where there are walls, one against a wall (m_eff = m, the walls' parameters; the shorter
+// only for walls stiffer than about twice the grains' k_n). The time step is bounded by its t_c.
+struct ShortestContact {
+  double time;           // t_c, s
+  double effectiveMass;  // kg
+  bool againstWall;
+  const InteractionParameters* parameters;
+};
+inline ShortestContact shortestContact(const InteractionParameters& grains,
+                                       const InteractionParameters& walls, double mass, bool hasWalls) {
+  const ShortestContact pair{grains.contactTime(0.5 * mass), 0.5 * mass, false, &grains};
+  if (!hasWalls) return pair;
+  const ShortestContact wall{walls.contactTime(mass), mass, true, &walls};
+  return wall.time < pair.time ? wall : pair;
+}
+
 // ---- Slots ---------------------------------------------------------------------------------------------
 
 // The mass-dependent coefficients of one contact. Computed per contact when grains differ, once per force

@@ -859,18 +859,14 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     scene.sweeps.push_back(d);
   }
 
-  // The time step, against the shortest contact: two of the smallest grains, or one of them against a wall
-  // (m_eff = m, the wall's k_n and e: shorter where [wall_material] is stiff enough).
+  // The time step, against the shortest contact of the smallest grains (shortestContact).
   double dmin = scene.diameter;
   for (const auto& g : scene.grains)
     dmin = std::min(dmin, g.diameter);
-  const double mass = scene.density * sphereVolume(dmin);
-  const bool walls = !scene.walls.empty() || scene.hopper.enabled;
-  const bool wallShortest =
-      walls && scene.wallContacts.contactTime(mass) < scene.grainContacts.contactTime(0.5 * mass);
-  const InteractionParameters& shortest = wallShortest ? scene.wallContacts : scene.grainContacts;
-  const double meff = wallShortest ? mass : 0.5 * mass;
-  const double tc = shortest.contactTime(meff);
+  const ShortestContact shortest =
+      shortestContact(scene.grainContacts, scene.wallContacts, scene.density * sphereVolume(dmin),
+                      !scene.walls.empty() || scene.hopper.enabled);
+  const double tc = shortest.time;
   scene.dt = hasDt ? dt : ratio * tc;
   scene.dtOverTc = scene.dt / tc;
   if (scene.dt > scene.maxDtOverTc * tc * (1.0 + 1e-12)) {
@@ -878,9 +874,10 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     const std::string limit = scene.maxDtOverTc == 0.1 ? "t_c/10" : show(scene.maxDtOverTc) + " t_c";
     sim.error(key, "dt = " + show(scene.dt) + " s is above the limit " + limit + " = " +
                        show(scene.maxDtOverTc * tc) + " s (contact time t_c = " + show(tc) + " s" +
-                       (wallShortest ? " of a grain against a wall" : "") +
-                       " for k_n = " + show(shortest.normalStiffness) + " N/m, m_eff = " + show(meff) +
-                       " kg, e = " + show(shortest.restitution) + ")");
+                       (shortest.againstWall ? " of a grain against a wall" : "") +
+                       " for k_n = " + show(shortest.parameters->normalStiffness) +
+                       " N/m, m_eff = " + show(shortest.effectiveMass) +
+                       " kg, e = " + show(shortest.parameters->restitution) + ")");
   }
   sim.finish();
   return scene;

@@ -153,11 +153,8 @@ double World::contactTime() const {
   for (std::size_t i = 0; i < grains_.size(); ++i)
     smallest = (i == 0) ? grains_.mass[i] : std::min(smallest, grains_.mass[i]);
   if (grains_.size() == 0) return std::numeric_limits<double>::infinity();
-  // Smallest pair: two of the lightest grains; against a wall m_eff = m, with the wall's k_n and e (a longer
-  // contact unless the wall is the stiffer by more than about twice).
-  const double pair = settings_.grainContacts.contactTime(0.5 * smallest);
   const bool walls = std::any_of(walls_.begin(), walls_.end(), [](const Wall& w) { return w.active; });
-  return walls ? std::min(pair, settings_.wallContacts.contactTime(smallest)) : pair;
+  return shortestContact(settings_.grainContacts, settings_.wallContacts, smallest, walls).time;
 }
 
 void World::reorderGrains(const std::vector<std::uint32_t>& order) {
