@@ -430,6 +430,29 @@ TEST_CASE("a binary STL facet with a corner that is not a finite number is an er
                                        Catch::Contains("not a finite number"));
 }
 
+TEST_CASE("an ASCII STL vertex that is not three finite numbers is an error naming the line and facet",
+          "[geometry][mesh]") {
+  // The square's two facets (lines 2-15), then a third whose second vertex (line 19) is bad.
+  const std::string path = "bad_ascii_corner.stl";
+  auto third = [](const std::string& corner) {
+    return "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex " + corner +
+           "\nvertex 0 1 0\nendloop\nendfacet\n";
+  };
+  writeSquareStl(path, third("1 nan 0"));
+  CHECK_THROWS_WITH(loadStl(path), Catch::Contains(path) && Catch::Contains("facet 3") &&
+                                       Catch::Contains("not a finite number"));
+  writeSquareStl(path, third("1 -inf 0"));
+  CHECK_THROWS_WITH(loadStl(path), Catch::Contains("facet 3") && Catch::Contains("not a finite number"));
+  writeSquareStl(path, third("1 0,5 0"));
+  CHECK_THROWS_WITH(loadStl(path), Catch::Contains(path + ":19: facet 3") && Catch::Contains("'0,5'") &&
+                                       Catch::Contains("not a number"));
+  writeSquareStl(path, third("1 0"));  // the third coordinate's place holds the next line's "vertex"
+  CHECK_THROWS_WITH(loadStl(path), Catch::Contains(path + ":20: facet 3") && Catch::Contains("'vertex'"));
+  // The same file with a good corner loads.
+  writeSquareStl(path, third("1 0 0"));
+  CHECK(loadStl(path)->triangles.size() == 3);
+}
+
 TEST_CASE(
     "a grain bouncing on a triangle mesh: restitution and contact time analytic, on a face and on a "
     "shared edge",

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -76,15 +77,30 @@ std::shared_ptr<TriangleMesh> loadStl(const std::string& path, double scale, con
     std::string word;
     std::array<std::uint32_t, 3> tri{};
     int corner = 0;
+    // "path:line: facet N: ", the line of the word read last, for errors.
+    auto where = [&] {
+      const std::streamoff at = text.eof() ? std::streamoff(bytes.size()) : std::streamoff(text.tellg());
+      const auto line = 1 + std::count(bytes.begin(), bytes.begin() + at, '\n');
+      return path + ":" + std::to_string(line) + ": facet " + std::to_string(facet) + ": ";
+    };
+    // A coordinate as strtod reads it, the whole word (so that nan and inf reach vertex's finite check).
+    auto coordinate = [&] {
+      std::string w;
+      if (!(text >> w)) throw std::runtime_error(where() + "vertex with fewer than three coordinates");
+      char* end = nullptr;
+      const double v = std::strtod(w.c_str(), &end);
+      if (end == w.c_str() || *end != '\0')
+        throw std::runtime_error(where() + "vertex coordinate '" + w + "' is not a number");
+      return v;
+    };
     while (text >> word) {
       if (word == "facet") ++facet;
       if (word == "vertex") {
-        double x, y, z;
-        if (!(text >> x >> y >> z)) throw std::runtime_error(path + ": malformed vertex in ASCII STL");
+        const double x = coordinate(), y = coordinate(), z = coordinate();
         if (corner < 3) tri[corner] = vertex(x, y, z);
         ++corner;
       } else if (word == "endloop") {
-        if (corner != 3) throw std::runtime_error(path + ": facet without exactly three vertices");
+        if (corner != 3) throw std::runtime_error(where() + "a facet needs exactly three vertices");
         mesh->triangles.push_back(tri);
         corner = 0;
       }
