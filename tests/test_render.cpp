@@ -167,6 +167,32 @@ TEST_CASE("the co-moving camera follows a slab falling from the aperture at v_z0
     CHECK(comovingDepth(comovingTime(depth, t0, vz0, g), t0, vz0, g) == Approx(depth).epsilon(1e-12));
 }
 
+TEST_CASE("a view's frames fall on the multiples of its every counted from t = 0", "[render]") {
+  // States every 20 us and frames every 30 us: the first state on or after 0, 30, 60, 90 us, then the last.
+  // Counted from the last frame instead, the intervals would add up (0, 40, 80 us).
+  RenderDesc desc;
+  desc.every = 3e-5;
+  desc.width = desc.height = 16;
+  auto drawnTimes = [&](const std::vector<double>& times, const std::string& dir) {
+    RenderView view(desc, dir, 100e-9, 9.81);
+    std::vector<double> drawn;
+    for (std::size_t k = 0; k < times.size(); ++k)
+      if (view.due(times[k], std::nan(""), k + 1 == times.size())) {
+        Snapshot s;
+        s.time = times[k];
+        view.render(s, std::nan(""));
+        drawn.push_back(times[k]);
+      }
+    view.finish();
+    return drawn;
+  };
+  const std::vector<double> t = {0.0, 2e-5, 4e-5, 6e-5, 8e-5, 1e-4, 1.2e-4};
+  CHECK(drawnTimes(t, "grid_frames") == std::vector<double>{0.0, 4e-5, 6e-5, 1e-4, 1.2e-4});
+  // Resumed at 60 us: its first state, then the same grid as the run straight through.
+  CHECK(drawnTimes({6e-5, 8e-5, 1e-4, 1.2e-4}, "grid_frames_resumed") ==
+        std::vector<double>{6e-5, 1e-4, 1.2e-4});
+}
+
 TEST_CASE("occlusion culling leaves the image unchanged and draws only what shows", "[render]") {
   // A dense random packing seen from the side: most grains are hidden behind the front ones.
   Snapshot s;

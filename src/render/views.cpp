@@ -284,7 +284,13 @@ bool RenderView::due(double t, double apertureOpened, bool last) const {
     return !std::isnan(t0) && nextDepth_ < desc_.depths.size() &&
            t >= comovingTime(desc_.depths[nextDepth_], t0, desc_.comovingVz0, gravity_);
   }
-  return last || frame_ == 0 || (desc_.every > 0.0 && t >= lastTime_ + desc_.every * (1.0 - 1e-9));
+  if (last || frame_ == 0) return true;
+  if (!(desc_.every > 0.0)) return false;
+  // Frames at the first time on or after each multiple of `every` counted from t = 0, as the outputs: no
+  // drift when every is not a whole number of steps (or of a trajectory's rows), and a resumed run's frames
+  // where a run straight through has them. The tolerances absorb the rounding of t = steps dt.
+  const double next = (std::floor(lastTime_ / desc_.every + 1e-6) + 1.0) * desc_.every;
+  return t >= next * (1.0 - 1e-9);
 }
 
 void RenderView::render(const Snapshot& s, double apertureOpened) {
