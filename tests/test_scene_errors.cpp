@@ -2,6 +2,7 @@
 // nothing; a file whose writes fail is not kept. Scenes are written inline and run through the real command
 // line. Also what a scene's values and random fills produce.
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <catch2/catch.hpp>
 #include <csignal>
@@ -328,6 +329,29 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
         run("dense_fill", std::string(kGood) + "[[fill]]\ntype = \"random\"\nmin = [1e-3, 1e-3, 1e-3]\n"
                                                "max = [3e-3, 3e-3, 3e-3]\ncount = 1000\n"),
         "dense_fill.toml", 33, "fill[0].count", "0.523599 of the region's volume, beyond the 0.384");
+  }
+  SECTION("more grains than the engine can index or this machine can hold") {
+    // Refused before a grain is made: a lattice's count from its region and spacing (here ~1e27), a random
+    // fill's as given, a hopper's N_hop with the scene's two grains. Without the check the first two ran on,
+    // filling, without a word.
+    expectError(run("huge_lattice", std::string(kGood) +
+                                        "[[fill]]\ntype = \"lattice\"\nmin = [0.0, 0.0, 1e-3]\n"
+                                        "max = [1.0, 1.0, 1.0]\nspacing = 1e-9\nallow_overlap = true\n"),
+                "huge_lattice.toml", 32, "fill[0].max", "grains are more than the engine's 4294967294");
+    expectError(run("huge_hopper",
+                    std::string(kGood) + "[hopper]\ndiameter = 1.0\naperture = 0.1\ngrains = 10000000000\n"),
+                "huge_hopper.toml", 32, "hopper.grains", "10000000002 grains are more than the engine's");
+    // Twice as many grains as this machine's memory holds at 1 KiB a grain, in a region they fill to 0.4 %.
+    const double memory = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGESIZE));
+    const auto count = std::uint64_t(memory / 512.0);
+    const bool indexLimit = count > 4294967294ull;
+    expectError(
+        run("huge_random", std::string(kGood) +
+                               "[[fill]]\ntype = \"random\"\nmin = [0.0, 0.0, 1e-3]\n"
+                               "max = [10.0, 10.0, 10.0]\ncount = " +
+                               std::to_string(count) + "\n"),
+        "huge_random.toml", 33, "fill[0].count",
+        indexLimit ? "grains are more than the engine's" : "grains need more memory than this machine's");
   }
   SECTION("unknown wall type and bad wall geometry") {
     expectError(run("wall", replace(kGood, "type = \"plane\"", "type = \"sphere\"")), "wall.toml", 23,

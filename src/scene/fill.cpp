@@ -1,7 +1,12 @@
 #include "scene/fill.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <iomanip>
+#include <limits>
 #include <sstream>
 
 namespace gd {
@@ -104,6 +109,25 @@ bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std
   return false;
 }
 
+std::string grainLimit(double total) {
+  const double indices = double(std::numeric_limits<std::uint32_t>::max()) - 1.0;  // kNoGrain is the last
+  const double memory = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGESIZE));
+  std::ostringstream m;
+  if (total < 1e15)
+    m << std::uint64_t(total);
+  else
+    m << std::setprecision(4) << total;
+  m << " grains ";
+  if (total > indices)
+    m << "are more than the engine's " << std::uint64_t(indices) << " (its grain indices are 32-bit)";
+  else if (memory > 0.0 && total * 1024.0 > memory)
+    m << "need more memory than this machine's " << std::setprecision(3) << memory / double(1ull << 30)
+      << " GiB (about 1.8 KiB a grain in a packing)";
+  else
+    return "";
+  return m.str();
+}
+
 bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::vector<GrainDesc>& grains,
                 std::string& why) {
   // A lattice's sites keep its largest grains inside the region; a random grain's centre keeps its own
@@ -114,6 +138,17 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
     why = "the region is smaller than one grain";
     return false;
   }
+  // Sites per axis of a lattice (counted in doubles first: a fine spacing in a large region overflows).
+  const double tol = 1e-9 * fill.spacing;
+  auto sites = [&](double extent) { return std::floor((extent + tol) / fill.spacing) + 1.0; };
+  const double count = fill.kind == FillDesc::Kind::Lattice
+                           ? sites(hi.x - lo.x) * sites(hi.y - lo.y) * sites(hi.z - lo.z)
+                           : double(fill.count);
+  why = grainLimit(double(grains.size()) + count);
+  if (!why.empty()) {
+    why = "with this fill, the scene's " + why;
+    return false;
+  }
   SplitMix64 rng(seed * 0x100000001B3ull + std::uint64_t(fillIndex) + 1);
   // A grain's diameter: uniform in [d (1 - spread), d (1 + spread)], drawn only when spread > 0 (so that
   // fills of one size take the same random numbers as before the option existed).
@@ -122,10 +157,8 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
                              : fill.diameter;
   };
   if (fill.kind == FillDesc::Kind::Lattice) {
-    const double s = fill.spacing, tol = 1e-9 * s;
-    const long nx = long(std::floor((hi.x - lo.x + tol) / s)) + 1,
-               ny = long(std::floor((hi.y - lo.y + tol) / s)) + 1,
-               nz = long(std::floor((hi.z - lo.z + tol) / s)) + 1;
+    const double s = fill.spacing;
+    const long nx = long(sites(hi.x - lo.x)), ny = long(sites(hi.y - lo.y)), nz = long(sites(hi.z - lo.z));
     for (long kz = 0; kz < nz; ++kz)
       for (long ky = 0; ky < ny; ++ky)
         for (long kx = 0; kx < nx; ++kx) {

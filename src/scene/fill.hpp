@@ -15,6 +15,12 @@ namespace gd {
 bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::vector<GrainDesc>& grains,
                 std::string& why);
 
+// Why a scene of `total` grains cannot run here ("" if it can): grain indices are 32-bit, and the engine
+// needs about 1.8 KiB a grain in a dense packing (177 MB resident for the 60,300-grain dense bed, 287 MB for
+// twice its height), so a count whose 1 KiB a grain exceeds the machine's memory is refused at once, rather
+// than filled for hours or killed for its memory.
+std::string grainLimit(double total);
+
 // Finds a pair of overlapping grains among grains[firstNew, N) and between those and grains[0, firstNew).
 // Returns true and the pair (a < b) if one exists. Over a grid of the centres' box: no all-pairs pass.
 bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std::size_t& a, std::size_t& b);

@@ -651,6 +651,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     const std::int64_t n = h.integer("grains", -1);
     if (n <= 0) h.error("grains", "missing or non-positive N_hop");
     d.grains = std::uint64_t(n);
+    if (const std::string why = grainLimit(double(scene.grains.size()) + double(d.grains)); !why.empty())
+      h.error("grains", "with N_hop, the scene's " + why);
     // Default height: the settled bed (packing fraction ~0.6) plus room to rain grains in.
     const double bed =
         double(d.grains) * sphereVolume(scene.diameter) / (0.6 * kPi * 0.25 * d.diameter * d.diameter);
