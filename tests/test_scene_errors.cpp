@@ -193,6 +193,17 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
         run("narrow", std::string(kGood) + "[hopper]\ndiameter = 1e-4\naperture = 5e-5\ngrains = 10\n"),
         "narrow.toml", 30, "hopper.diameter", "must exceed the grain diameter");
   }
+  SECTION("a hopper opening at a text that is neither a time nor \"settled\"") {
+    expectError(run("open_at",
+                    std::string(kGood) +
+                        "[hopper]\ndiameter = 4e-3\naperture = 1.8e-3\ngrains = 100\nopen_at = \"soon\"\n"),
+                "open_at.toml", 33, "hopper.open_at",
+                "'soon' is not a number (with an optional unit); open_at is a time");
+    CHECK(run("open_at_ms",
+              std::string(kGood) +
+                  "[hopper]\ndiameter = 4e-3\naperture = 1.8e-3\ngrains = 100\nopen_at = \"2 ms\"\n")
+              .code == 0);
+  }
   SECTION("a hopper batch of no grains") {
     expectError(run("batch", std::string(kGood) +
                                  "[hopper]\ndiameter = 4e-3\naperture = 1.8e-3\ngrains = 100\nbatch = 0\n"),

@@ -666,9 +666,14 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     d.rainSpeed = h.number("rain_speed", Quantity::Velocity, 0.3);
     h.nonNegative("rain_speed", d.rainSpeed);
     const toml::node* open = hop->get("open_at");
+    std::string why;
+    double seconds = 0.0;
     if (open && open->is_string() && open->as_string()->get() == "settled") {
       h.text("open_at");
       d.openAt = -1.0;
+    } else if (open && open->is_string() &&
+               !parseQuantity(open->as_string()->get(), Quantity::Time, seconds, why)) {
+      h.error("open_at", why + "; open_at is a time (\"20 ms\", or s) or \"settled\"");
     } else {
       d.openAt = h.number("open_at", Quantity::Time, -1.0);
       if (h.has("open_at")) h.nonNegative("open_at", d.openAt);
