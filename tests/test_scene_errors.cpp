@@ -176,6 +176,13 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
           run("fov", std::string(kGood) + "[[render]]\nprojection = \"perspective\"\nfov = " + fov + "\n"),
           "fov.toml", 31, "render[0].fov", "must be between 0 and 180 degrees");
   }
+  SECTION("a view's projection or camera motion that is not one of the choices") {
+    expectError(run("projection", std::string(kGood) + "[[render]]\nprojection = \"fisheye\"\n"),
+                "projection.toml", 30, "render[0].projection",
+                "unknown projection 'fisheye' (orthographic, perspective)");
+    expectError(run("follow", std::string(kGood) + "[[render]]\nfollow = \"tracking\"\n"), "follow.toml", 30,
+                "render[0].follow", "unknown camera motion 'tracking' (fixed, comoving)");
+  }
   SECTION("a comoving view with nothing to start it") {
     expectError(run("comoving", std::string(kGood) + "[[render]]\nfollow = \"comoving\"\n"), "comoving.toml",
                 29, "render[0].follow", "needs `start`");

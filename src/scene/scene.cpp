@@ -730,7 +730,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     r.nonNegative("every", v.every);
     const std::string projection = r.text("projection", std::string("orthographic"));
     if (projection != "orthographic" && projection != "perspective")
-      r.error("projection", "orthographic or perspective");
+      r.error("projection", "unknown projection '" + projection + "' (orthographic, perspective)");
     v.camera.perspective = projection == "perspective";
     v.camera.target = r.vector("center", Quantity::Length, Vec3{0, 0, 0});
     v.camera.direction = r.vector("direction", Quantity::Dimensionless, Vec3{0, 1, 0});
@@ -748,7 +748,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     v.camera.distance = r.number("distance", Quantity::Length, 0.05);
     r.positive("distance", v.camera.distance);
     const std::string follow = r.text("follow", std::string("fixed"));
-    if (follow != "fixed" && follow != "comoving") r.error("follow", "fixed or comoving");
+    if (follow != "fixed" && follow != "comoving")
+      r.error("follow", "unknown camera motion '" + follow + "' (fixed, comoving)");
     v.comoving = follow == "comoving";
     v.comovingVz0 = r.number("vz0", Quantity::Velocity, 0.1);
     v.comovingStart = r.number("start", Quantity::Time, std::numeric_limits<double>::quiet_NaN());
