@@ -10,10 +10,19 @@
 """
 import csv, json, math, os, sys
 
-import matplotlib
+try:
+    import matplotlib
+except ImportError:
+    print("plot_analysis.py: python3-matplotlib is not installed (Debian package python3-matplotlib)", file=sys.stderr)
+    sys.exit(3)  # graindrop analyze names the package
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+
+
+def shown(value, spec, scale=1.0):
+    """A value of analysis.json in a title: formatted, or "n/a" where the run could not give it (null)."""
+    return "n/a" if value is None else format(value * scale, spec)
 
 
 def read(path):
@@ -32,7 +41,7 @@ def main(directory):
     ax[0].plot([r["depth_m"] * 100 for r in pts], [r["normalised_by_C0"] for r in pts], "o-", ms=3)
     ax[0].set_xlabel("z (cm below the aperture)")
     ax[0].set_ylabel("<C(z)> / <C_0>")
-    ax[0].set_title(f"contact number (C_0 = {meta['contact_number_C0']:.2f}); regime: {meta['regime']}")
+    ax[0].set_title(f"contact number (C_0 = {shown(meta['contact_number_C0'], '.2f')}); regime: {meta['regime']}")
     pts = [r for r in n if r["depth_m"] > 0 and r["samples"] >= 20]
     ax[1].semilogy([r["depth_m"] * 100 for r in pts], [r["mean_network_size"] for r in pts], "s-", ms=3)
     ax[1].set_xlabel("z (cm below the aperture)")
@@ -56,7 +65,7 @@ def main(directory):
     fit = [r for r in d if r["depth_m"] > 0 and not math.isnan(r["axial_free_fall_fit_m2_s2"])]
     if fit:
         ax[2].loglog([r["depth_m"] * 1e3 for r in fit], [r["axial_free_fall_fit_m2_s2"] for r in fit], "k--",
-                     label=f"free fall, dz = {meta['axial_fit_neighbourhood_dz_m'] * 1e6:.0f} um")
+                     label=f"free fall, dz = {shown(meta['axial_fit_neighbourhood_dz_m'], '.0f', 1e6)} um")
         ax[2].legend()
     fig.tight_layout()
     fig.savefig(os.path.join(directory, "fig5_velocity_deviation.png"), dpi=110)

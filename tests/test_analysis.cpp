@@ -1,4 +1,6 @@
 // The stream observables (analysis/stream.hpp) on constructed configurations with known answers.
+#include <sys/wait.h>
+
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdlib>
@@ -289,6 +291,46 @@ TEST_CASE(
   CHECK(both.find("\"synthetic_sweep/a\"") != std::string::npos);
   CHECK(both.find("\"synthetic_sweep/b\"") != std::string::npos);
   CHECK(both.find("synthetic_sweep/c") == std::string::npos);
+}
+
+TEST_CASE("analyze plots a run whose observables are undefined, and refuses depths and counts out of range",
+          "[analysis][cli]") {
+  // Isolated grains only: C_0 and the free-fall fit's neighbourhood are null in analysis.json, which the
+  // plot titles once took as numbers (a TypeError, and no figures).
+  std::filesystem::remove_all("synthetic_isolated");
+  writeSyntheticRun(
+      "synthetic_isolated", [](double) { return 0.0; }, 0.0);
+  REQUIRE(gd::test::graindrop("analyze synthetic_isolated --transient 0 2> synthetic_isolated.err") == 0);
+  const std::string err = slurpFile("synthetic_isolated.err");
+  INFO(err);
+  CHECK(err.find("Traceback") == std::string::npos);
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' 2> /dev/null") == 0) {
+    CHECK(err.find("warning") == std::string::npos);
+    CHECK(std::filesystem::exists("synthetic_isolated/analysis/fig6_contacts_networks.png"));
+  } else {
+    CHECK(err.find("need python3-matplotlib") != std::string::npos);
+  }
+  // Without matplotlib (-S: no site packages) the script says which package, with the code analyze reads.
+  const std::string script = std::string(GRAINDROP_SOURCE_DIR) + "/scripts/plot_analysis.py";
+  const int code = std::system(
+      ("/usr/bin/python3 -S " + script + " synthetic_isolated/analysis 2> synthetic_isolated_nompl.err")
+          .c_str());
+  CHECK(WEXITSTATUS(code) == 3);
+  CHECK(slurpFile("synthetic_isolated_nompl.err").find("python3-matplotlib is not installed") !=
+        std::string::npos);
+  // Usage errors: exit 2 and the option named.
+  for (const auto& [option, message] :
+       {std::pair<std::string, std::string>{"--transient -1", "must be at least 0"},
+        {"--saturation-depth 0", "must be above 0"},
+        {"--droplet-depth -0.1", "must be above 0"},
+        {"--droplet-minimum 0", "must be at least 1"},
+        {"--skip-droplets -1", "must be at least 0"}}) {
+    INFO(option);
+    CHECK(gd::test::graindrop("analyze synthetic_isolated --no-plots " + option +
+                              " 2> synthetic_isolated.err") == 2);
+    const std::string usage = slurpFile("synthetic_isolated.err");
+    CHECK(usage.find(option.substr(0, option.find(' ')) + ": " + message) != std::string::npos);
+  }
 }
 
 TEST_CASE("analyze says in one line that a snapshots.h5 is not HDF5", "[analysis][cli]") {

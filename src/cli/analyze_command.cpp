@@ -110,8 +110,13 @@ bool plot(const std::string& directory) {
   }
   int status = 0;
   waitpid(pid, &status, 0);
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 3) {  // the script's code for a missing matplotlib
+    std::cerr << "graindrop: warning: no plots: they need python3-matplotlib (Debian package)\n";
+    return false;
+  }
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    std::cerr << "graindrop: warning: the plots failed (python3-matplotlib installed?)\n";
+    std::cerr << "graindrop: warning: the plots failed (plot_analysis.py's messages above); the CSV and JSON "
+                 "results are written\n";
     return false;
   }
   return true;

@@ -12,18 +12,23 @@
 
 namespace {
 
-// A number option's check: at least `least` (CLI::PositiveNumber's message names the range 0 to the largest
-// double, which reads as if 0 were in it).
-CLI::Validator atLeast(double least) {
+// A number option's check: at least `least`, or above it when `strictly` (CLI::PositiveNumber's message
+// names the range 0 to the largest double, which reads as if 0 were in it).
+CLI::Validator atLeast(double least, bool strictly = false) {
   return CLI::Validator(
-      [least](std::string& text) -> std::string {
+      [least, strictly](std::string& text) -> std::string {
         char* end = nullptr;
         const double v = std::strtod(text.c_str(), &end);
         if (end == text.c_str() || *end != '\0') return "expected a number, got '" + text + "'";
-        if (!(v >= least)) return "must be at least " + CLI::detail::to_string(least) + ", got " + text;
+        if (strictly ? !(v > least) : !(v >= least))
+          return std::string(strictly ? "must be above " : "must be at least ") +
+                 CLI::detail::to_string(least) + ", got " + text;
         return "";
       },
       "");
+}
+CLI::Validator above(double least) {
+  return atLeast(least, true);
 }
 
 }  // namespace
@@ -91,17 +96,24 @@ int main(int argc, char** argv) {
           "Run directories (with snapshots.h5 and summary.json), or a sweep's directory (its finished "
           "runs, from sweep.csv); several runs: the lambda0 fit")
       ->required();
-  analyzeCmd->add_option("--transient", analyze.transient,
-                         "s after the hopper opened left out (default 0.02)");
-  analyzeCmd->add_option("--saturation-depth", analyze.saturationDepth,
-                         "m below the aperture for N_sat (default 0.2)");
-  analyzeCmd->add_option("--droplet-depth", analyze.dropletDepth,
-                         "m below the aperture where droplets are measured (default 0.2)");
-  analyzeCmd->add_option("--droplet-minimum", analyze.dropletMinimum,
-                         "Grains of the smallest droplet (default 30)");
-  analyzeCmd->add_option(
-      "--skip-droplets", analyze.dropletSkip,
-      "The first droplets to cross the measuring depth left out (the paper: 1000; default 0)");
+  analyzeCmd
+      ->add_option("--transient", analyze.transient, "s after the hopper opened left out (default 0.02)")
+      ->check(atLeast(0));
+  analyzeCmd
+      ->add_option("--saturation-depth", analyze.saturationDepth,
+                   "m below the aperture for N_sat (default 0.2)")
+      ->check(above(0));
+  analyzeCmd
+      ->add_option("--droplet-depth", analyze.dropletDepth,
+                   "m below the aperture where droplets are measured (default 0.2)")
+      ->check(above(0));
+  analyzeCmd
+      ->add_option("--droplet-minimum", analyze.dropletMinimum, "Grains of the smallest droplet (default 30)")
+      ->check(atLeast(1));
+  analyzeCmd
+      ->add_option("--skip-droplets", analyze.dropletSkip,
+                   "The first droplets to cross the measuring depth left out (the paper: 1000; default 0)")
+      ->check(atLeast(0));
   bool noPlots = false;
   analyzeCmd->add_flag("--no-plots", noPlots, "CSV and JSON only");
 
