@@ -276,6 +276,19 @@ every = 2e-5
   for (const auto& f : std::filesystem::directory_iterator("render_cli_frames/v"))
     images += f.path().extension() == ".png" ? 1 : 0;
   CHECK(images == 6);
+  // A view the scene does not have, a negative opening time, a file that is no checkpoint: usage errors and
+  // bad input, each said.
+  CHECK(gd::test::graindrop("render render_cli.toml --from render_cli_run/trajectory.csv --view w --out "
+                            "render_cli_frames 2> render_cli.err") == 2);
+  CHECK(gd::test::slurpFile("render_cli.err").find("has no [[render]] view named 'w' (its views: v)") !=
+        std::string::npos);
+  CHECK(gd::test::graindrop("render render_cli.toml --from render_cli_run/trajectory.csv --opened -1 --out "
+                            "render_cli_frames 2> render_cli.err") == 2);
+  CHECK(
+      gd::test::graindrop("render render_cli.toml --from render_cli_run/summary.json --out render_cli_frames "
+                          "2> render_cli.err") == 1);
+  CHECK(gd::test::slurpFile("render_cli.err").find("summary.json: not a graindrop checkpoint") !=
+        std::string::npos);
   // Cut off in its sixth line: the error names the file and that line.
   const std::string text = gd::test::slurpFile("render_cli_run/trajectory.csv");
   std::size_t cut = 0;

@@ -195,6 +195,30 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
         run("comoving_start", std::string(kGood) + "[[render]]\nfollow = \"comoving\"\nstart = 0.0\n").code ==
         0);
   }
+  SECTION("a start_from that is not a checkpoint, is cut short or holds another scene") {
+    // Each named by the start_from line; the first before anything is built (as a sweep checks its runs).
+    auto from = [](const std::string& path) {
+      return replace(kGood, "seed = 1", "seed = 1\nstart_from = \"" + path + "\"");
+    };
+    std::ofstream("not_a_checkpoint.bin") << "{\"steps\": 10}\n";
+    expectError(run("from_junk", from("not_a_checkpoint.bin")), "from_junk.toml", 7, "simulation.start_from",
+                "not_a_checkpoint.bin: not a graindrop checkpoint");
+    REQUIRE(run("from_good", kGood, "--set output.checkpoint_every=4e-6").code == 0);
+    const std::string whole = gd::test::slurpFile("from_good_out/checkpoint.bin");
+    std::ofstream("cut_checkpoint.bin", std::ios::binary) << whole.substr(0, whole.size() / 2);
+    expectError(run("from_cut", from("cut_checkpoint.bin")), "from_cut.toml", 7, "simulation.start_from",
+                "cut_checkpoint.bin: bad checkpoint: the file ends early");
+    // The scene without its wall.
+    std::rename("from_good_out/checkpoint.bin", "walled_checkpoint.bin");
+    const std::string wall =
+        "[[walls]]\ntype = \"plane\"\npoint = [0.0, 0.0, -1e-4]\nnormal = [0.0, 0.0, 1.0]\n";
+    expectError(run("from_other", replace(from("walled_checkpoint.bin"), wall, "")), "from_other.toml", 7,
+                "simulation.start_from", "another number of walls");
+    // Given by --set, the --set is named.
+    expectError(run("from_set", kGood, "--set simulation.start_from='\"not_a_checkpoint.bin\"'"), "", 0,
+                "simulation.start_from", "--set simulation.start_from=\"not_a_checkpoint.bin\"");
+    CHECK(run("from_walled", from("walled_checkpoint.bin")).code == 0);
+  }
   SECTION("a hopper narrower than a grain") {
     expectError(
         run("narrow", std::string(kGood) + "[hopper]\ndiameter = 1e-4\naperture = 5e-5\ngrains = 10\n"),

@@ -75,8 +75,10 @@ int main(int argc, char** argv) {
   renderCmd->add_option("--view", render.views, "Only this view (repeatable)")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
-  renderCmd->add_option("--opened", render.opened,
-                        "Time the aperture opened, s, for co-moving views (default: the checkpoint's)");
+  renderCmd
+      ->add_option("--opened", render.opened,
+                   "Time the aperture opened, s, for co-moving views (default: the checkpoint's)")
+      ->check(atLeast(0));
 
   gd::MovieOptions movie;
   CLI::App* movieCmd = app.add_subcommand(

@@ -66,6 +66,21 @@ int renderCommand(const RenderOptions& o) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
     return 2;
   }
+  // The views asked for, checked before the frames are read (a long trajectory, say).
+  if (scene.renders.empty()) {
+    std::cerr << "graindrop: error: " << o.scene << ": the scene has no [[render]] view\n";
+    return 2;
+  }
+  for (const std::string& name : o.views)
+    if (std::none_of(scene.renders.begin(), scene.renders.end(),
+                     [&](const RenderDesc& d) { return d.name == name; })) {
+      std::string names;
+      for (const RenderDesc& d : scene.renders)
+        names += (names.empty() ? "" : ", ") + d.name;
+      std::cerr << "graindrop: error: --view " << name << ": " << o.scene << " has no [[render]] view named '"
+                << name << "' (its views: " << names << ")\n";
+      return 2;
+    }
   try {
     const std::string outDir =
         o.outDir.empty() ? (std::filesystem::path("renders") / scene.name).string() : o.outDir;
@@ -85,7 +100,6 @@ int renderCommand(const RenderOptions& o) {
       if (hopper && hopper->openedAt() >= 0.0 && o.opened < 0.0) opened = hopper->openedAt();
     }
     if (frames.empty()) throw std::runtime_error(o.from + ": no frames");
-    std::size_t drawn = 0;
     for (const RenderDesc& d : scene.renders) {
       if (!o.views.empty() && std::find(o.views.begin(), o.views.end(), d.name) == o.views.end()) continue;
       RenderView view(d, outDir + "/" + d.name, scene.grainContacts.cohesionRange, norm(scene.gravity));
@@ -93,12 +107,9 @@ int renderCommand(const RenderOptions& o) {
         if (frames.size() == 1 || view.due(frames[k].time, opened, k + 1 == frames.size()))
           view.render(frames[k], opened);
       view.finish();
-      drawn += view.frames();
-      std::cerr << "graindrop: " << view.frames() << " frames of view '" << d.name << "' in " << outDir << "/"
-                << d.name << "/\n";
+      std::cerr << "graindrop: " << view.frames() << (view.frames() == 1 ? " frame" : " frames")
+                << " of view '" << d.name << "' in " << outDir << "/" << d.name << "/\n";
     }
-    if (scene.renders.empty()) throw std::runtime_error(o.scene + ": the scene has no [[render]] view");
-    if (drawn == 0) throw std::runtime_error("no view of that name");
   } catch (const std::exception& e) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
     return 1;

@@ -328,7 +328,15 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
       hopper = std::make_unique<HopperController>(scene.hopper, scene.diameter, scene.seed);
       hopper->addWalls(*world);
     }
-    if (resume) readCheckpoint(scene.startFrom, *world, hopper.get());
+    // A truncated checkpoint, or one of another scene: an error of the start_from value.
+    if (resume) {
+      try {
+        readCheckpoint(scene.startFrom, *world, hopper.get());
+      } catch (const std::runtime_error& e) {
+        const ValueOrigin& o = scene.startFromOrigin;
+        throw SceneError(o.source, o.line, o.key, e.what());
+      }
+    }
   } catch (const std::exception& e) {
     return refuseInput(e, options.scene);
   }

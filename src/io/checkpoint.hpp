@@ -12,5 +12,8 @@ namespace gd {
 void writeCheckpoint(const std::string& path, const World& world, const HopperController* hopper);
 // Into a world built from the scene without its grains (and a hopper controller if the scene has one).
 void readCheckpoint(const std::string& path, World& world, HopperController* hopper);
+// Why the file at `path` is not a graindrop checkpoint, naming it ("" if it opens as one): its opening tag,
+// read alone.
+std::string checkpointHeaderError(const std::string& path);
 
 }  // namespace gd

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "collision/stl.hpp"
+#include "io/checkpoint.hpp"
 #include "scene/fill.hpp"
 #include "scene/units.hpp"
 
@@ -57,6 +58,15 @@ struct Context {
   auto it = c.overridden.find(key);
   if (it != c.overridden.end()) refuseOverride(it->second, key, message);
   throw SceneError(c.source, line, key, message);
+}
+
+// Where a key's value came from, as fail names it: the --set text, the [[sweep]]'s line, or the scene's.
+ValueOrigin originOf(const Context& c, long line, const std::string& key) {
+  auto it = c.overridden.find(key);
+  if (it == c.overridden.end()) return {c.source, line, key};
+  const Override& o = it->second;
+  if (o.source.empty()) return {"--set " + o.text(), 0, key};
+  return {o.source, o.line, key};
 }
 
 // A TOML basic string of the text.
@@ -518,6 +528,11 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     if (p.is_relative() && !std::filesystem::exists(p)) p = sceneDir / p;
     if (!std::filesystem::exists(p)) sim.error("start_from", "no checkpoint file '" + scene.startFrom + "'");
     scene.startFrom = p.string();
+    // Any other file is refused now (a sweep's every run is checked before the first); what the checkpoint
+    // holds is checked against the scene when it is read, and named after this key (startFromOrigin).
+    if (const std::string why = checkpointHeaderError(scene.startFrom); !why.empty())
+      sim.error("start_from", why);
+    scene.startFromOrigin = originOf(c, sim.lineOfKey("start_from"), "simulation.start_from");
   }
   const bool hasDt = sim.has("dt"), hasRatio = sim.has("dt_over_tc");
   if (hasDt && hasRatio) sim.error("dt_over_tc", "give either dt or dt_over_tc, not both");

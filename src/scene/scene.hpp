@@ -79,6 +79,14 @@ struct SweepDesc {
   std::string source;  // where `values` came from, if not the scene file (a --set), else empty
 };
 
+// Where a scene value was given, for an error found after the scene was read: the scene file and line,
+// the --set text (line 0), or the [[sweep]]'s file and line, and the key.
+struct ValueOrigin {
+  std::string source;
+  long line = 0;
+  std::string key;
+};
+
 struct SceneDesc {
   std::string path, name;
   double duration = 0.0;      // s
@@ -101,6 +109,7 @@ struct SceneDesc {
   HopperDesc hopper;
   std::vector<RenderDesc> renders;  // [[render]] views
   std::string startFrom;            // checkpoint to resume from (its grains replace the scene's)
+  ValueOrigin startFromOrigin;      // where start_from was given, for errors found reading the checkpoint
   OutputDesc output;
   std::vector<SweepDesc> sweeps;  // [[sweep]]: the scene is run once per combination of their values
   // This run's swept keys and values, if it is one of a sweep's (SweepPoint::values).
