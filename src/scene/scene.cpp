@@ -49,24 +49,28 @@ struct Context {
 
 // An error in an overridden value names where the value came from: the --set text, or the scene file's
 // [[sweep]] line.
+// Where an overridden value came from: the --set text, or the [[sweep]]'s file and line.
+ValueOrigin originOf(const Override& o, const std::string& key) {
+  if (o.source.empty()) return {"--set " + o.text(), 0, key};
+  return {o.source, o.line, key};
+}
+
 [[noreturn]] void refuseOverride(const Override& o, const std::string& key, const std::string& message) {
-  if (o.source.empty()) throw SceneError("--set " + o.text(), 0, key, message);
-  throw SceneError(o.source, o.line, key, message + " (the [[sweep]] value " + o.text() + ")");
+  const ValueOrigin w = originOf(o, key);
+  throw SceneError(w.source, w.line, key,
+                   o.source.empty() ? message : message + " (the [[sweep]] value " + o.text() + ")");
+}
+
+// Where a key's value came from, as fail names it: an override's origin, else the scene file's line.
+ValueOrigin originOf(const Context& c, long line, const std::string& key) {
+  auto it = c.overridden.find(key);
+  return it == c.overridden.end() ? ValueOrigin{c.source, line, key} : originOf(it->second, key);
 }
 
 [[noreturn]] void fail(const Context& c, long line, const std::string& key, const std::string& message) {
   auto it = c.overridden.find(key);
   if (it != c.overridden.end()) refuseOverride(it->second, key, message);
   throw SceneError(c.source, line, key, message);
-}
-
-// Where a key's value came from, as fail names it: the --set text, the [[sweep]]'s line, or the scene's.
-ValueOrigin originOf(const Context& c, long line, const std::string& key) {
-  auto it = c.overridden.find(key);
-  if (it == c.overridden.end()) return {c.source, line, key};
-  const Override& o = it->second;
-  if (o.source.empty()) return {"--set " + o.text(), 0, key};
-  return {o.source, o.line, key};
 }
 
 // A TOML basic string of the text.
