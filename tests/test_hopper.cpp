@@ -1,12 +1,21 @@
 // The hopper machinery of issue "The hopper stream": rain-in, replenishment, plug, sink, ids, and
 // checkpoint/restart, on a tiny hopper (400 grains of 200 um, D_0 = 1.4 mm).
 
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <algorithm>
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "scene/hopper.hpp"
 #include "scene/scene.hpp"
@@ -268,6 +277,87 @@ wall_forces = true
     INFO("step " << step << ": " << text);
     CHECK(text.find(",0\n") == std::string::npos);
   }
+}
+
+TEST_CASE("Ctrl-C stops after the current step and keeps the rows of a run straight to it, and a checkpoint",
+          "[checkpoint][cli]") {
+  // The column of the test above, sliding for 10 s (never reached), outputs every 50 steps. Interrupted once
+  // its trajectory has rows on disk: exit code 128 + SIGINT, summary.json says so, trajectory.csv is whole
+  // and the same text as a run straight to the step it stopped at, and its checkpoint resumes there.
+  std::ofstream("ctrlc.toml") << R"([simulation]
+duration = 10.0
+dt = 2e-7
+seed = 2
+[material]
+diameter = 200e-6
+friction = 0.5
+cohesion_force = 100e-9
+[[fill]]
+type = "lattice"
+min = [0.0, 0.0, 0.0]
+max = [0.8e-3, 0.8e-3, 0.6e-3]
+velocity = [0.01, 0.0, 0.0]
+[[walls]]
+type = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+[output]
+every = 1e-5
+trajectory = true
+)";
+  std::filesystem::remove_all("ctrlc_run");
+  const std::string binary = GRAINDROP_BINARY;
+  std::vector<std::string> args = {binary, "run", "ctrlc.toml", "--quiet", "--out", "ctrlc_run"};
+  std::vector<char*> argv;
+  for (auto& a : args)
+    argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, 2, "ctrlc.err", O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = 0;
+  REQUIRE(posix_spawn(&pid, binary.c_str(), &files, nullptr, argv.data(), environ) == 0);
+  posix_spawn_file_actions_destroy(&files);
+  // Its rows reach the disk in blocks: wait for the first (at most a minute).
+  const std::string partial = "ctrlc_run/trajectory.csv.tmp";
+  for (int k = 0; k < 1200; ++k) {
+    std::error_code ec;
+    if (std::filesystem::file_size(partial, ec) > 0 && !ec) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  REQUIRE(std::filesystem::file_size(partial) > 0);
+  REQUIRE(kill(pid, SIGINT) == 0);
+  int status = 0;
+  REQUIRE(waitpid(pid, &status, 0) == pid);
+  INFO(test::slurpFile("ctrlc.err"));
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 128 + SIGINT);
+  CHECK_FALSE(std::filesystem::exists(partial));
+  const std::string summary = test::slurpFile("ctrlc_run/summary.json");
+  CHECK(summary.find("\"interrupted\": true") != std::string::npos);
+  const auto rows = rowsByStep("ctrlc_run/trajectory.csv");
+  REQUIRE(rows.size() >= 2);
+  long stopped = 0;  // the last step with rows (the keys are text: not in numeric order)
+  for (const auto& [step, text] : rows)
+    stopped = std::max(stopped, std::stol(step));
+  const std::string last = rows.at(std::to_string(stopped));
+  INFO("stopped at step " << stopped);
+  CHECK(summary.find("\"steps\": " + std::to_string(stopped) + ",") != std::string::npos);
+  // The same rows, each of the 48 grains at each output, as a run straight to that step.
+  std::ostringstream duration;
+  duration.precision(17);
+  duration << double(stopped) * 2e-7;
+  REQUIRE(run("ctrlc.toml --out ctrlc_straight --set simulation.duration=" + duration.str()) == 0);
+  const auto straight = rowsByStep("ctrlc_straight/trajectory.csv");
+  CHECK(straight.size() == rows.size());
+  CHECK(straight == rows);
+  CHECK(std::count(last.begin(), last.end(), '\n') == 48);
+  // The checkpoint written on the interrupt resumes at that step.
+  REQUIRE(run("ctrlc.toml --out ctrlc_resumed --set simulation.duration=1e-5 "
+              "--set simulation.start_from='\"ctrlc_run/checkpoint.bin\"'") == 0);
+  const auto resumed = rowsByStep("ctrlc_resumed/trajectory.csv");
+  REQUIRE(resumed.count(std::to_string(stopped)) == 1);
+  CHECK(resumed.at(std::to_string(stopped)) == last);
 }
 
 TEST_CASE("the force pass's time is shared between hopper and stream by each block's grains", "[hopper]") {
