@@ -72,7 +72,7 @@ TEST_CASE(
   const double d = t.scene.diameter, depth = t.scene.hopper.sinkDepth;
   std::set<GrainId> seen;
   GrainId highest = 0;
-  bool overlapAtInsertion = false, idsReused = false, leftBelowSink = false;
+  bool overlapAtInsertion = false, idsReused = false, leftBelowSink = false, crossingsOff = false;
   std::uint64_t minHeld = UINT64_MAX, maxHeld = 0, passedSink = 0;
   for (std::uint64_t k = 0; k < t.scene.steps(); ++k) {
     const std::size_t before = w.grains().size();
@@ -91,6 +91,14 @@ TEST_CASE(
         CHECK(w.indexOf(id) == UINT32_MAX);
     }
     if (acts) {  // the sink sweeps in batches: fewer than a batch may wait past its depth
+      // Every grain below the aperture plane, or taken by the sink, came down through the aperture: counted
+      // by position here, against the crossings the controller has just counted grain by grain.
+      const std::uint64_t left = g.size() - t.hopper->grainsInHopper(w) + t.hopper->removed();
+      if (t.hopper->crossings() != left && !crossingsOff) {
+        crossingsOff = true;
+        UNSCOPED_INFO("at t = " << w.time() << " s: " << t.hopper->crossings() << " crossings, " << left
+                                << " grains below the aperture or sunk");
+      }
       std::uint64_t past = 0;
       for (std::size_t i = 0; i < g.size(); ++i)
         past += g.position[i].z < -depth ? 1 : 0;
@@ -127,6 +135,7 @@ TEST_CASE(
   CHECK(minHeld >= 400 - 12);  // replenished within a few grains
   CHECK(maxHeld <= 400);
   CHECK(w.grains().size() == t.hopper->inserted() - t.hopper->removed());
+  CHECK_FALSE(crossingsOff);
 }
 
 TEST_CASE("a plugged, settled bed loses no grain", "[hopper]") {
