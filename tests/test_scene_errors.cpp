@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
@@ -115,6 +116,61 @@ TEST_CASE("the reference scene of the issue runs", "[scene][cli]") {
   CHECK(o.code == 0);
   CHECK(std::filesystem::exists("good_out/summary.json"));
   CHECK(std::filesystem::exists("good_out/trajectory.csv"));
+}
+
+TEST_CASE("a run's summary holds the issue's keys, and its progress goes to stderr as asked", "[cli]") {
+  // kGood: 2 grains, 1e-5 s of 2e-7 s steps.
+  std::filesystem::remove_all("progress_out");
+  std::ofstream("progress.toml") << kGood;
+  REQUIRE(gd::test::graindrop("run progress.toml --out progress_out --set output.checkpoint_every=1e-5 2> "
+                              "progress.err") == 0);
+  const std::string summary = gd::test::slurpFile("progress_out/summary.json");
+  INFO(summary);
+  auto number = [&](const std::string& key) {
+    const std::size_t at = summary.find("\"" + key + "\": ");
+    REQUIRE(at != std::string::npos);
+    return std::stod(summary.substr(at + key.size() + 4));
+  };
+  CHECK(number("steps") == 50);
+  CHECK(number("simulated_time") == Approx(1e-5).epsilon(1e-12));
+  CHECK(number("grains") == 2);
+  CHECK(number("wall_time_s") > 0.0);
+  CHECK(number("particle_steps_per_s") > 0.0);
+  // The lower grain starts touching the plane at rest and sinks into it under gravity (the upper one never
+  // reaches it): the damped oscillator's d'' + gamma d' + omega^2 d = g from rest, with omega^2 = k_n/m and
+  // gamma = 2 zeta omega, zeta = -ln e / sqrt(pi^2 + ln^2 e); at t = 1e-5 s it is still going down.
+  const double d = 200e-6, m = 2500.0 * M_PI / 6.0 * d * d * d, omega = std::sqrt(500.0 / m),
+               zeta = -std::log(0.61) / std::sqrt(M_PI * M_PI + std::log(0.61) * std::log(0.61)),
+               omegaD = omega * std::sqrt(1.0 - zeta * zeta), t = 1e-5;
+  const double sunk = 9.81 / (omega * omega) *
+                      (1.0 - std::exp(-zeta * omega * t) *
+                                 (std::cos(omegaD * t) + zeta * omega / omegaD * std::sin(omegaD * t)));
+  CHECK(number("max_overlap_over_diameter") == Approx(sunk / d).epsilon(1e-3));
+  for (const char* stage : {"pairs_s", "forces_s", "integration_s", "output_s"})
+    CHECK(number(stage) >= 0.0);
+  // Off a terminal: plain lines, the last at 100 % with the simulated time.
+  const std::string err = gd::test::slurpFile("progress.err");
+  INFO(err);
+  CHECK(err.find("graindrop: step 50/50 (100%), t = 1e-05 s, ") != std::string::npos);
+  CHECK(err.find('\r') == std::string::npos);
+  // Resumed, the time is the run's, from its checkpoint's on.
+  REQUIRE(gd::test::graindrop("run progress.toml --out progress_resumed --set "
+                              "simulation.start_from='\"progress_out/checkpoint.bin\"' 2> progress.err") ==
+          0);
+  CHECK(gd::test::slurpFile("progress.err").find("graindrop: step 50/50 (100%), t = 2e-05 s, ") !=
+        std::string::npos);
+  // On a terminal (script(1) of bsdutils gives it one): the bar, redrawn in place.
+  if (std::system("command -v script > /dev/null") == 0) {
+    REQUIRE(std::system(("script -qec '" + std::string(GRAINDROP_BINARY) +
+                         " run progress.toml --out progress_tty' /dev/null > progress_tty.out 2>&1")
+                            .c_str()) == 0);
+    const std::string tty = gd::test::slurpFile("progress_tty.out");
+    INFO(tty);
+    CHECK(tty.find("\r[==============================] 100%  t = 1e-05 s ") != std::string::npos);
+  }
+  // --quiet: nothing.
+  REQUIRE(gd::test::graindrop("run progress.toml --out progress_out --quiet 2> progress.err") == 0);
+  CHECK(gd::test::slurpFile("progress.err").empty());
 }
 
 TEST_CASE("scene errors name the file, the line and the key, exit 2 and write nothing",

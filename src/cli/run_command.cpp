@@ -37,14 +37,10 @@ extern "C" void onSignal(int) {
 // Progress on stderr: a bar on a terminal, a plain line every few seconds otherwise.
 class Progress {
  public:
-  Progress(bool quiet, std::uint64_t total, double dt)
-      : quiet_(quiet),
-        tty_(isatty(STDERR_FILENO)),
-        total_(total),
-        dt_(dt),
-        start_(clock::now()),
-        last_(start_) {}
-  void update(std::uint64_t step, bool final = false) {
+  Progress(bool quiet, std::uint64_t total)
+      : quiet_(quiet), tty_(isatty(STDERR_FILENO)), total_(total), start_(clock::now()), last_(start_) {}
+  // `step`: this invocation's steps so far; `time`: the simulated time, s (a resumed run's from its start).
+  void update(std::uint64_t step, double time, bool final = false) {
     if (quiet_) return;
     const auto now = clock::now();
     const double sinceLast = seconds(now - last_);
@@ -58,12 +54,11 @@ class Progress {
       const int width = 30, filled = int(fraction * width);
       std::fprintf(stderr, "\r[%s%s] %3.0f%%  t = %.4g s  %.0f steps/s  ETA %.0f s ",
                    std::string(filled, '=').c_str(), std::string(width - filled, ' ').c_str(), 100 * fraction,
-                   double(step) * dt_, rate, eta);
+                   time, rate, eta);
       if (final) std::fputc('\n', stderr);
     } else {
       std::fprintf(stderr, "graindrop: step %llu/%llu (%.0f%%), t = %.4g s, %.0f steps/s, ETA %.0f s\n",
-                   (unsigned long long)step, (unsigned long long)total_, 100 * fraction, double(step) * dt_,
-                   rate, eta);
+                   (unsigned long long)step, (unsigned long long)total_, 100 * fraction, time, rate, eta);
     }
     std::fflush(stderr);
   }
@@ -73,7 +68,6 @@ class Progress {
   static double seconds(clock::duration d) { return std::chrono::duration<double>(d).count(); }
   bool quiet_, tty_;
   std::uint64_t total_;
-  double dt_;
   clock::time_point start_, last_;
 };
 
@@ -418,7 +412,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
       for (auto& v : views)
         if (v->due(snap.time, opened(), last)) v->render(snap, opened());
     };
-    Progress progress(options.quiet, total - first, scene.dt);
+    Progress progress(options.quiet, total - first);
     output();
     snapshot();
     draw(false);
@@ -444,7 +438,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
       if (c % snapshotEvery == 0) snapshot();
       draw(s == total);
       if (checkpoints && c % checkpointEvery == 0 && s != total) checkpoint();
-      progress.update(done);
+      progress.update(done, world->time());
       if (gStop.load()) {
         interrupted = true;
         if (c % every != 0 && s != total) output();
@@ -454,7 +448,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     }
     stepTime = std::chrono::duration<double>(clock::now() - stepStart).count() -
                (world->profile().output - outputBefore);
-    progress.update(world->stepCount() - first, true);
+    progress.update(world->stepCount() - first, world->time(), true);
     if (trajectory) trajectory->commit();
     wallForces.write(outDir + "/walls.csv");
     if (snapshots) snapshots->close();
