@@ -173,6 +173,39 @@ TEST_CASE("a run's summary holds the issue's keys, and its progress goes to stde
   CHECK(gd::test::slurpFile("progress.err").empty());
 }
 
+TEST_CASE(
+    "a scene models only what it needs: the kernel and the neighbour cutoff follow cohesion and friction",
+    "[cli]") {
+  // Two grains at rest without gravity, their surfaces skin + 50 nm apart (skin 40 um): inside the cohesive
+  // reach d + l_c + skin (l_c = 100 nm), outside the cohesionless d + skin.
+  const std::string scene =
+      replace(replace(kGood, "position = [0.0, 0.0, 3e-4]", "position = [0.0, 0.0, 240.05e-6]"),
+              "gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, 0.0, 0.0]\nskin = 40e-6");
+  struct Case {
+    const char* name;
+    const char* set;
+    bool friction, cohesion;
+    double cutoff;
+    int candidates;
+  };
+  for (const Case& k : {Case{"model_full", "", true, true, 40.1e-6, 1},
+                        Case{"model_dry", "--set material.cohesion_force=0.0", true, false, 40e-6, 0},
+                        Case{"model_smooth", "--set material.cohesion_force=0.0 --set material.friction=0.0",
+                             false, false, 40e-6, 0}}) {
+    INFO(k.name);
+    REQUIRE(run(k.name, scene, k.set).code == 0);
+    const std::string summary = gd::test::slurpFile(std::string(k.name) + "_out/summary.json");
+    INFO(summary);
+    CHECK(summary.find(std::string("\"friction\": ") + (k.friction ? "true" : "false")) != std::string::npos);
+    CHECK(summary.find(std::string("\"cohesion\": ") + (k.cohesion ? "true" : "false")) != std::string::npos);
+    const std::string key = "\"neighbour_cutoff_beyond_contact_m\": ";
+    const std::size_t at = summary.find(key);
+    REQUIRE(at != std::string::npos);
+    CHECK(std::stod(summary.substr(at + key.size())) == Approx(k.cutoff).epsilon(1e-12));
+    CHECK(summary.find("\"candidate_pairs\": " + std::to_string(k.candidates) + ",") != std::string::npos);
+  }
+}
+
 TEST_CASE("scene errors name the file, the line and the key, exit 2 and write nothing",
           "[scene][cli][errors]") {
   SECTION("unknown key") {
