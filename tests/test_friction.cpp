@@ -2,7 +2,9 @@
 // a sphere launched sliding without spin decelerates at mu g and rolls without slipping at 5/7 of its
 // initial speed; on an incline it rolls at 5/7 g sin(theta) or slides, as tan(theta) is below or above
 // 7 mu / 2. The Coulomb limit uses the repulsive normal force k_n delta + dashpot (clamped at zero), without
-// subtracting the cohesive pull; the two cases after the incline test exactly that choice.
+// subtracting the cohesive pull; the two cases after the incline test exactly that choice. A plane set
+// moving under a resting sphere (a conveyor) brings it to 2/7 of its speed, rolling; a removed one lets the
+// sphere fall freely.
 #include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -262,5 +264,54 @@ TEST_CASE("oblique impacts of two grains, equal and unequal, rebound as the plan
     CHECK(std::fabs(rel.x / expected.vx - 1.0) < 0.006);
     CHECK(std::fabs(rolling / (R * expected.wy) - 1.0) < 0.006);
     CHECK(std::fabs(rel.z / expected.vz - 1.0) < 0.005);
+  }
+}
+
+TEST_CASE(
+    "a plane set moving under a resting sphere carries it to 2/7 of its speed, rolling; removed, it lets the "
+    "sphere fall freely",
+    "[friction][walls][analytic]") {
+  // A conveyor: the plane starts moving at u once the sphere rests on it. Every force on the sphere acts
+  // through the contact point, which moves parallel to the centre, so the angular momentum about it stays
+  // zero: m r v + I w_y = 0; friction acts until the contact point moves with the plane, v - r w_y = u. With
+  // I = (2/5) m r^2: v = 2u/7 and w_y = -5u/(7r).
+  const double m = grainMass(), r = 0.5 * kDiameter, g = 9.81, u = 0.01;
+  WorldSettings s = collisionSettings(0.61);
+  s.gravity = {0, 0, -g};
+  s.wallContacts.friction = 0.5;
+  s.dt = s.grainContacts.contactTime(0.5 * m) / 50.0;
+  {
+    World w(s);
+    WallMotion belt;
+    belt.velocity = {u, 0, 0};
+    belt.moveStart = 1e-3;
+    w.addWall(planeWall({0, 0, 0}, {0, 0, 1}), belt);
+    w.addGrain({0, 0, r - m * g / s.wallContacts.normalStiffness}, r);
+    // Slipping lasts (2u/7) / (mu g) = 0.6 ms.
+    while (w.time() < 5e-3)
+      w.step();
+    const Vec3 v = w.grains().velocity[0], spin = w.grains().angularVelocity[0];
+    INFO("v = (" << v.x << ", " << v.y << ", " << v.z << ") m/s, w_y = " << spin.y << " rad/s");
+    CHECK(v.x == Approx(2.0 * u / 7.0).epsilon(1e-6));
+    CHECK(spin.y == Approx(-5.0 * u / (7.0 * r)).epsilon(1e-6));
+    CHECK(std::fabs(v.y) + std::fabs(spin.x) + std::fabs(spin.z) < 1e-12);
+  }
+  {
+    // The plane removed at 1 ms under the resting sphere: from then on, free fall from rest.
+    World w(s);
+    WallMotion plug;
+    plug.removeAt = 1e-3;
+    w.addWall(planeWall({0, 0, 0}, {0, 0, 1}), plug);
+    w.addGrain({0, 0, r - m * g / s.wallContacts.normalStiffness}, r);
+    while (w.time() < plug.removeAt - s.dt)
+      w.step();
+    const double resting = w.grains().position[0].z;
+    CHECK(std::fabs(w.grains().velocity[0].z) < 1e-6);
+    while (w.time() < 3e-3)
+      w.step();
+    const double fall = w.time() - plug.removeAt;
+    INFO("v_z = " << w.grains().velocity[0].z << " m/s after " << fall << " s");
+    CHECK(std::fabs(w.grains().velocity[0].z + g * fall) < 2.0 * g * s.dt);
+    CHECK(std::fabs(resting - w.grains().position[0].z - 0.5 * g * fall * fall) < 2.0 * g * s.dt * fall);
   }
 }
