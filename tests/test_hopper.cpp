@@ -138,6 +138,45 @@ TEST_CASE(
   CHECK_FALSE(crossingsOff);
 }
 
+TEST_CASE(
+    "open_at = \"settled\" opens the plug at the first action the hopper's rms speed is below its bound",
+    "[hopper]") {
+  std::string text = kTiny;
+  text.replace(text.find("open_at = 0.012"), 15, "open_at = \"settled\"\nsettled_speed = 0.02");
+  Tiny t(text);
+  World& w = *t.world;
+  const double bound = t.scene.hopper.settledSpeed;
+  double openedAtSpeed = -1.0, slowestBefore = INFINITY;
+  bool filledWhenOpened = false;
+  while (w.time() < 0.03 && t.hopper->phase() != HopperController::Phase::Open) {
+    // The rms speed of the grains above the aperture plane, computed here as the controller is about to.
+    double sum = 0.0;
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < w.grains().size(); ++i)
+      if (w.grains().position[i].z > 0.0) sum += norm2(w.grains().velocity[i]), ++n;
+    const double rms = n ? std::sqrt(sum / double(n)) : INFINITY;
+    const bool acts = t.hopper->acts(w);
+    const bool settling = t.hopper->phase() == HopperController::Phase::Settling;
+    t.hopper->beforeStep(w);
+    if (t.hopper->phase() == HopperController::Phase::Open) {
+      openedAtSpeed = rms;
+      filledWhenOpened = t.hopper->inserted() == t.scene.hopper.grains;
+      CHECK(acts);
+      CHECK(t.hopper->openedAt() == w.time());
+    } else if (acts && settling) {
+      slowestBefore = std::min(slowestBefore, rms);
+    }
+    w.step();
+    t.hopper->afterStep(w);
+  }
+  INFO("opened at t = " << t.hopper->openedAt() << " s with rms speed " << openedAtSpeed
+                        << " m/s; slowest at an earlier settling action " << slowestBefore << " m/s");
+  REQUIRE(t.hopper->phase() == HopperController::Phase::Open);
+  CHECK(filledWhenOpened);
+  CHECK(openedAtSpeed < bound);
+  CHECK(slowestBefore >= bound);
+}
+
 TEST_CASE("a plugged, settled bed loses no grain", "[hopper]") {
   std::string text = kTiny;
   text.replace(text.find("open_at = 0.012"), 15, "open_at = 1.0");
