@@ -1,7 +1,8 @@
 // Sweeps: a scene's [[sweep]] entries run it once per combination of their values, each run in its own
 // directory, indexed by sweep.csv. Checked through the real command line against the analytic head-on
 // collision of each combination (its restitution and contact time), so that a value that did not reach its
-// run fails the test. The sweep's errors are in test_scene_errors.cpp.
+// run fails the test. The sweep's errors are in test_scene_errors.cpp. Also what a sweep's runs rest on:
+// a run started from a checkpoint reports its own peak overlap, and collides with its own e and F_coh.
 
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -188,4 +189,45 @@ TEST_CASE("a resumed run reports its own largest overlap beside the whole run's"
         field(first, "max_overlap_over_diameter"));
   CHECK(field(second, "max_overlap_over_diameter") == field(first, "max_overlap_over_diameter"));
   CHECK(field(second, "max_overlap_over_diameter_this_invocation") == 0.0);
+}
+
+TEST_CASE("a run started from a checkpoint takes the scene's own e and F_coh, not the checkpoint's",
+          "[scene][cli][checkpoint]") {
+  // The grains of kBase approach at 0.1 m/s and touch at 1e-5 s. A checkpoint at 5e-6 s, with e = 0.61 and
+  // no cohesion, then the rest of the collision from it: with e = 0.4 they part at 0.4 of the approach speed
+  // (the analytic e of the spring-dashpot, 0.5 % at t_c/50); with F_coh = 1 mN, far above what captures them
+  // (v_cap = sqrt(2 l_c F_coh / (m_eff e^2)) = 0.32 m/s), they stick.
+  std::filesystem::remove_all("switch_first");
+  std::ofstream("switch.toml") << kBase;
+  REQUIRE(gd::test::graindrop("run switch.toml --quiet --out switch_first --set simulation.duration=5e-6 "
+                              "--set output.checkpoint_every=5e-6") == 0);
+  const std::string resume =
+      "run switch.toml --quiet --set simulation.duration=4e-5 "
+      "--set simulation.start_from='\"switch_first/checkpoint.bin\"' ";
+  for (double e : {0.61, 0.4}) {
+    INFO("e = " << e);
+    std::filesystem::remove_all("switch_e");
+    REQUIRE(gd::test::graindrop(resume + "--out switch_e --set material.restitution=" + std::to_string(e)) ==
+            0);
+    const auto [v0, v1] = finalVelocities("switch_e/trajectory.csv");
+    CHECK((v1 - v0) / 0.1 == Approx(e).epsilon(0.005));
+  }
+  // Stuck: from the first touch on the centres stay closer than d + l_c (they oscillate about the overlap
+  // F_coh / k_n = 2 um as the dashpot damps them), where without cohesion they part.
+  for (const char* force : {"0.0", "1e-3"}) {
+    INFO("F_coh = " << force << " N");
+    std::filesystem::remove_all("switch_coh");
+    REQUIRE(gd::test::graindrop(
+                resume + "--out switch_coh --set output.every=1e-6 --set material.cohesion_force=" + force) ==
+            0);
+    const std::vector<gd::test::CsvRow> rows = gd::test::csvRows("switch_coh/trajectory.csv");
+    REQUIRE(rows.size() > 40);
+    double farthest = 0.0;  // after the first touch
+    for (std::size_t r = 1; r + 1 < rows.size(); r += 2) {
+      if (std::stod(rows[r].at(1)) < 1.2e-5) continue;
+      farthest = std::max(farthest, std::fabs(std::stod(rows[r + 1].at(3)) - std::stod(rows[r].at(3))));
+    }
+    INFO("farthest apart after touching: " << farthest << " m");
+    CHECK((farthest < 200e-6 + 100e-9) == (std::string(force) != "0.0"));
+  }
 }
