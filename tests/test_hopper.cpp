@@ -253,6 +253,27 @@ TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][c
   CHECK(std::stod(number(ja, "opened_at_wall_s")) > 0.0);
   CHECK(std::stod(number(ja, "opened_at_wall_s")) < std::stod(number(ja, "wall_time_s")));
   CHECK(number(jb, "opened_at_wall_s").rfind("null", 0) == 0);
+  // stream.csv, the discharge's time series: a row every measure_every (1 ms), each interval's flow rate its
+  // new crossings times m over its length, N_hop held within a few grains once open; the resumed run's file
+  // is the straight run's (the checkpoint holds the series).
+  const std::vector<test::CsvRow> series = test::csvRows("ckpt_full/stream.csv");
+  REQUIRE(series.size() >= 30);
+  CHECK(test::joinCells(series[0]) ==
+        "t_s,grains_hopper,grains_stream,crossed,flow_rate_kg_per_s,vz0_m_per_s");
+  const double mass = 2500.0 * M_PI / 6.0 * 200e-6 * 200e-6 * 200e-6;
+  double flowing = 0.0;  // crossings counted from the rows' rates
+  for (std::size_t r = 2; r < series.size(); ++r) {
+    INFO("row " << r << ": " << test::joinCells(series[r]));
+    const double t = std::stod(series[r][0]), interval = t - std::stod(series[r - 1][0]);
+    CHECK(interval == Approx(1e-3).margin(2e-7));
+    const double crossed = std::stod(series[r][3]) - std::stod(series[r - 1][3]);
+    CHECK(std::stod(series[r][4]) * interval / mass == Approx(crossed).margin(1e-9));
+    flowing += crossed;
+    if (t > 0.016) CHECK(std::stol(series[r][1]) >= 400 - 12);
+    if (t > 0.016) CHECK(std::stol(series[r][1]) <= 400);
+  }
+  CHECK(flowing > 100);
+  CHECK(test::slurpFile("ckpt_resumed/stream.csv") == test::slurpFile("ckpt_full/stream.csv"));
 }
 
 namespace {
