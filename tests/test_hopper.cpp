@@ -278,23 +278,9 @@ TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][c
 
 namespace {
 
-// A CSV's rows grouped by their first column (the step), each group's text whole.
-std::map<std::string, std::string> rowsByStep(const std::string& csv) {
-  const std::vector<test::CsvRow> lines = test::csvRows(csv);
-  std::map<std::string, std::string> rows;
-  for (std::size_t r = 1; r < lines.size(); ++r)  // after the header
-    rows[lines[r].at(0)] += test::joinCells(lines[r]) + "\n";
-  return rows;
-}
-
-}  // namespace
-
-TEST_CASE("a resumed run writes its rows at the steps of a run straight through", "[checkpoint][cli]") {
-  // A cohesive, frictional column of 4 x 4 x 3 grains pressed onto a plane and sliding on it; outputs every
-  // 1e-4 s (500 steps of 2e-7 s). The first
-  // part ends at 1.53e-3 s, step 7650, no multiple of 500 (as a run stopped by Ctrl-C may); the rest
-  // resumes from its checkpoint to step 15000.
-  std::ofstream("grid.toml") << R"([simulation]
+// A cohesive, frictional column of 4 x 4 x 3 grains pressed onto a plane and sliding on it, for 3 ms with
+// outputs every 1e-4 s (500 steps of 2e-7 s).
+const char* kColumn = R"([simulation]
 duration = 3e-3
 dt = 2e-7
 seed = 2
@@ -316,6 +302,22 @@ every = 1e-4
 trajectory = true
 wall_forces = true
 )";
+
+// A CSV's rows grouped by their first column (the step), each group's text whole.
+std::map<std::string, std::string> rowsByStep(const std::string& csv) {
+  const std::vector<test::CsvRow> lines = test::csvRows(csv);
+  std::map<std::string, std::string> rows;
+  for (std::size_t r = 1; r < lines.size(); ++r)  // after the header
+    rows[lines[r].at(0)] += test::joinCells(lines[r]) + "\n";
+  return rows;
+}
+
+}  // namespace
+
+TEST_CASE("a resumed run writes its rows at the steps of a run straight through", "[checkpoint][cli]") {
+  // kColumn, in two parts: the first ends at 1.53e-3 s, step 7650, no multiple of 500 (as a run stopped by
+  // Ctrl-C may); the rest resumes from its checkpoint to step 15000.
+  std::ofstream("grid.toml") << kColumn;
   REQUIRE(run("grid.toml --out grid_full") == 0);
   REQUIRE(
       run("grid.toml --out grid_first --set simulation.duration=1.53e-3 --set output.checkpoint_every=1") ==
@@ -350,33 +352,18 @@ wall_forces = true
 
 TEST_CASE("Ctrl-C stops after the current step and keeps the rows of a run straight to it, and a checkpoint",
           "[checkpoint][cli]") {
-  // The column of the test above, sliding for 10 s (never reached), outputs every 50 steps. Interrupted once
+  // kColumn sliding for 10 s (never reached), with outputs every 50 steps. Interrupted once
   // its trajectory has rows on disk: exit code 128 + SIGINT, summary.json says so, trajectory.csv is whole
   // and the same text as a run straight to the step it stopped at, and its checkpoint resumes there.
-  std::ofstream("ctrlc.toml") << R"([simulation]
-duration = 10.0
-dt = 2e-7
-seed = 2
-[material]
-diameter = 200e-6
-friction = 0.5
-cohesion_force = 100e-9
-[[fill]]
-type = "lattice"
-min = [0.0, 0.0, 0.0]
-max = [0.8e-3, 0.8e-3, 0.6e-3]
-velocity = [0.01, 0.0, 0.0]
-[[walls]]
-type = "plane"
-point = [0.0, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-[output]
-every = 1e-5
-trajectory = true
-)";
+  std::ofstream("ctrlc.toml") << kColumn;
   std::filesystem::remove_all("ctrlc_run");
   const std::string binary = GRAINDROP_BINARY;
-  std::vector<std::string> args = {binary, "run", "ctrlc.toml", "--quiet", "--out", "ctrlc_run"};
+  const std::string every = "--set output.every=1e-5";  // and 10 s for the interrupted run
+  std::vector<std::string> args = {binary,       "run",
+                                   "ctrlc.toml", "--quiet",
+                                   "--out",      "ctrlc_run",
+                                   "--set",      "simulation.duration=10.0",
+                                   "--set",      "output.every=1e-5"};
   std::vector<char*> argv;
   for (auto& a : args)
     argv.push_back(a.data());
@@ -416,13 +403,15 @@ trajectory = true
   std::ostringstream duration;
   duration.precision(17);
   duration << double(stopped) * 2e-7;
-  REQUIRE(run("ctrlc.toml --out ctrlc_straight --set simulation.duration=" + duration.str()) == 0);
+  REQUIRE(run("ctrlc.toml --out ctrlc_straight " + every + " --set simulation.duration=" + duration.str()) ==
+          0);
   const auto straight = rowsByStep("ctrlc_straight/trajectory.csv");
   CHECK(straight.size() == rows.size());
   CHECK(straight == rows);
   CHECK(std::count(last.begin(), last.end(), '\n') == 48);
   // The checkpoint written on the interrupt resumes at that step.
-  REQUIRE(run("ctrlc.toml --out ctrlc_resumed --set simulation.duration=1e-5 "
+  REQUIRE(run("ctrlc.toml --out ctrlc_resumed " + every +
+              " --set simulation.duration=1e-5 "
               "--set simulation.start_from='\"ctrlc_run/checkpoint.bin\"'") == 0);
   const auto resumed = rowsByStep("ctrlc_resumed/trajectory.csv");
   REQUIRE(resumed.count(std::to_string(stopped)) == 1);
