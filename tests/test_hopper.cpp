@@ -381,11 +381,14 @@ TEST_CASE("Ctrl-C stops after the current step and keeps the rows of a run strai
     if (std::filesystem::file_size(partial, ec) > 0 && !ec) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  REQUIRE(std::filesystem::file_size(partial) > 0);
-  REQUIRE(kill(pid, SIGINT) == 0);
+  std::error_code ec;
+  const bool writing = std::filesystem::file_size(partial, ec) > 0 && !ec;
+  if (!writing) kill(pid, SIGKILL);  // no run left behind by a failed test
+  REQUIRE(kill(pid, writing ? SIGINT : 0) == 0);
   int status = 0;
   REQUIRE(waitpid(pid, &status, 0) == pid);
   INFO(test::slurpFile("ctrlc.err"));
+  REQUIRE(writing);
   REQUIRE(WIFEXITED(status));
   CHECK(WEXITSTATUS(status) == 128 + SIGINT);
   CHECK_FALSE(std::filesystem::exists(partial));
