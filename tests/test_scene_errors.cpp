@@ -173,6 +173,21 @@ TEST_CASE("a run's summary holds the issue's keys, and its progress goes to stde
   CHECK(gd::test::slurpFile("progress.err").empty());
 }
 
+TEST_CASE("outputs go to renders/<scene name>/, or to [output] directory, or to --out", "[cli]") {
+  std::filesystem::remove_all("renders/where_default");
+  std::filesystem::remove_all("where_set");
+  std::filesystem::remove_all("where_flag");
+  std::ofstream("where_default.toml") << kGood;
+  REQUIRE(gd::test::graindrop("run where_default.toml --quiet") == 0);
+  CHECK(std::filesystem::exists("renders/where_default/summary.json"));
+  CHECK(std::filesystem::exists("renders/where_default/trajectory.csv"));
+  REQUIRE(gd::test::graindrop("run where_default.toml --quiet --set output.directory='\"where_set\"'") == 0);
+  CHECK(std::filesystem::exists("where_set/summary.json"));
+  REQUIRE(gd::test::graindrop(
+              "run where_default.toml --quiet --set output.directory='\"where_set\"' --out where_flag") == 0);
+  CHECK(std::filesystem::exists("where_flag/summary.json"));
+}
+
 TEST_CASE(
     "a scene models only what it needs: the kernel and the neighbour cutoff follow cohesion and friction",
     "[cli]") {
