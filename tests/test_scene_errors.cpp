@@ -199,20 +199,25 @@ TEST_CASE(
   struct Case {
     const char* name;
     const char* set;
-    bool friction, cohesion;
+    bool friction, cohesion, wallCohesion;
     double cutoff;
     int candidates;
   };
-  for (const Case& k : {Case{"model_full", "", true, true, 40.1e-6, 1},
-                        Case{"model_dry", "--set material.cohesion_force=0.0", true, false, 40e-6, 0},
-                        Case{"model_smooth", "--set material.cohesion_force=0.0 --set material.friction=0.0",
-                             false, false, 40e-6, 0}}) {
+  // Grain-wall cohesion is [wall_material]'s own, 0 unless given, whatever the grains' is.
+  for (const Case& k :
+       {Case{"model_full", "", true, true, false, 40.1e-6, 1},
+        Case{"model_dry", "--set material.cohesion_force=0.0", true, false, false, 40e-6, 0},
+        Case{"model_smooth", "--set material.cohesion_force=0.0 --set material.friction=0.0", false, false,
+             false, 40e-6, 0},
+        Case{"model_wall", "--set wall_material.cohesion_force=1e-7", true, true, true, 40.1e-6, 1}}) {
     INFO(k.name);
     REQUIRE(run(k.name, scene, k.set).code == 0);
     const std::string summary = gd::test::slurpFile(std::string(k.name) + "_out/summary.json");
     INFO(summary);
     CHECK(summary.find(std::string("\"friction\": ") + (k.friction ? "true" : "false")) != std::string::npos);
     CHECK(summary.find(std::string("\"cohesion\": ") + (k.cohesion ? "true" : "false")) != std::string::npos);
+    CHECK(summary.find(std::string("\"wall_cohesion\": ") + (k.wallCohesion ? "true" : "false")) !=
+          std::string::npos);
     const std::string key = "\"neighbour_cutoff_beyond_contact_m\": ";
     const std::size_t at = summary.find(key);
     REQUIRE(at != std::string::npos);
