@@ -177,6 +177,43 @@ TEST_CASE(
   CHECK(slowestBefore >= bound);
 }
 
+TEST_CASE("rain-in and random fills are reproducible from the seed, and another seed gives another fill",
+          "[hopper][scene]") {
+  // The tiny hopper's first 2,000 steps of rain (grains by id), and a random fill of 300 grains.
+  auto rained = [](const std::string& seed) {
+    std::string text = kTiny;
+    text.replace(text.find("seed = 5"), 8, "seed = " + seed);
+    Tiny t(text);
+    for (int k = 0; k < 2000; ++k) {
+      t.hopper->beforeStep(*t.world);
+      t.world->step();
+      t.hopper->afterStep(*t.world);
+    }
+    const Grains& g = t.world->grains();
+    std::map<GrainId, Vec3> byId;
+    for (std::size_t i = 0; i < g.size(); ++i)
+      byId[g.id[i]] = g.position[i];
+    return byId;
+  };
+  const auto first = rained("5");
+  INFO(first.size() << " grains rained in");
+  CHECK(first.size() > 50);
+  CHECK(rained("5") == first);
+  CHECK(rained("6") != first);
+  auto filled = [](const std::string& seed) {
+    const std::string text = "[simulation]\nduration = 1e-5\ndt = 2e-7\nseed = " + seed +
+                             "\n[material]\ndiameter = 200e-6\n[[fill]]\ntype = \"random\"\n"
+                             "min = [0.0, 0.0, 0.0]\nmax = [3e-3, 3e-3, 3e-3]\ncount = 300\n";
+    std::vector<Vec3> at;
+    for (const GrainDesc& d : parseScene(text, "fill.toml").grains)
+      at.push_back(d.position);
+    return at;
+  };
+  CHECK(filled("1").size() == 300);
+  CHECK(filled("1") == filled("1"));
+  CHECK(filled("2") != filled("1"));
+}
+
 TEST_CASE("a plugged, settled bed loses no grain", "[hopper]") {
   std::string text = kTiny;
   text.replace(text.find("open_at = 0.012"), 15, "open_at = 1.0");
