@@ -214,6 +214,45 @@ TEST_CASE("rain-in and random fills are reproducible from the seed, and another 
   CHECK(filled("2") != filled("1"));
 }
 
+TEST_CASE("the shipped stream scenes hold the paper's constants and the issue's hoppers", "[hopper][scene]") {
+  // The paper's Appendix: k_n = k_t = 500 N/m, mu = 0.5, l_c = 100 nm, glass (2500 kg/m^3); the issue's
+  // sizes: stream_fig1 d = 100 um, D_0 = 2 mm, D_H = 5 mm, N_hop = 7e4; stream_200um d = 200 um, D_0 = 3 mm,
+  // D_H = 7.5 mm, N_hop = 3e4; stream_small D_0/d of 8 to 10 and a few thousand grains; quickstart a hopper
+  // stream with views.
+  struct Hopper {
+    const char* scene;
+    double d, aperture, diameter;
+    std::uint64_t grains;
+  };
+  const std::string dir = std::string(GRAINDROP_SOURCE_DIR) + "/scenes/";
+  for (const Hopper& h :
+       {Hopper{"stream_fig1", 100e-6, 2e-3, 5e-3, 70000}, Hopper{"stream_200um", 200e-6, 3e-3, 7.5e-3, 30000},
+        Hopper{"stream_small", 200e-6, 0.0, 0.0, 0}, Hopper{"quickstart", 200e-6, 0.0, 0.0, 0}}) {
+    INFO(h.scene);
+    const SceneDesc s = loadScene(dir + h.scene + ".toml");
+    const InteractionParameters& p = s.grainContacts;
+    CHECK(s.density == 2500.0);
+    CHECK(s.diameter == h.d);
+    CHECK(p.normalStiffness == 500.0);
+    CHECK(p.tangentialStiffness == 500.0);
+    CHECK(p.friction == 0.5);
+    CHECK(p.cohesionRange == Approx(100e-9).epsilon(1e-12));
+    CHECK(p.cohesionForce > 0.0);
+    REQUIRE(s.hopper.enabled);
+    if (h.grains) {
+      CHECK(s.hopper.aperture == h.aperture);
+      CHECK(s.hopper.diameter == h.diameter);
+      CHECK(s.hopper.grains == h.grains);
+    } else {
+      CHECK(s.hopper.aperture / s.diameter >= 8.0);
+      CHECK(s.hopper.aperture / s.diameter <= 10.0);
+      CHECK(s.hopper.grains >= 1000);
+      CHECK(s.hopper.grains <= 10000);
+    }
+  }
+  CHECK(loadScene(dir + "quickstart.toml").renders.size() >= 1);
+}
+
 TEST_CASE("a plugged, settled bed loses no grain", "[hopper]") {
   std::string text = kTiny;
   text.replace(text.find("open_at = 0.012"), 15, "open_at = 1.0");
