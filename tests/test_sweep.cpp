@@ -2,7 +2,7 @@
 // directory, indexed by sweep.csv. Checked through the real command line against the analytic head-on
 // collision of each combination (its restitution and contact time), so that a value that did not reach its
 // run fails the test. The sweep's errors are in test_scene_errors.cpp. Also what a sweep's runs rest on:
-// a run started from a checkpoint reports its own peak overlap, and collides with its own e and F_coh.
+// a run started from a checkpoint reports its own peak overlap, and collides with its own e, F_coh and mu.
 
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -191,7 +191,7 @@ TEST_CASE("a resumed run reports its own largest overlap beside the whole run's"
   CHECK(field(second, "max_overlap_over_diameter_this_invocation") == 0.0);
 }
 
-TEST_CASE("a run started from a checkpoint takes the scene's own e and F_coh, not the checkpoint's",
+TEST_CASE("a run started from a checkpoint takes the scene's own e, F_coh and mu, not the checkpoint's",
           "[scene][cli][checkpoint]") {
   // The grains of kBase approach at 0.1 m/s and touch at 1e-5 s. A checkpoint at 5e-6 s, with e = 0.61 and
   // no cohesion, then the rest of the collision from it: with e = 0.4 they part at 0.4 of the approach speed
@@ -229,5 +229,28 @@ TEST_CASE("a run started from a checkpoint takes the scene's own e and F_coh, no
     }
     INFO("farthest apart after touching: " << farthest << " m");
     CHECK((farthest < 200e-6 + 100e-9) == (std::string(force) != "0.0"));
+  }
+  // Friction: the same checkpoint with grain 0 also moving sideways at 3 cm/s (taken frictionless, as kBase
+  // is), resumed with mu = 0 and 0.5. Only friction spins the grains: none without it; with it both alike
+  // (equal grains, equal and opposite tangential forces), about z.
+  std::filesystem::remove_all("switch_first");
+  REQUIRE(gd::test::graindrop(
+              "run switch.toml --quiet --out switch_first --set simulation.duration=5e-6 "
+              "--set output.checkpoint_every=5e-6 --set 'grains.0.velocity=[0.05, 0.03, 0.0]'") == 0);
+  for (const char* mu : {"0.0", "0.5"}) {
+    INFO("mu = " << mu);
+    std::filesystem::remove_all("switch_mu");
+    REQUIRE(gd::test::graindrop(resume + "--out switch_mu --set material.friction=" + mu) == 0);
+    const std::vector<gd::test::CsvRow> rows = gd::test::csvRows("switch_mu/trajectory.csv");
+    REQUIRE(rows.size() == 5);  // the header, then both grains at the start and at the end
+    const double spin0 = std::stod(rows[3].at(11)), spin1 = std::stod(rows[4].at(11));  // w_z
+    INFO("w_z = " << spin0 << ", " << spin1 << " rad/s");
+    if (std::string(mu) == "0.0") {
+      CHECK(spin0 == 0.0);
+      CHECK(spin1 == 0.0);
+    } else {
+      CHECK(std::fabs(spin0) > 10.0);  // -93 rad/s: of the order of the sideways 3 cm/s over r
+      CHECK(spin1 == Approx(spin0).epsilon(1e-12));
+    }
   }
 }
