@@ -253,6 +253,46 @@ TEST_CASE("the shipped stream scenes hold the paper's constants and the issue's 
   CHECK(loadScene(dir + "quickstart.toml").renders.size() >= 1);
 }
 
+TEST_CASE("a cohesive hopper run is bit-identical on 1 and 2 threads: rain, opening, replenishment and sink",
+          "[hopper][determinism]") {
+  // The tiny hopper with F_coh = 100 nN, its 30 ms from the first grain to a stream in the sink. Small, so
+  // the thresholds below which a pass runs on one thread are set to 0: both threads share every pass.
+  std::string text = kTiny;
+  text.replace(text.find("cohesion_force = 0.0"), 20, "cohesion_force = 100e-9");
+  const SceneDesc scene = parseScene(text, "tiny.toml");
+  struct Run {
+    std::unique_ptr<World> world;
+    std::unique_ptr<HopperController> hopper;
+  };
+  auto start = [&](int threads) {
+    WorldSettings s = worldSettings(scene, threads);
+    s.parallelContacts = 0;
+    s.parallelGrains = 0;
+    Run r{buildWorld(scene, s), std::make_unique<HopperController>(scene.hopper, scene.diameter, scene.seed)};
+    r.hopper->addWalls(*r.world);
+    return r;
+  };
+  Run one = start(1), two = start(2);
+  for (std::uint64_t k = 0; k < scene.steps(); ++k)
+    for (Run* r : {&one, &two}) {
+      r->hopper->beforeStep(*r->world);
+      r->world->step();
+      r->hopper->afterStep(*r->world);
+    }
+  const Grains &a = one.world->grains(), &b = two.world->grains();
+  INFO(a.size() << " grains, " << one.hopper->crossings() << " crossings, " << one.hopper->removed()
+                << " sunk");
+  CHECK(one.hopper->removed() > 5);  // the stream reached the sink
+  CHECK(one.hopper->crossings() == two.hopper->crossings());
+  CHECK(one.hopper->inserted() == two.hopper->inserted());
+  REQUIRE(a.size() == b.size());
+  bool identical = true;
+  for (std::size_t i = 0; i < a.size() && identical; ++i)
+    identical = a.id[i] == b.id[i] && a.position[i] == b.position[i] && a.velocity[i] == b.velocity[i] &&
+                a.angularVelocity[i] == b.angularVelocity[i];
+  CHECK(identical);
+}
+
 TEST_CASE("a plugged, settled bed loses no grain", "[hopper]") {
   std::string text = kTiny;
   text.replace(text.find("open_at = 0.012"), 15, "open_at = 1.0");
