@@ -327,6 +327,18 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     expectError(run("from_set", kGood, "--set simulation.start_from='\"not_a_checkpoint.bin\"'"), "", 0,
                 "simulation.start_from", "--set simulation.start_from=\"not_a_checkpoint.bin\"");
     CHECK(run("from_walled", from("walled_checkpoint.bin")).code == 0);
+    // Swept, the error names the [[sweep]]'s line and which of its values it was, after the good run.
+    const Outcome swept =
+        run("from_swept", std::string(kGood) +
+                              "[[sweep]]\nkey = \"simulation.start_from\"\n"
+                              "values = [\"walled_checkpoint.bin\", \"cut_checkpoint.bin\"]\n");
+    INFO(swept.err);
+    CHECK(swept.code == 2);
+    CHECK(swept.err.find(
+              "from_swept.toml:31: key 'simulation.start_from': cut_checkpoint.bin: bad checkpoint") !=
+          std::string::npos);
+    CHECK(swept.err.find("(the [[sweep]] value simulation.start_from=\"cut_checkpoint.bin\")") !=
+          std::string::npos);
   }
   SECTION("a hopper narrower than a grain") {
     expectError(

@@ -328,7 +328,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
         readCheckpoint(scene.startFrom, *world, hopper.get());
       } catch (const std::runtime_error& e) {
         const ValueOrigin& o = scene.startFromOrigin;
-        throw SceneError(o.source, o.line, o.key, e.what());
+        throw SceneError(o.source, o.line, o.key, e.what() + o.note);
       }
     }
   } catch (const std::exception& e) {

@@ -49,22 +49,21 @@ struct Context {
 
 // An error in an overridden value names where the value came from: the --set text, or the scene file's
 // [[sweep]] line.
-// Where an overridden value came from: the --set text, or the [[sweep]]'s file and line.
+// Where an overridden value came from: the --set text, or the [[sweep]]'s file and line (and which value).
 ValueOrigin originOf(const Override& o, const std::string& key) {
-  if (o.source.empty()) return {"--set " + o.text(), 0, key};
-  return {o.source, o.line, key};
+  if (o.source.empty()) return {"--set " + o.text(), 0, key, ""};
+  return {o.source, o.line, key, " (the [[sweep]] value " + o.text() + ")"};
 }
 
 [[noreturn]] void refuseOverride(const Override& o, const std::string& key, const std::string& message) {
   const ValueOrigin w = originOf(o, key);
-  throw SceneError(w.source, w.line, key,
-                   o.source.empty() ? message : message + " (the [[sweep]] value " + o.text() + ")");
+  throw SceneError(w.source, w.line, key, message + w.note);
 }
 
 // Where a key's value came from, as fail names it: an override's origin, else the scene file's line.
 ValueOrigin originOf(const Context& c, long line, const std::string& key) {
   auto it = c.overridden.find(key);
-  return it == c.overridden.end() ? ValueOrigin{c.source, line, key} : originOf(it->second, key);
+  return it == c.overridden.end() ? ValueOrigin{c.source, line, key, ""} : originOf(it->second, key);
 }
 
 [[noreturn]] void fail(const Context& c, long line, const std::string& key, const std::string& message) {

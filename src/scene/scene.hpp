@@ -80,11 +80,13 @@ struct SweepDesc {
 };
 
 // Where a scene value was given, for an error found after the scene was read: the scene file and line,
-// the --set text (line 0), or the [[sweep]]'s file and line, and the key.
+// the --set text (line 0), or the [[sweep]]'s file and line, and the key; `note` ends the message (which
+// [[sweep]] value it was, or nothing).
 struct ValueOrigin {
   std::string source;
   long line = 0;
   std::string key;
+  std::string note;
 };
 
 struct SceneDesc {
