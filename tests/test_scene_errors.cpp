@@ -292,6 +292,18 @@ TEST_CASE("scene errors name the file, the line and the key, exit 2 and write no
     expectError(run("follow", std::string(kGood) + "[[render]]\nfollow = \"tracking\"\n"), "follow.toml", 30,
                 "render[0].follow", "unknown camera motion 'tracking' (fixed, comoving)");
   }
+  SECTION("a comoving view's depths that are negative or not finite") {
+    // A slab never reaches a negative depth, nor a nan one: the view would wait for it and draw nothing more.
+    const std::string view = "[[render]]\nfollow = \"comoving\"\nstart = 0.0\ndepths = ";
+    expectError(run("depth_negative", std::string(kGood) + view + "[0.01, -0.02]\n"), "depth_negative.toml",
+                32, "render[0].depths", "must not be negative, got -0.02");
+    expectError(run("depth_nan", std::string(kGood) + view + "[0.01, nan]\n"), "depth_nan.toml", 32,
+                "render[0].depths", "must be a finite number, got nan");
+    // Values with units are read, and the depths sorted.
+    const gd::SceneDesc s =
+        gd::parseScene(std::string(kGood) + view + "[\"1.9 cm\", \"7 mm\"]\n", "depths.toml");
+    CHECK(s.renders.at(0).depths == std::vector<double>{0.007, 0.019});
+  }
   SECTION("a comoving view with nothing to start it") {
     expectError(run("comoving", std::string(kGood) + "[[render]]\nfollow = \"comoving\"\n"), "comoving.toml",
                 29, "render[0].follow", "needs `start`");

@@ -182,6 +182,19 @@ class Section {
     return {toNumber(key, *a->get(0), q), toNumber(key, *a->get(1), q)};
   }
 
+  // [a, b, ...], any length (empty when the key is absent), each a finite number or a value with a unit.
+  std::vector<double> numbers(const std::string& key, Quantity q) {
+    used_.insert(key);
+    const toml::node* n = t_ ? t_->get(key) : nullptr;
+    std::vector<double> out;
+    if (!n) return out;
+    const toml::array* a = n->as_array();
+    if (!a) error(key, std::string("expected an array of numbers") + unitHint(q));
+    for (const toml::node& e : *a)
+      out.push_back(toNumber(key, e, q));
+    return out;
+  }
+
   bool boolean(const std::string& key, bool fallback) {
     used_.insert(key);
     const toml::node* n = t_ ? t_->get(key) : nullptr;
@@ -771,16 +784,12 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     v.comoving = follow == "comoving";
     v.comovingVz0 = r.number("vz0", Quantity::Velocity, 0.1);
     v.comovingStart = r.number("start", Quantity::Time, std::numeric_limits<double>::quiet_NaN());
-    if (r.has("depths")) {
-      const toml::array* ds = t->get("depths")->as_array();
-      if (!ds) r.error("depths", "expected an array of depths below the aperture, m");
-      for (const toml::node& e : *ds) {
-        if (!e.is_number()) r.error("depths", "expected numbers (m)");
-        v.depths.push_back(e.value<double>().value());
-      }
-      std::sort(v.depths.begin(), v.depths.end());
-      r.use("depths");
-    }
+    // Depths below the aperture, m: a slab never reaches a negative one, and the view would wait for it.
+    v.depths = r.numbers("depths", Quantity::Length);
+    for (double depth : v.depths)
+      if (!(depth >= 0.0))
+        r.error("depths", "a depth below the aperture must not be negative, got " + show(depth));
+    std::sort(v.depths.begin(), v.depths.end());
     if (r.has("range")) {
       const auto range = r.pair("range", Quantity::Dimensionless, {0.0, 0.0});
       v.rangeMin = range.first;
