@@ -47,14 +47,14 @@ struct Context {
   std::map<std::string, Override> overridden;  // key -> the --set or [[sweep]] value that wrote it
 };
 
-// An error in an overridden value names where the value came from: the --set text, or the scene file's
-// [[sweep]] line.
 // Where an overridden value came from: the --set text, or the [[sweep]]'s file and line (and which value).
 ValueOrigin originOf(const Override& o, const std::string& key) {
   if (o.source.empty()) return {"--set " + o.text(), 0, key, ""};
   return {o.source, o.line, key, " (the [[sweep]] value " + o.text() + ")"};
 }
 
+// An error in an overridden value names where the value came from: the --set text, or the scene file's
+// [[sweep]] line.
 [[noreturn]] void refuseOverride(const Override& o, const std::string& key, const std::string& message) {
   const ValueOrigin w = originOf(o, key);
   throw SceneError(w.source, w.line, key, message + w.note);
