@@ -1,5 +1,6 @@
 // Hysteretic cohesion (paper Appendix): capture below a threshold speed and the rebound speed above it,
-// against the independent one-dimensional reference of reference_normal_1d.hpp.
+// against the independent one-dimensional reference of reference_normal_1d.hpp; a grain hanging under a
+// cohesive ceiling at its static balance, once it has touched it.
 #include <catch2/catch.hpp>
 #include <cmath>
 
@@ -92,4 +93,32 @@ TEST_CASE("a grain sticks to a cohesive wall below the capture speed and rebound
   const HeadOn h = headOn(plain);
   CHECK(h.separated);
   CHECK(std::fabs(h.restitution / e - 1.0) < 0.005);
+}
+
+TEST_CASE("a grain hangs under a cohesive ceiling at (F_coh - m g) / k_n, once its surface has touched it",
+          "[cohesion][walls][analytic]") {
+  // F_coh = 1 uN, ten times the weight. Touching is an overlap delta > 0 at a step: placed with 1 nm of
+  // overlap the grain settles to the static balance k_n delta = F_coh - m g; placed exactly at its radius
+  // (delta = 0) it has not touched, and falls freely.
+  const double m = grainMass(), r = 0.5 * kDiameter, g = 9.81, pull = 1e-6;
+  WorldSettings s = collisionSettings(0.61);
+  s.gravity = {0, 0, -g};
+  s.wallContacts.cohesionForce = pull;
+  s.wallContacts.cohesionRange = 100e-9;
+  s.dt = s.grainContacts.contactTime(0.5 * m) / 50.0;
+  for (const double overlap : {1e-9, 0.0}) {
+    INFO("placed with an overlap of " << overlap << " m");
+    World w(s);
+    w.addWall(planeWall({0, 0, r}, {0, 0, -1}));
+    w.addGrain({0, 0, overlap}, r);
+    while (w.time() < 1e-2)
+      w.step();
+    const double z = w.grains().position[0].z;
+    if (overlap > 0.0) {
+      CHECK(z == Approx((pull - m * g) / s.wallContacts.normalStiffness).epsilon(1e-6));
+      CHECK(std::fabs(w.grains().velocity[0].z) < 1e-9);
+    } else {
+      CHECK(w.grains().velocity[0].z == Approx(-g * w.time()).epsilon(1e-3));
+    }
+  }
 }
