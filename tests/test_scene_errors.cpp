@@ -159,8 +159,9 @@ TEST_CASE("a run's summary holds the issue's keys, and its progress goes to stde
           0);
   CHECK(gd::test::slurpFile("progress.err").find("graindrop: step 50/50 (100%), t = 2e-05 s, ") !=
         std::string::npos);
-  // On a terminal (script(1) of bsdutils gives it one): the bar, redrawn in place.
-  if (std::system("command -v script > /dev/null") == 0) {
+  // On a terminal (script(1) of bsdutils gives it one, where the machine can open a pseudo-terminal): the
+  // bar, redrawn in place.
+  if (std::system("script -qec true /dev/null > /dev/null 2>&1") == 0) {
     REQUIRE(std::system(("script -qec '" + std::string(GRAINDROP_BINARY) +
                          " run progress.toml --out progress_tty' /dev/null > progress_tty.out 2>&1")
                             .c_str()) == 0);
