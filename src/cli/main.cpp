@@ -98,24 +98,19 @@ int main(int argc, char** argv) {
           "Run directories (with snapshots.h5 and summary.json), or a sweep's directory (its finished "
           "runs, from sweep.csv); several runs: the lambda0 fit")
       ->required();
-  analyzeCmd
-      ->add_option("--transient", analyze.transient, "s after the hopper opened left out (default 0.02)")
-      ->check(atLeast(0));
-  analyzeCmd
-      ->add_option("--saturation-depth", analyze.saturationDepth,
-                   "m below the aperture for N_sat (default 0.2)")
-      ->check(above(0));
-  analyzeCmd
-      ->add_option("--droplet-depth", analyze.dropletDepth,
-                   "m below the aperture where droplets are measured (default 0.2)")
-      ->check(above(0));
-  analyzeCmd
-      ->add_option("--droplet-minimum", analyze.dropletMinimum, "Grains of the smallest droplet (default 30)")
-      ->check(atLeast(1));
-  analyzeCmd
-      ->add_option("--skip-droplets", analyze.dropletSkip,
-                   "The first droplets to cross the measuring depth left out (the paper: 1000; default 0)")
-      ->check(atLeast(0));
+  // The analysis's numbers, each with the bound that keeps it meaningful.
+  auto number = [&](const char* name, auto& value, const char* help, CLI::Validator check) {
+    analyzeCmd->add_option(name, value, help)->check(check);
+  };
+  number("--transient", analyze.transient, "s after the hopper opened left out (default 0.02)", atLeast(0));
+  number("--saturation-depth", analyze.saturationDepth, "m below the aperture for N_sat (default 0.2)",
+         above(0));
+  number("--droplet-depth", analyze.dropletDepth,
+         "m below the aperture where droplets are measured (default 0.2)", above(0));
+  number("--droplet-minimum", analyze.dropletMinimum, "Grains of the smallest droplet (default 30)",
+         atLeast(1));
+  number("--skip-droplets", analyze.dropletSkip,
+         "The first droplets to cross the measuring depth left out (the paper: 1000; default 0)", atLeast(0));
   bool noPlots = false;
   analyzeCmd->add_flag("--no-plots", noPlots, "CSV and JSON only");
 
