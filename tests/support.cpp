@@ -2,6 +2,7 @@
 
 #include <sys/wait.h>
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -138,6 +139,14 @@ std::string slurpFile(const std::string& path) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+double jsonNumber(const std::string& json, const std::string& key) {
+  const std::string field = "\"" + key + "\": ";
+  const std::size_t at = json.find(field);
+  INFO("no " << field << " in the JSON");
+  REQUIRE(at != std::string::npos);
+  return std::stod(json.substr(at + field.size(), 32));
 }
 
 int graindrop(const std::string& args) {

@@ -67,6 +67,9 @@ bool withinLimit(const std::string& hardCase, const std::string& criterion, doub
 // The whole text of a file ("" if it cannot be read).
 std::string slurpFile(const std::string& path);
 
+// The number after the first `"key": ` in a JSON text (summary.json's flat fields); fails the test if absent.
+double jsonNumber(const std::string& json, const std::string& key);
+
 // Runs the built command line, `graindrop ARGS`, through the shell (ARGS may redirect); its exit code, or -1
 // if it did not exit.
 int graindrop(const std::string& args);

@@ -126,11 +126,7 @@ TEST_CASE("a run's summary holds the issue's keys, and its progress goes to stde
                               "progress.err") == 0);
   const std::string summary = gd::test::slurpFile("progress_out/summary.json");
   INFO(summary);
-  auto number = [&](const std::string& key) {
-    const std::size_t at = summary.find("\"" + key + "\": ");
-    REQUIRE(at != std::string::npos);
-    return std::stod(summary.substr(at + key.size() + 4));
-  };
+  auto number = [&](const std::string& key) { return gd::test::jsonNumber(summary, key); };
   CHECK(number("steps") == 50);
   CHECK(number("simulated_time") == Approx(1e-5).epsilon(1e-12));
   CHECK(number("grains") == 2);
@@ -219,10 +215,8 @@ TEST_CASE(
     CHECK(summary.find(std::string("\"cohesion\": ") + (k.cohesion ? "true" : "false")) != std::string::npos);
     CHECK(summary.find(std::string("\"wall_cohesion\": ") + (k.wallCohesion ? "true" : "false")) !=
           std::string::npos);
-    const std::string key = "\"neighbour_cutoff_beyond_contact_m\": ";
-    const std::size_t at = summary.find(key);
-    REQUIRE(at != std::string::npos);
-    CHECK(std::stod(summary.substr(at + key.size())) == Approx(k.cutoff).epsilon(1e-12));
+    CHECK(gd::test::jsonNumber(summary, "neighbour_cutoff_beyond_contact_m") ==
+          Approx(k.cutoff).epsilon(1e-12));
     CHECK(summary.find("\"candidate_pairs\": " + std::to_string(k.candidates) + ",") != std::string::npos);
   }
 }

@@ -167,11 +167,7 @@ TEST_CASE("a resumed run reports its own largest overlap beside the whole run's"
   // The head-on collision (e = 0.4) is over by 3e-5 s; a checkpoint there, then 1e-5 s more with the grains
   // apart. The resumed run's summary keeps the whole run's peak (as a straight run reports it), and its own,
   // this invocation's, is zero.
-  auto field = [](const std::string& json, const std::string& key) {
-    const auto at = json.find("\"" + key + "\": ");
-    REQUIRE(at != std::string::npos);
-    return std::stod(json.substr(at + key.size() + 4, 30));
-  };
+  const auto field = gd::test::jsonNumber;
   std::filesystem::remove_all("resume_first");
   std::filesystem::remove_all("resume_second");
   std::ofstream("resume.toml") << kBase;
