@@ -722,6 +722,97 @@ diameter = 150e-6
   CHECK(close > 50);
 }
 
+TEST_CASE("a fill pressed into a wall is refused, and clear_of_walls leaves its grains touching walls out",
+          "[scene][errors]") {
+  // A 10 x 10 x 2 lattice of 200 um grains, sites at x, y in +-{0.1, 0.3, ..., 0.9} mm and z = 1.1 and 1.3
+  // mm, in the square box of a cylinder of radius R = 1 mm: the sites with R - r < rho < R + r straddle its
+  // wall. The geometry is counted here from the sites alone.
+  const double R = 1e-3, r = 1e-4;
+  std::size_t straddling = 0, clear = 0;
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 10; ++j) {
+      const double rho = std::hypot(-0.9e-3 + 0.2e-3 * i, -0.9e-3 + 0.2e-3 * j);
+      (rho > R - r && rho < R + r ? straddling : clear) += 2;
+    }
+  REQUIRE(straddling > 0);
+  const std::string cylinder = "[[walls]]\ntype = \"cylinder\"\nbase = [0.0, 0.0, -1e-4]\nradius = 1e-3\n";
+  auto fill = [](const std::string& type, const std::string& extra) {
+    return "[[fill]]\ntype = \"" + type + "\"\nmin = [-1e-3, -1e-3, 1e-3]\nmax = [1e-3, 1e-3, 1.4e-3]\n" +
+           extra;
+  };
+  // kGood has 28 lines; the cylinder takes 29-32, the fill's min is on line 35.
+  const Outcome o = run("fill_in_cylinder", std::string(kGood) + cylinder + fill("lattice", ""));
+  expectError(o, "fill_in_cylinder.toml", 35, "fill[0].min",
+              "the box reaches into walls[1] (the cylinder of line 29): " + std::to_string(straddling) +
+                  " of the fill's 200 grains would start pressed into a wall");
+  CHECK(o.err.find("clear_of_walls = true") != std::string::npos);
+  const Outcome random =
+      run("random_in_cylinder", std::string(kGood) + cylinder + fill("random", "count = 60\n"));
+  expectError(random, "random_in_cylinder.toml", 35, "fill[0].min", "the box reaches into walls[1]");
+
+  // With clear_of_walls, every grain of either fill is wholly inside the cylinder or wholly outside it.
+  for (const std::string type : {"lattice", "random"}) {
+    const gd::SceneDesc s = gd::parseScene(
+        std::string(kGood) + cylinder +
+            fill(type, (type == "random" ? "count = 60\n" : "") + std::string("clear_of_walls = true\n")),
+        "clear.toml", {});
+    INFO(type);
+    REQUIRE(s.grains.size() == 2 + (type == "lattice" ? clear : 60));
+    std::size_t touching = 0;
+    for (std::size_t i = 2; i < s.grains.size(); ++i) {
+      const double rho = std::hypot(s.grains[i].position.x, s.grains[i].position.y);
+      touching += rho > R - r * (1.0 + 1e-9) && rho < R + r * (1.0 - 1e-9) ? 1 : 0;
+    }
+    CHECK(touching == 0);
+    // (Only the random fill: a lattice's neighbours touch, which rounding may count as overlapping.)
+    if (type == "random") CHECK(placement(s, [](std::size_t i) { return i < 2 ? -1 : 0; }).overlapping == 0);
+  }
+
+  // A horizontal wall through the lattice's layers: a plate (two-sided) or a mesh of two triangles. At z =
+  // 1.2 mm each layer's grains touch it flush (a distance of r): accepted. At z = 1.15 mm the lower layer's
+  // 100 grains press 50 um into it from below, and the upper layer's are 150 um clear of it.
+  std::ofstream("square_wall.stl") << "solid w\n"
+                                      "facet normal 0 0 1\nouter loop\nvertex -2 -2 0\nvertex 2 -2 0\n"
+                                      "vertex 2 2 0\nendloop\nendfacet\n"
+                                      "facet normal 0 0 1\nouter loop\nvertex -2 -2 0\nvertex 2 2 0\n"
+                                      "vertex -2 2 0\nendloop\nendfacet\nendsolid w\n";
+  auto sheet = [](const std::string& kind, const std::string& z) {
+    return kind == "plate" ? "[[walls]]\ntype = \"plate\"\ncenter = [0.0, 0.0, " + z + "]\n"
+                           : "[[walls]]\ntype = \"mesh\"\nfile = \"square_wall.stl\"\nscale = 1e-3\noffset = "
+                             "[0.0, 0.0, " +
+                                 z + "]\n";
+  };
+  for (const std::string kind : {"plate", "mesh"}) {
+    INFO(kind);
+    const Outcome flush =
+        run("flush_" + kind, std::string(kGood) + sheet(kind, "1.2e-3") + fill("lattice", ""));
+    INFO(flush.err);
+    CHECK(flush.code == 0);
+    const Outcome pressed =
+        run("pressed_" + kind, std::string(kGood) + sheet(kind, "1.15e-3") + fill("lattice", ""));
+    expectError(pressed, "pressed_" + kind + ".toml", -1, "fill[0].min",
+                "(the " + kind +
+                    " of line 29): 100 of the fill's 200 grains would start pressed into a wall, by up to "
+                    "5e-05 m (0.25 of a diameter)");
+    const gd::SceneDesc s = gd::parseScene(
+        std::string(kGood) + sheet(kind, "1.15e-3") + fill("lattice", "clear_of_walls = true\n"),
+        "sheet.toml", {});
+    CHECK(s.grains.size() == 2 + 100);
+  }
+  // A pre-compressed lattice (allow_overlap, spacing 190 um: its grains press 10 um into each other; one
+  // layer, at z = 1.1 mm) may press into a wall as far, not farther.
+  auto compressed = [&](const std::string& z) {
+    return std::string(kGood) + sheet("plate", z) +
+           "[[fill]]\ntype = \"lattice\"\nmin = [-1e-3, -1e-3, 1e-3]\nmax = [1e-3, 1e-3, 1.25e-3]\nspacing = "
+           "190e-6\nallow_overlap = true\n";
+  };
+  const Outcome within = run("compressed_within", compressed("1.005e-3"));  // 5 um in
+  INFO(within.err);
+  CHECK(within.code == 0);
+  expectError(run("compressed_beyond", compressed("1.015e-3")), "compressed_beyond.toml", -1, "fill[0].min",
+              "more than the lattice's own overlap 1e-05 m");
+}
+
 TEST_CASE("fills with a diameter spread draw sizes uniformly in d (1 +- spread), inside their region, apart",
           "[scene]") {
   const std::string base = R"(

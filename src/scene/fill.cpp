@@ -128,8 +128,26 @@ std::string grainLimit(double total) {
   return m.str();
 }
 
-bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::vector<GrainDesc>& grains,
-                std::string& why) {
+double startingWallOverlap(const std::vector<WallDesc>& walls, const Vec3& centre, double r,
+                           std::size_t& which) {
+  double most = -std::numeric_limits<double>::infinity();
+  which = 0;
+  for (std::size_t w = 0; w < walls.size(); ++w) {
+    if (!(walls[w].motion.removeAt > 0.0)) continue;  // removed at the start
+    if (const double o = startingOverlap(walls[w].geometry, centre, r); o > most) most = o, which = w;
+  }
+  return most;
+}
+
+bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, const std::vector<WallDesc>& walls,
+                std::vector<GrainDesc>& grains, std::string& why) {
+  // With clearOfWalls, whether a grain would touch a wall (beyond rounding).
+  auto touchesWall = [&](const GrainDesc& g) {
+    if (!fill.clearOfWalls) return false;
+    const double r = 0.5 * g.diameter;
+    std::size_t which;
+    return startingWallOverlap(walls, g.position, r, which) > kWallTouchTolerance * r;
+  };
   // A lattice's sites keep its largest grains inside the region; a random grain's centre keeps its own
   // radius from the region's faces.
   const double largest = fill.largestDiameter(), r = 0.5 * largest;
@@ -157,6 +175,7 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
                              : fill.diameter;
   };
   if (fill.kind == FillDesc::Kind::Lattice) {
+    const std::size_t before = grains.size();
     const double s = fill.spacing;
     const long nx = long(sites(hi.x - lo.x)), ny = long(sites(hi.y - lo.y)), nz = long(sites(hi.z - lo.z));
     for (long kz = 0; kz < nz; ++kz)
@@ -168,8 +187,12 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
             g.position += Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)} * fill.jitter;
           g.velocity = fill.velocity;
           g.diameter = diameter();
-          grains.push_back(g);
+          if (!touchesWall(g)) grains.push_back(g);
         }
+    if (grains.size() == before) {
+      why = "every site of the lattice touches a wall (clear_of_walls)";
+      return false;
+    }
     return true;
   }
   // Random sequential insertion against everything already placed. It saturates at a packing fraction of
@@ -206,7 +229,8 @@ bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::ve
     const double own = 0.5 * g.diameter;
     const Vec3 a = fill.min + Vec3{own, own, own}, b = fill.max - Vec3{own, own, own};
     g.position = {rng.uniform(a.x, b.x), rng.uniform(a.y, b.y), rng.uniform(a.z, b.z)};
-    if (grid.anyNear(g.position, [&](std::size_t j) { return overlaps(g, grains[j]); })) continue;
+    if (touchesWall(g) || grid.anyNear(g.position, [&](std::size_t j) { return overlaps(g, grains[j]); }))
+      continue;
     grid.insert(g.position, grains.size());
     grains.push_back(g);
     ++placed;

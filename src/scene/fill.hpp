@@ -10,10 +10,20 @@
 
 namespace gd {
 
-// Appends the grains of `fill` to `grains`. Random fills avoid every grain already in `grains`. Returns
+// Appends the grains of `fill` to `grains`. Random fills avoid every grain already in `grains`, and with
+// clearOfWalls, lattices and random fills alike leave out grains that would touch one of `walls`. Returns
 // false with `why` set when the fill cannot be done (nothing fits, or too few random grains could be placed).
-bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, std::vector<GrainDesc>& grains,
-                std::string& why);
+bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, const std::vector<WallDesc>& walls,
+                std::vector<GrainDesc>& grains, std::string& why);
+
+// The most a sphere (centre, radius r, m) presses into the walls there at the start, m (0 or less: clear
+// of them all), and in `which` the index of that wall.
+double startingWallOverlap(const std::vector<WallDesc>& walls, const Vec3& centre, double r,
+                           std::size_t& which);
+
+// A grain pressing into a wall by at most this fraction of its radius touches it without a force worth the
+// name (a lattice laid flush against a wall, to rounding).
+constexpr double kWallTouchTolerance = 1e-9;
 
 // Why a scene of `total` grains cannot run here ("" if it can): grain indices are 32-bit, and the engine
 // needs about 1.8 KiB a grain in a dense packing (177 MB resident for the 60,300-grain dense bed, 287 MB for

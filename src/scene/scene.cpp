@@ -580,6 +580,13 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     fail(c, grainLines[b], "grains[" + std::to_string(b) + "].position",
          "grain overlaps grains[" + std::to_string(a) + "] (centres closer than the sum of the radii)");
 
+  // [[walls]], before the fills, which may keep clear of them
+  k = 0;
+  for (const toml::table* t : tableArray(c, root, "walls")) {
+    Section w(c, t, "walls[" + std::to_string(k++) + "]", lineOf(t));
+    scene.walls.push_back(readWall(w, c, sceneDir));
+  }
+
   // [[fill]]
   k = 0;
   std::vector<std::size_t> fillBegin;  // each fill's first grain
@@ -607,6 +614,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       f.error("diameter_spread", "must be in [0, 1), got " + show(d.spread));
     const double largest = d.largestDiameter();
     d.velocity = f.vector("velocity", Quantity::Velocity, Vec3{});
+    d.clearOfWalls = f.boolean("clear_of_walls", false);
     if (d.kind == FillDesc::Kind::Lattice) {
       d.spacing = f.number("spacing", Quantity::Length, largest);
       f.positive("spacing", d.spacing);
@@ -629,7 +637,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     const std::size_t before = scene.grains.size();
     fillBegin.push_back(before);
     std::string why;
-    if (!expandFill(d, scene.seed, k, scene.grains, why))
+    if (!expandFill(d, scene.seed, k, scene.walls, scene.grains, why))
       f.error(d.kind == FillDesc::Kind::Random ? "count" : "max", why);
     if (!(d.kind == FillDesc::Kind::Lattice && d.allowOverlap) && findOverlap(scene.grains, before, a, b))
       f.error("min", "filled grains overlap grains placed before this fill");
@@ -637,12 +645,6 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     ++k;
   }
 
-  // [[walls]]
-  k = 0;
-  for (const toml::table* t : tableArray(c, root, "walls")) {
-    Section w(c, t, "walls[" + std::to_string(k++) + "]", lineOf(t));
-    scene.walls.push_back(readWall(w, c, sceneDir));
-  }
   // No grain may start with its centre behind a plane (on its solid side, more than a radius into it): a
   // plane's normal pointing away from the grains, or a fill's box reaching through it. A cylinder has grains
   // on either side, and a plate or a mesh two free sides, so only planes have a side that no grain can be on.
@@ -663,6 +665,37 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       fail(c, fillMinLines[f], "fill[" + std::to_string(f) + "].min",
            "the box reaches behind a plane: a filled grain's " + where);
     }
+  }
+
+  // Nor may a filled grain start pressed into a wall of any kind (its box reaching into the wall): a fill is
+  // laid in free space, and a grain straddling a wall would be thrown out at k_n times its overlap. A
+  // lattice with allow_overlap may press into the walls as far as its grains press into each other.
+  for (std::size_t f = 0; f < scene.fills.size(); ++f) {
+    const FillDesc& d = scene.fills[f];
+    const double allowed = d.kind == FillDesc::Kind::Lattice && d.allowOverlap
+                               ? std::max(0.0, d.largestDiameter() - d.spacing)
+                               : 0.0;
+    const std::size_t end = f + 1 < fillBegin.size() ? fillBegin[f + 1] : scene.grains.size();
+    std::size_t pressed = 0, wall = 0;
+    double most = 0.0, diameter = 0.0;
+    for (std::size_t i = fillBegin[f]; i < end; ++i) {
+      const double r = 0.5 * scene.grains[i].diameter;
+      std::size_t w;
+      const double o = startingWallOverlap(scene.walls, scene.grains[i].position, r, w);
+      if (!(o > allowed + kWallTouchTolerance * r)) continue;
+      ++pressed;
+      if (o > most) most = o, wall = w, diameter = scene.grains[i].diameter;
+    }
+    if (pressed == 0) continue;
+    static const char* const kKinds[] = {"plane", "cylinder", "plate", "mesh"};
+    std::ostringstream m;
+    m << "the box reaches into walls[" << wall << "] (the " << kKinds[int(scene.walls[wall].geometry.kind)]
+      << " of line " << scene.walls[wall].line << "): " << pressed << " of the fill's " << end - fillBegin[f]
+      << " grains would start pressed into a wall, by up to " << show(most) << " m (" << show(most / diameter)
+      << " of a diameter)";
+    if (allowed > 0.0) m << ", more than the lattice's own overlap " << show(allowed) << " m";
+    m << "; shrink the box, or set clear_of_walls = true to leave those grains out";
+    fail(c, fillMinLines[f], "fill[" + std::to_string(f) + "].min", m.str());
   }
 
   // [hopper]

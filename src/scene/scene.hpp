@@ -47,6 +47,7 @@ struct FillDesc {
   Vec3 velocity;              // m/s
   double jitter = 0.0;        // lattice: random displacement amplitude, m
   bool allowOverlap = false;  // lattice spacing below the diameter (a pre-compressed packing)
+  bool clearOfWalls = false;  // leave out the sites (lattice) or positions (random) that touch a wall
   long line = 0;
   double largestDiameter() const { return diameter * (1.0 + spread); }  // m
 };
