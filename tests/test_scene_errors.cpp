@@ -597,6 +597,27 @@ TEST_CASE("values with units and overrides are read in SI", "[scene]") {
   CHECK(s.wallContacts.cohesionForce == 0.0);  // grain-wall cohesion is its own parameter, default 0
 }
 
+TEST_CASE("an override of dt replaces the file's dt_over_tc, and the other way round", "[scene]") {
+  // kGood gives dt = 2e-7 s; t_c = 1.02914e-5 s for its grains (m_eff = m/2 = 5.236e-9 kg, e = 0.61).
+  const double tc = gd::parseScene(kGood, "dt.toml", {}).dt / gd::parseScene(kGood, "dt.toml", {}).dtOverTc;
+  CHECK(tc == Approx(1.02914e-5).epsilon(1e-5));
+  const gd::SceneDesc byRatio =
+      gd::parseScene(kGood, "dt.toml", {gd::parseOverride("simulation.dt_over_tc=0.01")});
+  CHECK(byRatio.dt == Approx(0.01 * tc).epsilon(1e-12));
+  const std::string ratioFile = replace(kGood, "dt = 2e-7", "dt_over_tc = 0.05");
+  const gd::SceneDesc byDt =
+      gd::parseScene(ratioFile, "ratio.toml", {gd::parseOverride("simulation.dt=1e-7")});
+  CHECK(byDt.dt == 1e-7);
+  // Both in the file, or both overridden: a conflict.
+  CHECK_THROWS_WITH(
+      gd::parseScene(replace(kGood, "dt = 2e-7", "dt = 2e-7\ndt_over_tc = 0.05"), "both.toml", {}),
+      Catch::Contains("give either dt or dt_over_tc, not both"));
+  CHECK_THROWS_WITH(gd::parseScene(ratioFile, "ratio.toml",
+                                   {gd::parseOverride("simulation.dt=1e-7"),
+                                    gd::parseOverride("simulation.dt_over_tc=0.01")}),
+                    Catch::Contains("give either dt or dt_over_tc, not both"));
+}
+
 TEST_CASE("a value with a unit is the decimal number it names, to the bit", "[scene]") {
   // "100 nN" must read as 100e-9 does (strtod, correctly rounded), not as 100 * 1e-9, which rounds twice
   // (1.0000000000000001e-07): a scene written with units then runs bit for bit as one written in SI.

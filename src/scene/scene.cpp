@@ -375,6 +375,12 @@ void applyOverride(const Context& c, toml::table& root, const Override& o,
     refuseOverride(o, name, "only scalar values and small arrays can be set");
   target->insert_or_assign(parts.back(), *v);
   record[name] = o;
+  // dt and dt_over_tc are two ways to give one time step: setting one replaces the other where the file gave
+  // it (both set by overrides stay a conflict, which the section reports).
+  if (name == "simulation.dt" || name == "simulation.dt_over_tc") {
+    const std::string other = name == "simulation.dt" ? "dt_over_tc" : "dt";
+    if (!record.count("simulation." + other)) target->erase(other);
+  }
   (void)c;
 }
 
