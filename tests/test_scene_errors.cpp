@@ -597,6 +597,54 @@ TEST_CASE("values with units and overrides are read in SI", "[scene]") {
   CHECK(s.wallContacts.cohesionForce == 0.0);  // grain-wall cohesion is its own parameter, default 0
 }
 
+TEST_CASE("clear_of_walls finds every triangle of a large mesh near a grain", "[scene]") {
+  // A 400-sided prism of circumradius 4 mm (20,000 triangles in 25 rings) around a lattice whose box reaches
+  // past it: a grain is clear inside when its centre lies within the polygon's inradius 4 cos(pi/400) mm
+  // less r, and no site lies beyond the polygon (the corners reach 3.96 mm + r). Counted from the sites.
+  const int sides = 400, rings = 25;
+  const double R = 4e-3, h = 20e-3;
+  {
+    std::ofstream stl("prism.stl");
+    stl.precision(17);
+    stl << "solid prism\n";
+    auto vertex = [&](int i, int j) {
+      const double a = 2.0 * M_PI * i / sides;
+      stl << "vertex " << R * std::cos(a) << " " << R * std::sin(a) << " " << h * j / rings << "\n";
+    };
+    auto facet = [&](int i0, int j0, int i1, int j1, int i2, int j2) {
+      stl << "facet normal 0 0 0\nouter loop\n";
+      vertex(i0, j0), vertex(i1, j1), vertex(i2, j2);
+      stl << "endloop\nendfacet\n";
+    };
+    for (int i = 0; i < sides; ++i)
+      for (int j = 0; j < rings; ++j)
+        facet(i, j, i + 1, j + 1, i + 1, j), facet(i, j, i, j + 1, i + 1, j + 1);
+    stl << "endsolid prism\n";
+  }
+  const double r = 1e-4, inner = R * std::cos(M_PI / sides) - r;
+  std::size_t clear = 0;
+  for (int i = 0; i < 29; ++i)
+    for (int j = 0; j < 29; ++j)
+      clear += std::hypot(-2.8e-3 + 2e-4 * i, -2.8e-3 + 2e-4 * j) <= inner ? 1 : 0;
+  const std::string text = R"([simulation]
+duration = 1e-6
+dt = 2e-7
+[material]
+diameter = 200e-6
+[[walls]]
+type = "mesh"
+file = "prism.stl"
+[[fill]]
+type = "lattice"
+min = [-2.9e-3, -2.9e-3, 1e-3]
+max = [2.9e-3, 2.9e-3, 3e-3]
+)";
+  CHECK_THROWS_WITH(gd::parseScene(text, "prism.toml", {}),
+                    Catch::Contains("the box reaches into walls[0] (the mesh"));
+  const gd::SceneDesc s = gd::parseScene(text + "clear_of_walls = true\n", "prism.toml", {});
+  CHECK(s.grains.size() == 10 * clear);
+}
+
 TEST_CASE("an override of dt replaces the file's dt_over_tc, and the other way round", "[scene]") {
   // kGood gives dt = 2e-7 s; t_c = 1.02914e-5 s for its grains (m_eff = m/2 = 5.236e-9 kg, e = 0.61).
   const double tc = gd::parseScene(kGood, "dt.toml", {}).dt / gd::parseScene(kGood, "dt.toml", {}).dtOverTc;

@@ -195,24 +195,12 @@ inline SurfacePoint closestCurvedPoint(const WallGeometry& w, const Vec3& centre
   return s;
 }
 
-// How far a sphere (centre, radius r, m) placed at the start presses into the wall at its current offset, m
-// (0 or less when clear of it): r minus the distance of the centre from the surface on the side the centre
-// is on, for a mesh from its nearest triangle. Every triangle is looked at (behind a box test): for scene
-// checks, not for the per-step kernels.
-inline double startingOverlap(const WallGeometry& w, const Vec3& centre, double r) {
-  if (w.kind != WallKind::Mesh) return r - closestPoint(w, centre, 0, sideOf(w, centre, 0)).distance;
-  double nearest = std::numeric_limits<double>::infinity();
-  const TriangleMesh& m = *w.mesh;
-  for (std::uint32_t t = 0; t < m.triangles.size(); ++t) {
-    const Vec3 a = m.vertices[m.triangles[t][0]] + w.offset, b = m.vertices[m.triangles[t][1]] + w.offset,
-               c = m.vertices[m.triangles[t][2]] + w.offset;
-    const Vec3 lo = min(min(a, b), c), hi = max(max(a, b), c);
-    if (centre.x < lo.x - r || centre.y < lo.y - r || centre.z < lo.z - r || centre.x > hi.x + r ||
-        centre.y > hi.y + r || centre.z > hi.z + r)
-      continue;
-    nearest = std::min(nearest, closestCurvedPoint(w, centre, t, sideOf(w, centre, t)).distance);
-  }
-  return r - nearest;
+// How far a sphere (centre, radius r, m) presses into the wall (a mesh: into its triangle `feature`) at its
+// current offset, m, seen from the side its centre is on: r minus the centre's distance from the surface (0
+// or less: clear of it). For scene checks (a mesh's nearest triangle is found by the caller).
+inline double pressingOverlap(const WallGeometry& w, const Vec3& centre, double r,
+                              std::uint32_t feature = 0) {
+  return r - closestPoint(w, centre, feature, sideOf(w, centre, feature)).distance;
 }
 
 }  // namespace gd

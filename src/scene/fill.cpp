@@ -128,25 +128,106 @@ std::string grainLimit(double total) {
   return m.str();
 }
 
-double startingWallOverlap(const std::vector<WallDesc>& walls, const Vec3& centre, double r,
-                           std::size_t& which) {
+WallClearance::WallClearance(const std::vector<WallDesc>& walls) : walls_(walls) {
+  for (std::size_t w = 0; w < walls.size(); ++w) {
+    const WallGeometry& g = walls[w].geometry;
+    if (g.kind != WallKind::Mesh || !(walls[w].motion.removeAt > 0.0)) continue;
+    const TriangleMesh& m = *g.mesh;
+    MeshGrid grid;
+    grid.wall = w;
+    if (m.triangles.empty()) continue;
+    // Cells as large as the mean triangle's box (so that a triangle spans few), and at most ~2^20 of them.
+    Vec3 lo = m.vertices[0], hi = lo;
+    double side = 0.0;
+    for (const auto& t : m.triangles) {
+      const Vec3 a = m.vertices[t[0]], b = m.vertices[t[1]], c = m.vertices[t[2]];
+      const Vec3 e = max(max(a, b), c) - min(min(a, b), c);
+      side += std::max({e.x, e.y, e.z});
+      lo = min(lo, min(min(a, b), c)), hi = max(hi, max(max(a, b), c));
+    }
+    const Vec3 extent = hi - lo;
+    grid.cell = std::max({side / double(m.triangles.size()), 1e-3 * std::max({extent.x, extent.y, extent.z}),
+                          std::numeric_limits<double>::min()});
+    auto cells = [&] {
+      double total = 1.0;
+      for (int a = 0; a < 3; ++a)
+        total *= std::floor((&extent.x)[a] / grid.cell) + 1.0;
+      return total;
+    };
+    while (cells() > double(1 << 20))
+      grid.cell *= 1.25;
+    grid.lo = lo + g.offset;
+    for (int a = 0; a < 3; ++a)
+      grid.n[a] = long(std::floor((&extent.x)[a] / grid.cell)) + 1;
+    // The cells each triangle's box touches, f(cell) for each; then a counting sort of (cell, triangle).
+    auto forCells = [&](std::uint32_t t, auto&& f) {
+      const Vec3 a = m.vertices[m.triangles[t][0]] + g.offset, b = m.vertices[m.triangles[t][1]] + g.offset,
+                 c = m.vertices[m.triangles[t][2]] + g.offset;
+      const Vec3 from = min(min(a, b), c), to = max(max(a, b), c);
+      long c0[3], c1[3];
+      for (int k = 0; k < 3; ++k) {
+        const double o = (&grid.lo.x)[k];
+        c0[k] = std::clamp(long(std::floor(((&from.x)[k] - o) / grid.cell)), 0L, grid.n[k] - 1);
+        c1[k] = std::clamp(long(std::floor(((&to.x)[k] - o) / grid.cell)), 0L, grid.n[k] - 1);
+      }
+      for (long x = c0[0]; x <= c1[0]; ++x)
+        for (long y = c0[1]; y <= c1[1]; ++y)
+          for (long z = c0[2]; z <= c1[2]; ++z)
+            f(std::size_t((x * grid.n[1] + y) * grid.n[2] + z));
+    };
+    grid.start.assign(std::size_t(grid.n[0] * grid.n[1] * grid.n[2]) + 1, 0);
+    for (std::uint32_t t = 0; t < m.triangles.size(); ++t)
+      forCells(t, [&](std::size_t k) { ++grid.start[k + 1]; });
+    for (std::size_t k = 1; k < grid.start.size(); ++k)
+      grid.start[k] += grid.start[k - 1];
+    grid.triangles.resize(grid.start.back());
+    std::vector<std::uint32_t> next(grid.start.begin(), grid.start.end() - 1);
+    for (std::uint32_t t = 0; t < m.triangles.size(); ++t)
+      forCells(t, [&](std::size_t k) { grid.triangles[next[k]++] = t; });
+    meshes_.push_back(std::move(grid));
+  }
+}
+
+double WallClearance::overlap(const Vec3& centre, double r, std::size_t& which) const {
   double most = -std::numeric_limits<double>::infinity();
   which = 0;
-  for (std::size_t w = 0; w < walls.size(); ++w) {
-    if (!(walls[w].motion.removeAt > 0.0)) continue;  // removed at the start
-    if (const double o = startingOverlap(walls[w].geometry, centre, r); o > most) most = o, which = w;
+  auto keep = [&](double o, std::size_t w) {
+    if (o > most) most = o, which = w;
+  };
+  for (std::size_t w = 0; w < walls_.size(); ++w)
+    if (walls_[w].geometry.kind != WallKind::Mesh && walls_[w].motion.removeAt > 0.0)
+      keep(pressingOverlap(walls_[w].geometry, centre, r), w);
+  for (const MeshGrid& grid : meshes_) {
+    // The cells the sphere's box touches; none if it lies outside the grid (then no triangle is near).
+    long c0[3], c1[3];
+    bool outside = false;
+    for (int a = 0; a < 3; ++a) {
+      const double u0 = std::floor(((&centre.x)[a] - r - (&grid.lo.x)[a]) / grid.cell);
+      const double u1 = std::floor(((&centre.x)[a] + r - (&grid.lo.x)[a]) / grid.cell);
+      outside = outside || u1 < 0.0 || u0 >= double(grid.n[a]);
+      c0[a] = long(std::max(u0, 0.0)), c1[a] = long(std::min(u1, double(grid.n[a] - 1)));
+    }
+    if (outside) continue;
+    const WallGeometry& g = walls_[grid.wall].geometry;
+    for (long x = c0[0]; x <= c1[0]; ++x)
+      for (long y = c0[1]; y <= c1[1]; ++y)
+        for (long z = c0[2]; z <= c1[2]; ++z) {
+          const std::size_t k = std::size_t((x * grid.n[1] + y) * grid.n[2] + z);
+          for (std::uint32_t e = grid.start[k]; e < grid.start[k + 1]; ++e)
+            keep(pressingOverlap(g, centre, r, grid.triangles[e]), grid.wall);
+        }
   }
   return most;
 }
 
-bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, const std::vector<WallDesc>& walls,
+bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, const WallClearance& walls,
                 std::vector<GrainDesc>& grains, std::string& why) {
   // With clearOfWalls, whether a grain would touch a wall (beyond rounding).
   auto touchesWall = [&](const GrainDesc& g) {
     if (!fill.clearOfWalls) return false;
     const double r = 0.5 * g.diameter;
     std::size_t which;
-    return startingWallOverlap(walls, g.position, r, which) > kWallTouchTolerance * r;
+    return walls.overlap(g.position, r, which) > kWallTouchTolerance * r;
   };
   // A lattice's sites keep its largest grains inside the region; a random grain's centre keeps its own
   // radius from the region's faces.

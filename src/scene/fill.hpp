@@ -10,16 +10,32 @@
 
 namespace gd {
 
-// Appends the grains of `fill` to `grains`. Random fills avoid every grain already in `grains`, and with
-// clearOfWalls, lattices and random fills alike leave out grains that would touch one of `walls`. Returns
-// false with `why` set when the fill cannot be done (nothing fits, or too few random grains could be placed).
-bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, const std::vector<WallDesc>& walls,
-                std::vector<GrainDesc>& grains, std::string& why);
+// How far grains placed at the start would press into the walls there (those not removed at t = 0). A
+// mesh's triangles are binned in a grid once, so that a query looks at the few near the grain.
+class WallClearance {
+ public:
+  explicit WallClearance(const std::vector<WallDesc>& walls);
+  // The most a sphere (centre, radius r, m) presses into the walls, m (0 or less: clear of them all), and in
+  // `which` the index of that wall.
+  double overlap(const Vec3& centre, double r, std::size_t& which) const;
 
-// The most a sphere (centre, radius r, m) presses into the walls there at the start, m (0 or less: clear
-// of them all), and in `which` the index of that wall.
-double startingWallOverlap(const std::vector<WallDesc>& walls, const Vec3& centre, double r,
-                           std::size_t& which);
+ private:
+  struct MeshGrid {
+    std::size_t wall = 0;
+    Vec3 lo;
+    double cell = 1.0;
+    long n[3] = {1, 1, 1};
+    std::vector<std::uint32_t> start, triangles;  // triangles of cell k: [start[k], start[k + 1])
+  };
+  const std::vector<WallDesc>& walls_;
+  std::vector<MeshGrid> meshes_;
+};
+
+// Appends the grains of `fill` to `grains`. Random fills avoid every grain already in `grains`, and with
+// clearOfWalls, lattices and random fills alike leave out grains that would touch a wall. Returns false with
+// `why` set when the fill cannot be done (nothing fits, or too few random grains could be placed).
+bool expandFill(const FillDesc& fill, std::uint64_t seed, int fillIndex, const WallClearance& walls,
+                std::vector<GrainDesc>& grains, std::string& why);
 
 // A grain pressing into a wall by at most this fraction of its radius touches it without a force worth the
 // name (a lattice laid flush against a wall, to rounding).

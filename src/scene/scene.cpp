@@ -593,6 +593,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     scene.walls.push_back(readWall(w, c, sceneDir));
   }
 
+  const WallClearance clearance(scene.walls);
+
   // [[fill]]
   k = 0;
   std::vector<std::size_t> fillBegin;  // each fill's first grain
@@ -643,7 +645,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     const std::size_t before = scene.grains.size();
     fillBegin.push_back(before);
     std::string why;
-    if (!expandFill(d, scene.seed, k, scene.walls, scene.grains, why))
+    if (!expandFill(d, scene.seed, k, clearance, scene.grains, why))
       f.error(d.kind == FillDesc::Kind::Random ? "count" : "max", why);
     if (!(d.kind == FillDesc::Kind::Lattice && d.allowOverlap) && findOverlap(scene.grains, before, a, b))
       f.error("min", "filled grains overlap grains placed before this fill");
@@ -687,7 +689,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     for (std::size_t i = fillBegin[f]; i < end; ++i) {
       const double r = 0.5 * scene.grains[i].diameter;
       std::size_t w;
-      const double o = startingWallOverlap(scene.walls, scene.grains[i].position, r, w);
+      const double o = clearance.overlap(scene.grains[i].position, r, w);
       if (!(o > allowed + kWallTouchTolerance * r)) continue;
       ++pressed;
       if (o > most) most = o, wall = w, diameter = scene.grains[i].diameter;
