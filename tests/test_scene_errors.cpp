@@ -879,7 +879,19 @@ TEST_CASE("a fill pressed into a wall is refused, and clear_of_walls leaves its 
   INFO(within.err);
   CHECK(within.code == 0);
   expectError(run("compressed_beyond", compressed("1.015e-3")), "compressed_beyond.toml", -1, "fill[0].min",
-              "more than the lattice's own overlap 1e-05 m");
+              "more than the 1e-05 m the lattice allows (its grains' overlap 1e-05 m");
+  // A jittered lattice laid flush against walls leaves its box by up to its jitter along each axis, and so
+  // presses into them up to sqrt(3) jitter: accepted. The same box 5 um into the plate is not.
+  auto jittered = [&](const std::string& z) {
+    return std::string(kGood) + sheet("plate", z) +
+           "[[fill]]\ntype = \"lattice\"\nmin = [-1e-3, -1e-3, 1e-3]\nmax = [1e-3, 1e-3, 1.4e-3]\nspacing = "
+           "210e-6\njitter = 2e-6\n";
+  };
+  const Outcome flushJitter = run("jitter_flush", jittered("1e-3"));
+  INFO(flushJitter.err);
+  CHECK(flushJitter.code == 0);
+  expectError(run("jitter_into", jittered("1.005e-3")), "jitter_into.toml", -1, "fill[0].min",
+              "the lattice allows (its grains' overlap 0 m and sqrt(3) times its jitter)");
 }
 
 TEST_CASE("fills with a diameter spread draw sizes uniformly in d (1 +- spread), inside their region, apart",

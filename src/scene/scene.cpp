@@ -677,12 +677,14 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
 
   // Nor may a filled grain start pressed into a wall of any kind (its box reaching into the wall): a fill is
   // laid in free space, and a grain straddling a wall would be thrown out at k_n times its overlap. A
-  // lattice with allow_overlap may press into the walls as far as its grains press into each other.
+  // lattice may press into the walls as far as it lets its grains press into each other (allow_overlap)
+  // and leave its box (jitter, up to sqrt(3) jitter along a wall's normal).
   for (std::size_t f = 0; f < scene.fills.size(); ++f) {
     const FillDesc& d = scene.fills[f];
-    const double allowed = d.kind == FillDesc::Kind::Lattice && d.allowOverlap
-                               ? std::max(0.0, d.largestDiameter() - d.spacing)
-                               : 0.0;
+    const bool lattice = d.kind == FillDesc::Kind::Lattice;
+    const double compression =
+        lattice && d.allowOverlap ? std::max(0.0, d.largestDiameter() - d.spacing) : 0.0;
+    const double allowed = compression + (lattice ? std::sqrt(3.0) * d.jitter : 0.0);
     const std::size_t end = f + 1 < fillBegin.size() ? fillBegin[f + 1] : scene.grains.size();
     std::size_t pressed = 0, wall = 0;
     double most = 0.0, diameter = 0.0;
@@ -701,7 +703,9 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       << " of line " << scene.walls[wall].line << "): " << pressed << " of the fill's " << end - fillBegin[f]
       << " grains would start pressed into a wall, by up to " << show(most) << " m (" << show(most / diameter)
       << " of a diameter)";
-    if (allowed > 0.0) m << ", more than the lattice's own overlap " << show(allowed) << " m";
+    if (allowed > 0.0)
+      m << ", more than the " << show(allowed) << " m the lattice allows (its grains' overlap "
+        << show(compression) << " m and sqrt(3) times its jitter)";
     m << "; shrink the box, or set clear_of_walls = true to leave those grains out";
     fail(c, fillMinLines[f], "fill[" + std::to_string(f) + "].min", m.str());
   }
