@@ -369,6 +369,17 @@ TEST_CASE("a run resumed from its checkpoint continues bit for bit", "[hopper][c
   CHECK(std::stod(number(ja, "opened_at_wall_s")) > 0.0);
   CHECK(std::stod(number(ja, "opened_at_wall_s")) < std::stod(number(ja, "wall_time_s")));
   CHECK(number(jb, "opened_at_wall_s").rfind("null", 0) == 0);
+  // open_at = 12 ms, at the controller's first action from then on; no transient.
+  CHECK(std::stod(number(ja, "opened_at_s")) >= 0.012);
+  CHECK(std::stod(number(ja, "opened_at_s")) < 0.013);
+  CHECK(number(ja, "averaged_after_s") == number(ja, "opened_at_s"));
+  // A run that ends before open_at (12 ms) has no opening time, nor any that follow from it.
+  REQUIRE(run("ckpt.toml --out ckpt_plugged --set simulation.duration=0.005") == 0);
+  const std::string jp = gd::test::slurpFile("ckpt_plugged/summary.json");
+  for (const char* key : {"opened_at_s", "opened_at_wall_s", "averaged_after_s", "mass_flow_rate_kg_per_s"}) {
+    INFO(key << ": " << number(jp, key));
+    CHECK(number(jp, key).rfind("null", 0) == 0);
+  }
   // stream.csv, the discharge's time series: a row every measure_every (1 ms), each interval's flow rate its
   // new crossings times m over its length, N_hop held within a few grains once open; the resumed run's file
   // is the straight run's (the checkpoint holds the series).

@@ -204,7 +204,9 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.end();
   if (hopper) {
     j.key("hopper").begin();
-    j.field("phase", hopper->phaseName()).field("opened_at_s", hopper->openedAt());
+    // Null, as the times that follow from it, while the plug has not been removed.
+    const double opened = hopper->openedAt() >= 0.0 ? hopper->openedAt() : std::nan("");
+    j.field("phase", hopper->phaseName()).field("opened_at_s", opened);
     j.field("opened_at_wall_s", openedWall);  // the fill and settle's cost, when this run did them
     j.field("grains_in_hopper", hopper->grainsInHopper(world));
     j.field("grains_in_stream", std::uint64_t(g.size()) - hopper->grainsInHopper(world));
@@ -214,7 +216,7 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
     j.field("grain_flow_rate_per_s", hopper->meanFlowRate() / (g.size() ? g.mass[0] : 1.0));
     j.field("aperture_velocity_vz0_m_per_s", hopper->meanApertureVelocity());
     j.field("aperture_slab_velocity_m_per_s", hopper->meanSlabVelocity());
-    j.field("averaged_after_s", hopper->openedAt() + scene.hopper.transient);
+    j.field("averaged_after_s", opened + scene.hopper.transient);
     // Within this run: force-pass time (one thread's) per grain-step, ns.
     j.key("force_cost_ns_per_grain_step").begin();
     j.field("hopper", 1e9 * hopper->hopperForceCost()).field("stream", 1e9 * hopper->streamForceCost());
