@@ -133,9 +133,9 @@ WallClearance::WallClearance(const std::vector<WallDesc>& walls) : walls_(walls)
     const WallGeometry& g = walls[w].geometry;
     if (g.kind != WallKind::Mesh || !(walls[w].motion.removeAt > 0.0)) continue;
     const TriangleMesh& m = *g.mesh;
+    if (m.triangles.empty()) continue;
     MeshGrid grid;
     grid.wall = w;
-    if (m.triangles.empty()) continue;
     // Cells as large as the mean triangle's box (so that a triangle spans few), and at most ~2^20 of them.
     Vec3 lo = m.vertices[0], hi = lo;
     double side = 0.0;

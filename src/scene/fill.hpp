@@ -14,7 +14,7 @@ namespace gd {
 // mesh's triangles are binned in a grid once, so that a query looks at the few near the grain.
 class WallClearance {
  public:
-  explicit WallClearance(const std::vector<WallDesc>& walls);
+  explicit WallClearance(const std::vector<WallDesc>& walls);  // keeps a reference to `walls`
   // The most a sphere (centre, radius r, m) presses into the walls, m (0 or less: clear of them all), and in
   // `which` the index of that wall.
   double overlap(const Vec3& centre, double r, std::size_t& which) const;
