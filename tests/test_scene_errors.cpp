@@ -837,6 +837,13 @@ TEST_CASE("a fill pressed into a wall is refused, and clear_of_walls leaves its 
     if (type == "random") CHECK(placement(s, [](std::size_t i) { return i < 2 ? -1 : 0; }).overlapping == 0);
   }
 
+  // A lattice whose every site (here its one, at x = 0.95 mm) straddles the wall leaves nothing to place.
+  CHECK_THROWS_WITH(gd::parseScene(std::string(kGood) + cylinder +
+                                       "[[fill]]\ntype = \"lattice\"\nmin = [0.85e-3, -1.1e-4, 1e-3]\nmax = "
+                                       "[1.15e-3, 1.1e-4, 1.25e-3]\nclear_of_walls = true\n",
+                                   "straddling.toml", {}),
+                    Catch::Contains("every site of the lattice touches a wall (clear_of_walls)"));
+
   // A horizontal wall through the lattice's layers: a plate (two-sided) or a mesh of two triangles. At z =
   // 1.2 mm each layer's grains touch it flush (a distance of r): accepted. At z = 1.15 mm the lower layer's
   // 100 grains press 50 um into it from below, and the upper layer's are 150 um clear of it.
