@@ -120,6 +120,22 @@ TEST_CASE("the command line writes identical trajectories for --threads 1 and 2"
   const std::string a = slurpFile(dir + "_1/trajectory.csv"), b = slurpFile(dir + "_2/trajectory.csv");
   CHECK(a.size() > 100000);
   CHECK(a == b);
+  // Each frame's rows in id order, though the engine has re-ordered its grains (spatial sorts) since the
+  // first: every id once per frame, rising.
+  CHECK(jsonNumber(slurpFile(dir + "_1/summary.json"), "spatial_sorts") >= 1.0);
+  std::size_t frames = 0, outOfOrder = 0, rows = 0;
+  std::string step;
+  long lastId = -1;
+  for (const CsvRow& row : csvRows(dir + "_1/trajectory.csv")) {
+    if (row.at(0) == "step") continue;
+    if (row[0] != step) step = row[0], lastId = -1, ++frames;
+    const long id = std::stol(row.at(2));
+    outOfOrder += id == lastId + 1 ? 0 : 1;
+    lastId = id, ++rows;
+  }
+  CHECK(frames == 3);
+  CHECK(rows == 3 * 1000);
+  CHECK(outOfOrder == 0);
   // The walls' forces too (written in the same full precision; the library test above has the threads
   // share the force pass).
   const std::string wa = slurpFile(dir + "_1/walls.csv"), wb = slurpFile(dir + "_2/walls.csv");

@@ -29,8 +29,8 @@ class AtomicFile {
   std::FILE* file_ = nullptr;
 };
 
-// trajectory.csv: step,t,id,x,y,z,vx,vy,vz,wx,wy,wz with 17 significant digits (printf's "%.17g"), the
-// rows formatted on `threads` threads.
+// trajectory.csv: step,t,id,x,y,z,vx,vy,vz,wx,wy,wz with 17 significant digits (printf's "%.17g"), each
+// frame's rows in id order (whatever order the engine keeps its grains in), formatted on `threads` threads.
 class TrajectoryCsv {
  public:
   explicit TrajectoryCsv(const std::string& path, int threads = 1);
@@ -42,6 +42,7 @@ class TrajectoryCsv {
   int threads_;
   std::vector<std::vector<char>> chunks_;  // formatted rows, kChunkRows grains each
   std::vector<std::size_t> used_;          // characters of each chunk's rows in this frame
+  std::vector<std::uint32_t> order_;       // grain indices by id, kept while the grains keep their order
 };
 
 // A CSV field: quoted when it holds a comma, a quote or a line break (a quote inside doubled).
