@@ -158,10 +158,19 @@ TEST_CASE("snapshots written as H5MD read back exactly", "[analysis][h5md]") {
     Grains h = g;
     h.resize(2);  // a grain left
     w.append(7, 1.5e-6, h);
+    // The engine's own order (a spatial sort): the frame lists the grains by id all the same.
+    Grains p = g;
+    p.permute({2, 0, 1});
+    REQUIRE(p.id[0] == 12);
+    w.append(9, 2e-6, p);
     w.close();
   }
   H5mdReader r("snap.h5");
-  REQUIRE(r.frames() == 2);
+  REQUIRE(r.frames() == 3);
+  const H5mdFrame c = r.frame(2);
+  CHECK(c.id == g.id);
+  CHECK(c.position == g.position);
+  CHECK(c.velocity == g.velocity);
   CHECK(r.parameters().at("diameter") == 2e-4);
   const H5mdFrame a = r.frame(0), b = r.frame(1);
   CHECK(a.position == g.position);

@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "io/output.hpp"
+
 namespace gd {
 
 namespace {
@@ -120,6 +122,7 @@ struct H5mdWriter::Impl {
   hid_t file = -1;
   Series position, velocity, id, radius;
   std::string temporary;
+  IdOrder order;  // each frame's grains in id order, as trajectory.csv's rows
 };
 
 H5mdWriter::H5mdWriter(const std::string& path, const std::map<std::string, double>& parameters)
@@ -170,11 +173,19 @@ H5mdWriter::~H5mdWriter() {
 
 void H5mdWriter::append(std::uint64_t step, double time, const Grains& g) {
   const hsize_t n = g.size(), frame = frames_;
-  std::vector<std::int64_t> ids(g.id.begin(), g.id.end());
-  appendFrame(impl_->position, frame, n, n, std::int64_t(step), time, g.position.data());
-  appendFrame(impl_->velocity, frame, n, n, std::int64_t(step), time, g.velocity.data());
+  const std::vector<std::uint32_t>& order = impl_->order.of(g);
+  std::vector<Vec3> position(n), velocity(n);
+  std::vector<std::int64_t> ids(n);
+  std::vector<double> radius(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t i = order[k];
+    position[k] = g.position[i], velocity[k] = g.velocity[i], ids[k] = std::int64_t(g.id[i]);
+    radius[k] = g.radius[i];
+  }
+  appendFrame(impl_->position, frame, n, n, std::int64_t(step), time, position.data());
+  appendFrame(impl_->velocity, frame, n, n, std::int64_t(step), time, velocity.data());
   appendFrame(impl_->id, frame, n, n, std::int64_t(step), time, ids.data());
-  appendFrame(impl_->radius, frame, n, n, std::int64_t(step), time, g.radius.data());
+  appendFrame(impl_->radius, frame, n, n, std::int64_t(step), time, radius.data());
   ++frames_;
 }
 

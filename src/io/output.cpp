@@ -64,6 +64,20 @@ constexpr std::size_t kRowChars = 46 + 20 + 9 * (kDoubleChars + 1) + 1;
 
 }  // namespace
 
+const std::vector<std::uint32_t>& IdOrder::of(const Grains& g) {
+  const std::size_t n = g.size();
+  bool sorted = order_.size() == n;
+  for (std::size_t k = 1; k < n && sorted; ++k)
+    sorted = g.id[order_[k - 1]] < g.id[order_[k]];
+  if (!sorted) {
+    order_.resize(n);
+    std::iota(order_.begin(), order_.end(), 0u);
+    std::sort(order_.begin(), order_.end(),
+              [&](std::uint32_t a, std::uint32_t b) { return g.id[a] < g.id[b]; });
+  }
+  return order_;
+}
+
 void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
   // "step,t," is the same on every row of a frame: formatted once.
   char prefix[48];
@@ -72,18 +86,7 @@ void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
   e = putDouble(e, time);
   *e++ = ',';
   const std::size_t prefixChars = std::size_t(e - prefix), n = g.size();
-  // The rows in id order. The engine re-orders its grains only now and then (spatial sorts, grains added or
-  // removed): the last frame's order serves as long as the ids it visits still rise (ids are unique, so
-  // there is one such order).
-  bool sorted = order_.size() == n;
-  for (std::size_t k = 1; k < n && sorted; ++k)
-    sorted = order_[k - 1] < n && order_[k] < n && g.id[order_[k - 1]] < g.id[order_[k]];
-  if (!sorted) {
-    order_.resize(n);
-    std::iota(order_.begin(), order_.end(), 0u);
-    std::sort(order_.begin(), order_.end(),
-              [&](std::uint32_t a, std::uint32_t b) { return g.id[a] < g.id[b]; });
-  }
+  const std::vector<std::uint32_t>& order = order_.of(g);  // the rows in id order
   // Each chunk's rows formatted by one thread into its own buffer, then written in order: the same bytes for
   // any thread count.
   const long chunks = long((n + kChunkRows - 1) / kChunkRows);
@@ -98,7 +101,7 @@ void TrajectoryCsv::write(std::uint64_t step, double time, const Grains& g) {
     if (text.size() < (end - begin) * kRowChars) text.resize((end - begin) * kRowChars);  // kept: no refill
     char* p = text.data();
     for (std::size_t k = begin; k < end; ++k) {
-      const std::size_t i = order_[k];
+      const std::size_t i = order[k];
       p = std::copy(prefix, prefix + prefixChars, p);
       p = putInteger(p, std::uint64_t(g.id[i]));
       for (const Vec3* v : {&g.position[i], &g.velocity[i], &g.angularVelocity[i]})

@@ -29,6 +29,17 @@ class AtomicFile {
   std::FILE* file_ = nullptr;
 };
 
+// The grains' indices in id order, for outputs that list the grains by id. The engine re-orders its grains
+// only now and then (spatial sorts, grains added or removed): the last order serves as long as the ids it
+// visits still rise (ids are unique, so there is one such order).
+class IdOrder {
+ public:
+  const std::vector<std::uint32_t>& of(const Grains& grains);
+
+ private:
+  std::vector<std::uint32_t> order_;
+};
+
 // trajectory.csv: step,t,id,x,y,z,vx,vy,vz,wx,wy,wz with 17 significant digits (printf's "%.17g"), each
 // frame's rows in id order (whatever order the engine keeps its grains in), formatted on `threads` threads.
 class TrajectoryCsv {
@@ -42,7 +53,7 @@ class TrajectoryCsv {
   int threads_;
   std::vector<std::vector<char>> chunks_;  // formatted rows, kChunkRows grains each
   std::vector<std::size_t> used_;          // characters of each chunk's rows in this frame
-  std::vector<std::uint32_t> order_;       // grain indices by id, kept while the grains keep their order
+  IdOrder order_;
 };
 
 // A CSV field: quoted when it holds a comma, a quote or a line break (a quote inside doubled).
