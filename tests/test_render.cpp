@@ -301,3 +301,49 @@ every = 2e-5
   INFO(err);
   CHECK(err.find("render_cli_cut.csv:6: expected a finite number in column") != std::string::npos);
 }
+
+TEST_CASE("graindrop render draws a default view, fitted to the grains, for a scene without [[render]]",
+          "[render][cli]") {
+  // Two grains of 200 um, 1 mm apart across and 2 mm apart in height, seen along +y: their box is 1.2 x 2.2
+  // mm with the grains' own extent, in a square window 1.1 x 2 mm + 4 r = 2.6 mm wide on 1024 pixels.
+  std::ofstream("render_default.toml") << R"([simulation]
+duration = 1e-4
+dt = 2e-7
+gravity = [0.0, 0.0, 0.0]
+[material]
+diameter = 200e-6
+[[grains]]
+position = [0.0, 0.0, 0.0]
+[[grains]]
+position = [1e-3, 0.0, 2e-3]
+[output]
+every = 2e-5
+trajectory = true
+)";
+  REQUIRE(gd::test::graindrop("run render_default.toml --quiet --out render_default_run") == 0);
+  std::filesystem::remove_all("render_default_frames");
+  REQUIRE(gd::test::graindrop("render render_default.toml --from render_default_run/trajectory.csv --out "
+                              "render_default_frames 2> render_default.err") == 0);
+  CHECK(gd::test::slurpFile("render_default.err").find("drawing the default one, 'view'") !=
+        std::string::npos);
+  std::size_t images = 0;  // every frame of the trajectory: t = 0, 20, ..., 100 us
+  for (const auto& f : std::filesystem::directory_iterator("render_default_frames/view"))
+    images += f.path().extension() == ".png" ? 1 : 0;
+  CHECK(images == 6);
+  // The grains' pixels (away from the overlays: time at the top, scale bar at the bottom, colour bar on the
+  // right) span the box of the two grains, centred in the image.
+  const gd::Image im = gd::readPng("render_default_frames/view/frame_000000.png");
+  REQUIRE(im.width == 1024);
+  int x0 = im.width, x1 = -1, y0 = im.height, y1 = -1;
+  for (int y = 40; y < 950; ++y)
+    for (int x = 0; x < 850; ++x) {
+      const gd::Rgba c = im.at(x, y);
+      if (std::max({c[0], c[1], c[2]}) <= 30) continue;
+      x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+    }
+  const double pixel = 2.6e-3 / 1024.0;  // m
+  CHECK(0.5 * (x0 + x1 + 1) == Approx(512.0).margin(3.0));
+  CHECK(0.5 * (y0 + y1 + 1) == Approx(512.0).margin(3.0));
+  CHECK((x1 - x0 + 1) * pixel == Approx(1.2e-3).margin(3.0 * pixel));
+  CHECK((y1 - y0 + 1) * pixel == Approx(2.2e-3).margin(3.0 * pixel));
+}

@@ -56,6 +56,19 @@ std::vector<Snapshot> readTrajectory(const std::string& path, double radius) {
   return frames;
 }
 
+// The default view's window: the grains' box seen along +y (x across, z up), with a tenth and a diameter to
+// spare, square.
+void fitWindow(const Snapshot& s, Camera& camera) {
+  if (s.position.empty()) return;
+  Vec3 lo = s.position[0], hi = lo;
+  double largest = 0.0;
+  for (std::size_t i = 0; i < s.position.size(); ++i)
+    lo = min(lo, s.position[i]), hi = max(hi, s.position[i]), largest = std::max(largest, s.radius[i]);
+  camera.target = (lo + hi) * 0.5;
+  const double side = 1.1 * std::max(hi.x - lo.x, hi.z - lo.z) + 4.0 * largest;
+  camera.width = camera.height = side;
+}
+
 }  // namespace
 
 int renderCommand(const RenderOptions& o) {
@@ -66,11 +79,15 @@ int renderCommand(const RenderOptions& o) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
     return 2;
   }
-  // The views asked for, checked before the frames are read (a long trajectory, say).
-  if (scene.renders.empty()) {
-    std::cerr << "graindrop: error: " << o.scene << ": the scene has no [[render]] view\n";
-    return 2;
+  // A scene without views gets one: `view`, from the side (along +y), coloured by contact number, its window
+  // fitted to the first frame's grains, every frame drawn.
+  const bool defaultView = scene.renders.empty();
+  if (defaultView) {
+    scene.renders.emplace_back();
+    std::cerr << "graindrop: " << o.scene
+              << " has no [[render]] view: drawing the default one, 'view' (from the side, contact number)\n";
   }
+  // The views asked for, checked before the frames are read (a long trajectory, say).
   for (const std::string& name : o.views)
     if (std::none_of(scene.renders.begin(), scene.renders.end(),
                      [&](const RenderDesc& d) { return d.name == name; })) {
@@ -100,11 +117,12 @@ int renderCommand(const RenderOptions& o) {
       if (hopper && hopper->openedAt() >= 0.0 && o.opened < 0.0) opened = hopper->openedAt();
     }
     if (frames.empty()) throw std::runtime_error(o.from + ": no frames");
+    if (defaultView) fitWindow(frames.front(), scene.renders.front().camera);
     for (const RenderDesc& d : scene.renders) {
       if (!o.views.empty() && std::find(o.views.begin(), o.views.end(), d.name) == o.views.end()) continue;
       RenderView view(d, outDir + "/" + d.name, scene.grainContacts.cohesionRange, norm(scene.gravity));
       for (std::size_t k = 0; k < frames.size(); ++k)
-        if (frames.size() == 1 || view.due(frames[k].time, opened, k + 1 == frames.size()))
+        if (defaultView || frames.size() == 1 || view.due(frames[k].time, opened, k + 1 == frames.size()))
           view.render(frames[k], opened);
       view.finish();
       std::cerr << "graindrop: " << view.frames() << (view.frames() == 1 ? " frame" : " frames")
