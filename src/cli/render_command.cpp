@@ -56,8 +56,8 @@ std::vector<Snapshot> readTrajectory(const std::string& path, double radius) {
   return frames;
 }
 
-// The default view's window: the grains' box seen along +y (x across, z up), with a tenth and a diameter to
-// spare, square.
+// The default view's window: the grains' box seen along +y (x across, z up), with a tenth and two diameters
+// to spare, square.
 void fitWindow(const Snapshot& s, Camera& camera) {
   if (s.position.empty()) return;
   Vec3 lo = s.position[0], hi = lo;
