@@ -350,3 +350,32 @@ TEST_CASE("analyze says in one line that a snapshots.h5 is not HDF5", "[analysis
   CHECK(gd::test::slurpFile("junk_snapshots.err") ==
         "graindrop: error: junk_snapshots/snapshots.h5: not an HDF5 file\n");
 }
+
+TEST_CASE("analyze refuses a run without a hopper, and one whose hopper did not open", "[analysis][cli]") {
+  writeSyntheticRun(
+      "synthetic_nohopper", [](double) { return 0.0; }, 0.0);
+  std::ofstream("synthetic_nohopper/summary.json") << "{\n  \"steps\": 10\n}\n";
+  CHECK(gd::test::graindrop("analyze synthetic_nohopper --no-plots 2> synthetic_nohopper.err") == 1);
+  CHECK(slurpFile("synthetic_nohopper.err").find("synthetic_nohopper: not a hopper run") !=
+        std::string::npos);
+  CHECK_FALSE(std::filesystem::exists("synthetic_nohopper/analysis"));
+  writeSyntheticRun(
+      "synthetic_plugged", [](double) { return 0.0; }, 0.0);
+  std::ofstream("synthetic_plugged/summary.json") << "{\n  \"hopper\": {\n    \"opened_at_s\": null,\n"
+                                                     "    \"aperture_velocity_vz0_m_per_s\": null\n  }\n}\n";
+  CHECK(gd::test::graindrop("analyze synthetic_plugged --no-plots 2> synthetic_plugged.err") == 1);
+  CHECK(slurpFile("synthetic_plugged.err").find("the hopper did not open in this run") != std::string::npos);
+  // Among several runs, the one without a stream is said and left out; the others are analysed.
+  writeSyntheticRun(
+      "synthetic_good", [](double) { return 0.5; }, 0.0);
+  CHECK(gd::test::graindrop("analyze synthetic_good synthetic_plugged --no-plots --transient 0 2> "
+                            "synthetic_two.err") == 1);
+  CHECK(slurpFile("synthetic_two.err")
+            .find("did not open in this run (hopper.opened_at_s is null): no stream "
+                  "to analyse (left out)") != std::string::npos);
+  CHECK(std::filesystem::exists("synthetic_good/analysis/analysis.json"));
+  CHECK_FALSE(std::filesystem::exists("synthetic_plugged/analysis"));
+  std::filesystem::remove("synthetic_plugged/summary.json");
+  CHECK(gd::test::graindrop("analyze synthetic_plugged --no-plots 2> synthetic_plugged.err") == 1);
+  CHECK(slurpFile("synthetic_plugged.err").find("no summary.json") != std::string::npos);
+}

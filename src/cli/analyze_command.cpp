@@ -134,6 +134,16 @@ RunResult analyzeRun(const std::string& run, const AnalyzeOptions& o) {
   H5mdReader reader(h5);
   const auto& par = reader.parameters();
   const std::string summary = slurp(run + "/summary.json");
+  // The analysis measures the stream below a hopper's aperture, from its opening on.
+  if (summary.empty()) throw std::runtime_error(run + ": no summary.json (or an empty one)");
+  if (summary.find("\"hopper\":") == std::string::npos)
+    throw std::runtime_error(run +
+                             ": not a hopper run (summary.json has no \"hopper\"): the analysis measures "
+                             "the stream below a hopper's aperture");
+  if (!std::isfinite(jsonNumber(summary, "opened_at_s")))
+    throw std::runtime_error(run +
+                             ": the hopper did not open in this run (hopper.opened_at_s is null): no "
+                             "stream to analyse");
   auto parameter = [&](const char* key) {
     auto it = par.find(key);
     if (it == par.end()) throw std::runtime_error(h5 + ": no parameter " + key);
@@ -143,8 +153,7 @@ RunResult analyzeRun(const std::string& run, const AnalyzeOptions& o) {
   s.diameter = parameter("diameter");
   s.cohesionRange = parameter("cohesion_range");
   s.gravity = std::fabs(parameter("gravity_z"));
-  const double opened = jsonNumber(summary, "opened_at_s", 0.0);
-  s.startTime = std::max(0.0, opened) + o.transient;
+  s.startTime = jsonNumber(summary, "opened_at_s") + o.transient;
   s.apertureVelocity = -jsonNumber(summary, "aperture_velocity_vz0_m_per_s");
   s.saturationDepth = o.saturationDepth;
   s.dropletDepth = o.dropletDepth;
@@ -295,12 +304,26 @@ int analyzeCommand(const AnalyzeOptions& options) {
         o.runs.push_back(run);
       }
     }
+    // Of several runs, one that cannot be analysed (no stream, say) is said and left out of the fit; the
+    // command then exits with 1 after the others.
     std::vector<double> forces, lambdas;
+    std::vector<std::string> analysed;
+    bool failed = false;
     for (const std::string& run : o.runs) {
-      const RunResult r = analyzeRun(run, o);
+      RunResult r;
+      try {
+        r = analyzeRun(run, o);
+      } catch (const std::exception& e) {
+        if (o.runs.size() == 1) throw;
+        std::cerr << "graindrop: error: " << e.what() << " (left out)\n";
+        failed = true;
+        continue;
+      }
+      analysed.push_back(run);
       forces.push_back(r.cohesionForce);
       lambdas.push_back(r.lambda0);
     }
+    o.runs = analysed;
     if (o.runs.size() > 1) {
       const double stress = fitDropletStress(forces, lambdas);
       std::size_t fitted = 0;  // the runs the fit can use: droplets (a lambda_0) and F_coh > 0
@@ -327,6 +350,7 @@ int analyzeCommand(const AnalyzeOptions& options) {
         std::cerr << "graindrop: lambda0 = (F_coh/s)^(1/2): no fit, no run has both droplets and F_coh > 0 ("
                   << path << ")\n";
     }
+    if (failed) return 1;
   } catch (const std::exception& e) {
     std::cerr << "graindrop: error: " << e.what() << "\n";
     return 1;
