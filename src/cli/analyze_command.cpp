@@ -140,7 +140,8 @@ RunResult analyzeRun(const std::string& run, const AnalyzeOptions& o) {
     throw std::runtime_error(run +
                              ": not a hopper run (summary.json has no \"hopper\"): the analysis measures "
                              "the stream below a hopper's aperture");
-  if (!std::isfinite(jsonNumber(summary, "opened_at_s")))
+  const double opened = jsonNumber(summary, "opened_at_s");
+  if (!std::isfinite(opened))
     throw std::runtime_error(run +
                              ": the hopper did not open in this run (hopper.opened_at_s is null): no "
                              "stream to analyse");
@@ -153,7 +154,7 @@ RunResult analyzeRun(const std::string& run, const AnalyzeOptions& o) {
   s.diameter = parameter("diameter");
   s.cohesionRange = parameter("cohesion_range");
   s.gravity = std::fabs(parameter("gravity_z"));
-  s.startTime = jsonNumber(summary, "opened_at_s") + o.transient;
+  s.startTime = opened + o.transient;
   s.apertureVelocity = -jsonNumber(summary, "aperture_velocity_vz0_m_per_s");
   s.saturationDepth = o.saturationDepth;
   s.dropletDepth = o.dropletDepth;
