@@ -21,6 +21,11 @@
 namespace gd {
 
 enum class WallKind : std::uint8_t { Plane, Cylinder, Plate, Mesh };
+// The kind's name, as a scene's walls[k].type gives it.
+inline const char* wallKindName(WallKind k) {
+  static const char* const names[] = {"plane", "cylinder", "plate", "mesh"};
+  return names[int(k)];
+}
 
 struct TriangleMesh {
   std::vector<Vec3> vertices;                           // (V x 3) m

@@ -697,9 +697,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       if (o > most) most = o, wall = w, diameter = scene.grains[i].diameter;
     }
     if (pressed == 0) continue;
-    static const char* const kKinds[] = {"plane", "cylinder", "plate", "mesh"};
     std::ostringstream m;
-    m << "the box reaches into walls[" << wall << "] (the " << kKinds[int(scene.walls[wall].geometry.kind)]
+    m << "the box reaches into walls[" << wall << "] (the " << wallKindName(scene.walls[wall].geometry.kind)
       << " of line " << scene.walls[wall].line << "): " << pressed << " of the fill's " << end - fillBegin[f]
       << " grains would start pressed into a wall, by up to " << show(most) << " m (" << show(most / diameter)
       << " of a diameter)";
