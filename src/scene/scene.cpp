@@ -681,6 +681,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   // and leave its box (jitter, up to sqrt(3) jitter along a wall's normal).
   for (std::size_t f = 0; f < scene.fills.size(); ++f) {
     const FillDesc& d = scene.fills[f];
+    if (d.clearOfWalls) continue;  // clear of them by construction (expandFill)
     const bool lattice = d.kind == FillDesc::Kind::Lattice;
     const double compression =
         lattice && d.allowOverlap ? std::max(0.0, d.largestDiameter() - d.spacing) : 0.0;
