@@ -23,7 +23,9 @@ struct ObliqueImpact {
   // Damping coefficient c = gamma m for restitution e (gamma_t = gamma_n), kg/s.
   double damping() const { return mass * NormalContact1D{stiffness, mass, restitution, 0.0, 0.0}.gamma(); }
 
-  Rebound rebound(double vx0, double vz0) const {  // vz0 < 0: towards the plane
+  // vz0 < 0: towards the plane; wy0, rad/s: the spin at first touch (u = v_x - r w_y the contact point's
+  // slip).
+  Rebound rebound(double vx0, double vz0, double wy0 = 0.0) const {
     const double c = damping(), inertia = 0.4 * mass * radius * radius;
     const double tc = M_PI / std::sqrt(stiffness / mass - 0.25 * (c / mass) * (c / mass));
     const double h = tc / 100000.0;
@@ -42,7 +44,7 @@ struct ObliqueImpact {
     auto add = [](const S& a, const S& b, double f) {
       return S{a.delta + f * b.delta, a.vz + f * b.vz, a.vx + f * b.vx, a.wy + f * b.wy, a.xi + f * b.xi};
     };
-    S s{0.0, vz0, vx0, 0.0, 0.0};
+    S s{0.0, vz0, vx0, wy0, 0.0};
     for (int k = 0; k < 10000000; ++k) {
       const S k1 = rate(s), k2 = rate(add(s, k1, 0.5 * h)), k3 = rate(add(s, k2, 0.5 * h)),
               k4 = rate(add(s, k3, h));

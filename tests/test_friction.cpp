@@ -200,8 +200,8 @@ TEST_CASE("an oblique impact on a plane rebounds with the reference's spin and s
           "[friction][collision][reference]") {
   // The spring advances by the trapezoid rule (its stored value is xi + u dt/2): the rebound spin was 2.5 %
   // off at t_c/50 (v_t / v_n = 0.5) when it advanced by u dt with the predicted u. From sticking (small
-  // angles) to sliding throughout (large ones). What is left, at most 0.5 % where the contact sticks, is the
-  // tangential dashpot's jump at the contact's start and end, which no event impulse corrects.
+  // angles) to sliding throughout (large ones). What is left is at most 0.37 %, where the contact sticks; the
+  // onset's tangential impulse took it down from 0.48 %, and the test below follows such errors to dt^2.
   WorldSettings s = collisionSettings(0.61);
   s.gravity = {0, 0, 0};
   s.wallContacts.friction = 0.5;
@@ -264,6 +264,57 @@ TEST_CASE("oblique impacts of two grains, equal and unequal, rebound as the plan
     CHECK(std::fabs(rel.x / expected.vx - 1.0) < 0.006);
     CHECK(std::fabs(rolling / (R * expected.wy) - 1.0) < 0.006);
     CHECK(std::fabs(rel.z / expected.vz - 1.0) < 0.005);
+  }
+}
+
+TEST_CASE(
+    "impacts with spin, on a plane and of unequal grains, rebound as the reference at second order in dt",
+    "[friction][collision][reference][convergence]") {
+  // Chung & Ooi (2011), tests 6 and 8: a normal impact at v_n with spin, r w_y from 0.3 to 3 times v_n, so
+  // that the contact point slips from the first touch. The tangential force jumps there, to the dashpot's
+  // -c_t u cut at mu c_n v_n, as the normal force does to c_n v_n; the onset's impulse corrects the
+  // trapezoid for both (TangentialSpringCoulomb::onsetImpulse), and the errors fall as dt^2: on the plane
+  // from at most 0.8 % at t_c/50 to 3e-5 at t_c/800. Without the tangential impulse they fell as dt, to
+  // 1.2e-4 to 2.3e-4 at t_c/800. The pair's errors stop falling at 2.4e-4, where its line of centres turns.
+  WorldSettings s = collisionSettings(0.61);
+  s.gravity = {0, 0, 0};
+  s.wallContacts.friction = s.grainContacts.friction = 0.5;
+  const bool pair = GENERATE(false, true);
+  // The pair's springs 100 times stiffer, so that its line of centres keeps its direction (as above).
+  if (pair) s.grainContacts.normalStiffness = s.grainContacts.tangentialStiffness = 5e4;  // N/m
+  const double ra = 0.5 * kDiameter, rb = 0.3 * kDiameter, vn = 0.1, R = pair ? 1e-4 : ra;
+  const double ma = grainMass(2 * ra), mb = grainMass(2 * rb), meff = pair ? ma * mb / (ma + mb) : ma;
+  const InteractionParameters& p = pair ? s.grainContacts : s.wallContacts;
+  const double tc = p.contactTime(meff);
+  const ObliqueImpact reference{p.normalStiffness, p.tangentialStiffness, meff, R, 0.61, 0.5};
+  for (const double spin : {0.3, 0.7, 1.5, 3.0}) {
+    const double wy0 = spin * vn / R;  // the reduced sphere's spin, rad/s
+    const ObliqueImpact::Rebound expected = reference.rebound(0.0, -vn, wy0);
+    for (const double steps : {50.0, 800.0}) {
+      s.dt = tc / steps;
+      World w(s);
+      if (pair) {
+        // s = r_a w_a + r_b w_b is the reduced sphere's R w_y: both grains spin at R w_y0 / (r_a + r_b).
+        const Vec3 rel{0, 0, -vn}, w0{0, R * wy0 / (ra + rb), 0};
+        w.addGrain({0, 0, 0}, ra, rel * (-mb / (ma + mb)), w0);
+        w.addGrain({0, 0, ra + rb + 0.37 * vn * s.dt}, rb, rel * (ma / (ma + mb)), w0);
+      } else {
+        w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+        w.addGrain({0, 0, ra + 0.37 * vn * s.dt}, ra, {0, 0, -vn}, {0, wy0, 0});
+      }
+      while (w.time() < 3.0 * tc)
+        w.step();
+      const Grains& g = w.grains();
+      const double vx = pair ? g.velocity[1].x - g.velocity[0].x : g.velocity[0].x;
+      const double sy =
+          pair ? ra * g.angularVelocity[0].y + rb * g.angularVelocity[1].y : ra * g.angularVelocity[0].y;
+      const double error =
+          std::max(std::fabs(vx / expected.vx - 1.0), std::fabs(sy / (R * expected.wy) - 1.0));
+      INFO((pair ? "pair" : "plane") << ", r w / v_n = " << spin << ", dt = t_c/" << steps << ": v_x " << vx
+                                     << " (reference " << expected.vx << "), r w_y " << sy << " (reference "
+                                     << R * expected.wy << ")");
+      CHECK(error < (steps == 50.0 ? 1e-2 : pair ? 4e-4 : 5e-5));
+    }
   }
 }
 

@@ -129,9 +129,9 @@ TEST_CASE(
     }
     if (q > TangentialSpringCoulomb::kSeriesLimit * 0.999) continue;  // the limit itself, to rounding
     Vec3 spring = inPlane, force, lever;
-    double impulse;
+    Vec3 impulse, impulseLever;
     kernel_detail::scalarLaws<Law, true, true>(law, st, spring, overlap, n, v, o, 0.0, dt, k, force, lever,
-                                               impulse);
+                                               impulse, impulseLever);
     const double fScale = norm(force), sScale = norm(spring);
     INFO("turn " << turn << " rad, q " << q << ", spring " << norm(inPlane) << " m");
     CHECK(special == 0);

@@ -29,11 +29,13 @@ namespace gd {
 constexpr std::uint32_t kNoGrain = UINT32_MAX;
 
 // A velocity jump to apply after the kick: impulse on grain i (and its opposite on j, or on wall `wall` for
-// a grain-wall contact), N s.
+// a grain-wall contact), N s, and, for its tangential part J_t, the lever n x J_t, N s: i's spin changes by
+// -r_i (n x J_t) / I_i and j's by -r_j (n x J_t) / I_j, as the torques of the contact force do.
 struct EventImpulse {
   std::uint32_t i, j;
   Vec3 impulse;
   std::uint32_t wall = kNoGrain;
+  Vec3 lever{};
 };
 
 // Per-task results the run reports.
@@ -73,9 +75,10 @@ struct KernelGrains {
 
 // What one contact does this step.
 struct Interaction {
-  Vec3 force;       // on grain i, N
-  Vec3 tangential;  // its tangential part, N (for torques)
-  double impulse;   // event impulse on i along n, N s
+  Vec3 force;              // on grain i, N
+  Vec3 tangential;         // its tangential part, N (for torques)
+  double impulse;          // event impulse on i along n, N s
+  Vec3 tangentialImpulse;  // event impulse on i in the tangent plane, N s
 };
 
 template <class Law>
@@ -106,7 +109,7 @@ template <class Law, bool Events>
 inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool touchedNow, double overlap,
                             const Vec3& n, double u, const Vec3& relative, const PairCoefficients& k,
                             double dt) {
-  Interaction out{{0, 0, 0}, {0, 0, 0}, 0.0};
+  Interaction out{{0, 0, 0}, {0, 0, 0}, 0.0, {0, 0, 0}};
   const bool inContact = overlap > 0.0;
   const bool touchedPrev = st.touched();
   const double cn = k.normalDamping;
@@ -134,6 +137,9 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
       Vec3 xi = TangentialSpringCoulomb::carry(*spring, n, slip);
       out.tangential = law.tangential.force(xi, vt, k.tangentialDamping, normal);
       *spring = Events ? xi + vt * lead : xi;
+      if (onset)
+        out.tangentialImpulse =
+            law.tangential.onsetImpulse(before, out.tangential, vt, k.tangentialDamping, -cn * u, dt);
     }
   } else {
     if constexpr (Events) {
@@ -169,14 +175,14 @@ namespace kernel_detail {
 // from its state st and spring (in and out), the overlap, m, the unit normal n (from the other body to grain
 // i), the velocity v of i relative to the other body's centre (or the wall), m/s, the spin term o (w_i r_i +
 // w_j r_j, or w_i r_i), m/s, and 1/m_i + 1/m_j (or 1/m_i), 1/kg. Returns whether the contact acts (in
-// touch, or cohesive, or ending a contact), and then the force on i, N, the torque lever n x F_t, N, and the
-// event impulse on i along n, N s.
+// touch, or cohesive, or ending a contact), and then the force on i, N, the torque lever n x F_t, N, the
+// event impulse on i, N s, and its tangential part's lever n x J_t, N s (EventImpulse).
 template <class Law, bool Events, bool Uniform>
 inline bool scalarLaws(const Law& law, ContactState& st, Vec3& spring, double overlap, const Vec3& n,
                        const Vec3& v, [[maybe_unused]] const Vec3& o, double massSum, double dt,
-                       const PairCoefficients& uniform, Vec3& force, Vec3& lever, double& impulse) {
-  force = lever = Vec3{};
-  impulse = 0.0;
+                       const PairCoefficients& uniform, Vec3& force, Vec3& lever, Vec3& impulse,
+                       Vec3& impulseLever) {
+  force = lever = impulse = impulseLever = Vec3{};
   bool touchedNow;
   if (!active<Law, Events>(law, st, overlap, touchedNow)) {
     st.overlapPrev = overlap;
@@ -193,7 +199,11 @@ inline bool scalarLaws(const Law& law, ContactState& st, Vec3& spring, double ov
       interact<Law, Events>(law, st, &spring, touchedNow, overlap, n, dot(v, n), relative, k, dt);
   force = out.force;
   if constexpr (Law::kFriction) lever = cross(n, out.tangential);
-  impulse = out.impulse;
+  impulse = n * out.impulse;
+  if constexpr (Law::kFriction && Events) {
+    impulse += out.tangentialImpulse;
+    impulseLever = cross(n, out.tangentialImpulse);
+  }
   return true;
 }
 
@@ -211,13 +221,13 @@ inline void pairScalar(const Law& law, const KernelGrains& g, PairContacts& t, s
   const Vec3 n = dx * (1.0 / dist);
   Vec3 o{};
   if constexpr (Law::kFriction) o = g.angularVelocity[i] * ri + g.angularVelocity[j] * rj;
-  double impulse;
+  Vec3 impulse, impulseLever;
   scalarLaws<Law, Events, Uniform>(law, st, spring, ri + rj - dist, n, g.velocity[i] - g.velocity[j], o,
                                    Uniform ? 0.0 : g.inverseMass[i] + g.inverseMass[j], dt, uniform, force,
-                                   lever, impulse);
+                                   lever, impulse, impulseLever);
   t.history.setPairState(c, st);
   if constexpr (Law::kFriction) t.history.setSpring(c, spring);
-  if (Events && impulse != 0.0) events.push_back({i, j, n * impulse});
+  if (Events && impulse != Vec3{}) events.push_back({i, j, impulse, kNoGrain, impulseLever});
 }
 
 // Per-pass constants of lawLane: the laws' parameters (k_n, N/m; k_t, N/m; mu; c_t / sqrt(m_eff); F_coh, N;
@@ -801,13 +811,13 @@ inline bool wallScalar(const Law& law, const KernelGrains& g, const KernelWall& 
   Vec3 spring = Law::kFriction ? h.spring(q) : Vec3{};
   Vec3 o{};
   if constexpr (Law::kFriction) o = g.angularVelocity[i] * r;
-  double impulse;
-  const bool acts =
-      scalarLaws<Law, Events, Uniform>(law, st, spring, overlap, s.normal, g.velocity[i] - wall.velocity, o,
-                                       Uniform ? 0.0 : g.inverseMass[i], dt, uniform, force, lever, impulse);
+  Vec3 impulse, impulseLever;
+  const bool acts = scalarLaws<Law, Events, Uniform>(
+      law, st, spring, overlap, s.normal, g.velocity[i] - wall.velocity, o, Uniform ? 0.0 : g.inverseMass[i],
+      dt, uniform, force, lever, impulse, impulseLever);
   h.setState(q, st);
   if constexpr (Law::kFriction) h.setSpring(q, spring);
-  if (Events && impulse != 0.0) events.push_back({i, kNoGrain, s.normal * impulse, wallIndex});
+  if (Events && impulse != Vec3{}) events.push_back({i, kNoGrain, impulse, wallIndex, impulseLever});
   return acts;
 }
 

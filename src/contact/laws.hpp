@@ -196,6 +196,18 @@ struct TangentialSpringCoulomb {
     }
     return f;
   }
+
+  // Contact onset within the step, at a fraction `before` of it still apart (as
+  // NormalSpringDashpot::onsetImpulse): the force starts at the dashpot's -c_t v_t (the spring is zero
+  // there), cut at mu times the normal force at the onset, N, and the trapezoid counted forceNow dt/2 for the
+  // step. Returns the difference, the impulse on grain i, N s. (At the end of a contact there is nothing to
+  // add: the normal force, and with it the Coulomb limit, is down to zero before the overlap is.)
+  Vec3 onsetImpulse(double before, const Vec3& forceNow, const Vec3& tangentialVelocity, double damping,
+                    double normalAtOnset, double dt) const {
+    Vec3 xi{};
+    const Vec3 atOnset = force(xi, tangentialVelocity, damping, normalAtOnset);
+    return ((atOnset + forceNow) * (1.0 - before) - forceNow) * (0.5 * dt);
+  }
 };
 struct NoTangential {};
 

@@ -555,7 +555,11 @@ void World::applyEvents() {
   for (const auto& list : events_)
     for (const EventImpulse& e : list) {
       grains_.velocity[e.i] += e.impulse * grains_.inverseMass[e.i];
-      if (e.j != kNoGrain) grains_.velocity[e.j] -= e.impulse * grains_.inverseMass[e.j];
+      grains_.angularVelocity[e.i] -= e.lever * (grains_.radius[e.i] * grains_.inverseInertia[e.i]);
+      if (e.j != kNoGrain) {
+        grains_.velocity[e.j] -= e.impulse * grains_.inverseMass[e.j];
+        grains_.angularVelocity[e.j] -= e.lever * (grains_.radius[e.j] * grains_.inverseInertia[e.j]);
+      }
       if (e.wall != kNoGrain) wallImpulseSum_[e.wall] -= e.impulse;
     }
 }
