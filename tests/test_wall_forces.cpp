@@ -97,6 +97,49 @@ wall_forces = true
   }
 }
 
+TEST_CASE("a spinning grain's oblique bounce pushes the plane along it by its tangential momentum change",
+          "[walls][friction][cli]") {
+  // With friction the contact's onset adds a tangential event impulse (TangentialSpringCoulomb::onsetImpulse)
+  // to the grain and its opposite to the wall: the wall's impulse stays the opposite of the grain's momentum
+  // change in every direction.
+  const std::string scene = R"([simulation]
+duration = 2e-4
+dt_over_tc = 0.02
+gravity = [0.0, 0.0, 0.0]
+[material]
+diameter = 200e-6
+friction = 0.5
+[[grains]]
+position = [0.0, 0.0, 1.05e-4]
+velocity = [0.03, 0.0, -0.1]
+angular_velocity = [0.0, 1500.0, 0.0]
+[[walls]]
+type = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+[output]
+every = 2e-5
+trajectory = true
+wall_forces = true
+)";
+  const double m = grainMass();
+  REQUIRE(run(scene, "wall_impulse_spin", "") == 0);
+  double t = 0.0, jx = 0.0, jy = 0.0, jz = 0.0;
+  for (const WallRow& r : wallRows("wall_impulse_spin_out/walls.csv")) {
+    jx += r.fx * (r.t - t), jy += r.fy * (r.t - t), jz += r.fz * (r.t - t);
+    t = r.t;
+  }
+  const double vxEnd = lastTrajectoryValue("wall_impulse_spin_out/trajectory.csv", 6);
+  const double vzEnd = lastTrajectoryValue("wall_impulse_spin_out/trajectory.csv", 8);
+  INFO("v_x " << vxEnd << " m/s, v_z " << vzEnd << " m/s after the bounce");
+  // r w_y = 0.15 m/s against v_x = 0.03 m/s: the contact point slips backwards and friction pushes the grain
+  // forwards.
+  CHECK(vxEnd > 0.03 + 0.01);
+  CHECK(-jx == Approx(m * (vxEnd - 0.03)).epsilon(1e-12));
+  CHECK(-jz == Approx(m * (vzEnd + 0.1)).epsilon(1e-12));
+  CHECK(jy == 0.0);
+}
+
 TEST_CASE("a settled column weighs on its base plane with its weight, on 1 and 2 threads",
           "[walls][analytic][cli][determinism]") {
   // Three grains stacked on a plane, touching at the start. Their oscillation decays (measured: the mean
