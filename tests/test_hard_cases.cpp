@@ -77,13 +77,15 @@ struct StaticBed {
   double kineticAt25 = 0.0, kineticEnd = 0.0, kineticPeak = 0.0, creep = 0.0;
 };
 
-StaticBed staticBed(double restitution, std::uint64_t steps) {
-  WorldSettings s = collisionSettings(restitution);
+// dt: s, or 0 for t_c/50.
+StaticBed staticBed(double restitution, std::uint64_t steps, Integrator scheme = Integrator::Verlet,
+                    double dt = 0.0) {
+  WorldSettings s = collisionSettings(restitution, scheme);
   s.gravity = {0, 0, -9.81};
   s.grainContacts.friction = 0.5;
   s.wallContacts = s.grainContacts;
   const double r = 0.5 * kDiameter, m = grainMass();
-  s.dt = s.grainContacts.contactTime(0.5 * m) / 50.0;
+  s.dt = dt > 0.0 ? dt : s.grainContacts.contactTime(0.5 * m) / 50.0;
   World w(s);
   const double side = 6 * kDiameter;
   w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
@@ -124,6 +126,33 @@ TEST_CASE("a static bed under gravity for 1e5 steps: the kinetic energy decays a
         "static bed of 288 grains, 1e5 steps, e = " + std::string(e == 0.04 ? "0.04" : "0.61");
     CHECK(withinLimit(name, "final / peak kinetic energy", b.kineticEnd / b.kineticPeak, 1e-6));
     CHECK(b.kineticEnd <= std::max(b.kineticAt25, 1e-15 * b.kineticPeak));  // down to round-off, then stays
+    CHECK(withinLimit(name, "largest displacement over the last 5e4 steps (m)", b.creep, 1e-12));
+  }
+}
+
+TEST_CASE("a frictional bed with strong damping settles at the tangential dashpot's bound on dt",
+          "[hard][bed][friction]") {
+  // The bound (contact/laws.hpp, tangentialDashpotBound): 3.5 c_t dt / m_eff at most 0.5 with verlet, 1 with
+  // verlet_halfstep, for two grains (m_eff = m/2, c_t = gamma_n m_eff). Beyond about 0.7 (1.3) this bed's
+  // sticking contacts chattered at the Coulomb limit: e = 0.04 at t_c/10 flung grains 0.47 m, and e = 0.04
+  // at t_c/30 or e = 0.2 at t_c/15 never settled (kinetic energy held at 1e-15 to 1e-14 J, creep of 0.5 nm).
+  struct Case {
+    double e;
+    Integrator scheme;
+    double load;
+  };
+  for (const Case c : {Case{0.04, Integrator::Verlet, 0.5}, Case{0.2, Integrator::Verlet, 0.5},
+                       Case{0.2, Integrator::VerletHalfStep, 1.0}}) {
+    const double meff = 0.5 * grainMass(), z = -std::log(c.e) / std::hypot(M_PI, std::log(c.e));
+    const double dt = c.load / (3.5 * 2.0 * z * std::sqrt(500.0 / meff));
+    const StaticBed b = staticBed(c.e, 100000, c.scheme, dt);
+    const double tc = collisionSettings(c.e).grainContacts.contactTime(meff);
+    const std::string name = "frictional static bed, e = " + std::string(c.e == 0.04 ? "0.04" : "0.2") +
+                             ", " + integratorName(c.scheme) + " at the tangential dashpot's bound";
+    INFO(name << " (dt = t_c/" << tc / dt << "): kinetic energy peak " << b.kineticPeak << " J, at 25 % "
+              << b.kineticAt25 << " J, at the end " << b.kineticEnd
+              << " J; largest displacement over the last 50,000 steps " << b.creep << " m");
+    CHECK(withinLimit(name, "final / peak kinetic energy", b.kineticEnd / b.kineticPeak, 1e-6));
     CHECK(withinLimit(name, "largest displacement over the last 5e4 steps (m)", b.creep, 1e-12));
   }
 }

@@ -7,6 +7,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -664,6 +665,49 @@ TEST_CASE("an override of dt replaces the file's dt_over_tc, and the other way r
                                    {gd::parseOverride("simulation.dt=1e-7"),
                                     gd::parseOverride("simulation.dt_over_tc=0.01")}),
                     Catch::Contains("give either dt or dt_over_tc, not both"));
+}
+
+TEST_CASE(
+    "with friction and strong damping the tangential dashpot bounds dt: given above, refused; by default, "
+    "met",
+    "[scene][cli]") {
+  // The bound 3.5 c_t dt / m_eff <= 0.5 (verlet) for two of kGood's grains, m_eff = m/2 = 5.23599e-9 kg,
+  // c_t = gamma_n m_eff with gamma_n = 2 zeta (k_n / m_eff)^(1/2), zeta = -ln e / (pi^2 + ln^2 e)^(1/2)
+  // (a grain against the wall, m_eff = m, has the smaller gamma).
+  auto bound = [](double e, double load) {
+    const double m = 2500.0 * M_PI / 6.0 * 8e-12, meff = 0.5 * m,
+                 z = -std::log(e) / std::hypot(M_PI, std::log(e));
+    return load / (3.5 * 2.0 * z * std::sqrt(500.0 / meff));
+  };
+  const double b04 = bound(0.04, 0.5);  // 3.22989e-7 s
+  char limit[32];
+  std::snprintf(limit, sizeof limit, "the limit %g s", b04);
+  const std::string damped = replace(kGood, "restitution = 0.61", "restitution = 0.04");
+  const Outcome above = run("td_above", replace(damped, "dt = 2e-7", "dt = 4e-7"));
+  expectError(above, "td_above.toml", 3, "simulation.dt", limit);
+  CHECK(above.err.find("3.5 c_t dt / m_eff must stay at most 0.5 with integrator 'verlet'") !=
+        std::string::npos);
+  const Outcome ratio = run("td_ratio", replace(damped, "dt = 2e-7", "dt_over_tc = 0.1"));
+  expectError(ratio, "td_ratio.toml", 3, "simulation.dt_over_tc", limit);
+  // Just below the bound; without friction (grains and wall) there is none; verlet_halfstep allows twice a.
+  CHECK(run("td_below", replace(damped, "dt = 2e-7", "dt = 3.2e-7")).code == 0);
+  const std::string frictionless =
+      replace(replace(damped, "dt = 2e-7", "dt = 4e-7"), "friction = 0.5", "friction = 0.0") +
+      "[wall_material]\nfriction = 0.0\n";
+  CHECK(run("td_frictionless", frictionless).code == 0);
+  const std::string half =
+      replace(replace(damped, "dt = 2e-7", "dt = 6e-7"), "\"verlet\"", "\"verlet_halfstep\"");
+  CHECK(run("td_half", half).code == 0);
+  CHECK(bound(0.04, 1.0) > 6e-7);
+  // Left out, the step is the default 0.02 t_c, or the bound where that is above it (e = 0.01: 0.0155 t_c).
+  const std::string unset = replace(kGood, "dt = 2e-7\n", "");
+  const gd::SceneDesc e04 =
+      gd::parseScene(replace(unset, "restitution = 0.61", "restitution = 0.04"), "d.toml", {});
+  CHECK(e04.dtOverTc == Approx(0.02).epsilon(1e-12));
+  const gd::SceneDesc e01 =
+      gd::parseScene(replace(unset, "restitution = 0.61", "restitution = 0.01"), "d.toml", {});
+  CHECK(e01.dt == Approx(bound(0.01, 0.5)).epsilon(1e-12));
+  CHECK(e01.dtOverTc < 0.016);
 }
 
 TEST_CASE("a value with a unit is the decimal number it names, to the bit", "[scene]") {

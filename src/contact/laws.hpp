@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <type_traits>
 
 #include "core/vec3.hpp"
@@ -81,6 +82,37 @@ inline ShortestContact shortestContact(const InteractionParameters& grains,
   if (!hasWalls) return pair;
   const ShortestContact wall{walls.contactTime(mass), mass, true, &walls};
   return wall.time < pair.time ? wall : pair;
+}
+
+// The tangential dashpot's bound on the time step. The dashpot sees the predicted contact velocity (scheme
+// "verlet"; the half-step one with "verlet_halfstep"), which already holds this contact's own last force:
+// a tangential impulse J changes the contact point's velocity by J (1/m_i + 1/m_j + r_i^2/I_i + r_j^2/I_j) =
+// kContactPointCompliance J / m_eff for solid spheres, so each step feeds a = 3.5 c_t dt / m_eff of the
+// force back, against itself. A single sticking contact then oscillates without bound beyond a = 1 (2 with
+// half-step velocities), cut only by the Coulomb limit; the contacts of a bed also feed each other, and a
+// bed of them chatters at the limit instead of settling from a ~ 0.7 (1.3) on (docs/model.md). The largest
+// dt with a <= limit, for two of the lightest grains (m/2, the grains' parameters) and, where there are
+// walls, one against a wall (m, the walls'); infinite without friction.
+constexpr double kContactPointCompliance = 3.5;  // 1 + m r^2 / I, solid spheres
+struct TangentialDashpotBound {
+  double dt = std::numeric_limits<double>::infinity();  // s
+  double effectiveMass = 0.0;                           // kg
+  bool againstWall = false;
+  const InteractionParameters* parameters = nullptr;
+};
+inline TangentialDashpotBound tangentialDashpotBound(const InteractionParameters& grains,
+                                                     const InteractionParameters& walls, double mass,
+                                                     bool hasWalls, double limit) {
+  auto of = [&](const InteractionParameters& p, double effectiveMass, bool againstWall) {
+    TangentialDashpotBound b{std::numeric_limits<double>::infinity(), effectiveMass, againstWall, &p};
+    if (p.hasFriction() && p.tangentialDamping() > 0.0)
+      b.dt = limit * std::sqrt(effectiveMass) / (kContactPointCompliance * p.tangentialDamping());
+    return b;
+  };
+  const TangentialDashpotBound pair = of(grains, 0.5 * mass, false);
+  if (!hasWalls) return pair;
+  const TangentialDashpotBound wall = of(walls, mass, true);
+  return wall.dt < pair.dt ? wall : pair;
 }
 
 // ---- Slots ---------------------------------------------------------------------------------------------

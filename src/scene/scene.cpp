@@ -943,9 +943,10 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   double dmin = scene.diameter;
   for (const auto& g : scene.grains)
     dmin = std::min(dmin, g.diameter);
+  const double lightest = scene.density * sphereVolume(dmin);
+  const bool hasWalls = !scene.walls.empty() || scene.hopper.enabled;
   const ShortestContact shortest =
-      shortestContact(scene.grainContacts, scene.wallContacts, scene.density * sphereVolume(dmin),
-                      !scene.walls.empty() || scene.hopper.enabled);
+      shortestContact(scene.grainContacts, scene.wallContacts, lightest, hasWalls);
   const double tc = shortest.time;
   scene.dt = hasDt ? dt : ratio * tc;
   scene.dtOverTc = scene.dt / tc;
@@ -958,6 +959,31 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
                        " for k_n = " + show(shortest.parameters->normalStiffness) +
                        " N/m, m_eff = " + show(shortest.effectiveMass) +
                        " kg, e = " + show(shortest.parameters->restitution) + ")");
+  }
+  // With friction and strong damping, the tangential dashpot's bound (tangentialDashpotBound): the default
+  // step is lowered to it, a step given (dt or dt_over_tc) above it is refused.
+  const double load = tangentialDashpotLimit(scene.integrator);
+  const TangentialDashpotBound bound =
+      tangentialDashpotBound(scene.grainContacts, scene.wallContacts, lightest, hasWalls, load);
+  if (scene.dt > bound.dt * (1.0 + 1e-12)) {
+    if (!hasDt && !hasRatio) {
+      scene.dt = bound.dt;
+      scene.dtOverTc = scene.dt / tc;
+    } else {
+      const InteractionParameters& p = *bound.parameters;
+      const double damping = p.tangentialDamping() * std::sqrt(bound.effectiveMass);
+      sim.error(
+          hasDt ? "dt" : "dt_over_tc",
+          "dt = " + show(scene.dt) + " s is above the limit " + show(bound.dt) + " s = " +
+              show(bound.dt / tc) + " t_c that friction sets with this damping: 3.5 c_t dt / m_eff " +
+              "must stay at most " + show(load) + " with integrator '" + integratorName(scene.integrator) +
+              "', or the tangential dashpot, which sees the predicted contact velocity, feeds its own " +
+              "force back and sticking contacts chatter at the Coulomb limit instead of settling (c_t = " +
+              show(damping) + " kg/s, m_eff = " + show(bound.effectiveMass) + " kg" +
+              (bound.againstWall ? " of a grain against a wall" : "") + ", e = " + show(p.restitution) +
+              "); lower it, or leave dt and dt_over_tc out (the default step, " +
+              "0.02 t_c, is lowered to the limit where it is above)");
+    }
   }
   sim.finish();
   return scene;

@@ -148,13 +148,20 @@ std::vector<std::uint32_t> World::indexById() const {
   return index;
 }
 
-double World::contactTime() const {
+double World::lightestMass() const {
   double smallest = 0.0;
   for (std::size_t i = 0; i < grains_.size(); ++i)
     smallest = (i == 0) ? grains_.mass[i] : std::min(smallest, grains_.mass[i]);
+  return smallest;
+}
+
+bool World::anyWall() const {
+  return std::any_of(walls_.begin(), walls_.end(), [](const Wall& w) { return w.active; });
+}
+
+double World::contactTime() const {
   if (grains_.size() == 0) return std::numeric_limits<double>::infinity();
-  const bool walls = std::any_of(walls_.begin(), walls_.end(), [](const Wall& w) { return w.active; });
-  return shortestContact(settings_.grainContacts, settings_.wallContacts, smallest, walls).time;
+  return shortestContact(settings_.grainContacts, settings_.wallContacts, lightestMass(), anyWall()).time;
 }
 
 void World::reorderGrains(const std::vector<std::uint32_t>& order) {
@@ -231,6 +238,17 @@ void World::createBullet() {
     m.precision(4);
     m << "dt = " << settings_.dt << " s is above the limit " << settings_.maxDtOverTc
       << " t_c = " << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc << " s)";
+    throw std::invalid_argument(m.str());
+  }
+  const double load = tangentialDashpotLimit(settings_.integrator);
+  const TangentialDashpotBound bound = tangentialDashpotBound(settings_.grainContacts, settings_.wallContacts,
+                                                              lightestMass(), anyWall(), load);
+  if (settings_.dt > bound.dt * (1.0 + 1e-12)) {
+    std::ostringstream m;
+    m.precision(4);
+    m << "dt = " << settings_.dt << " s is above the tangential dashpot's limit " << bound.dt
+      << " s (3.5 c_t dt / m_eff at most " << load << ", m_eff = " << bound.effectiveMass << " kg"
+      << (bound.againstWall ? " against a wall" : "") << ")";
     throw std::invalid_argument(m.str());
   }
   if (settings_.skinMax < 0.0) settings_.skinMax = 5.0 * settings_.skin;

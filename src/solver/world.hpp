@@ -179,6 +179,8 @@ class World {
   void sortGrainsSpatially();
 
  private:
+  double lightestMass() const;  // kg, 0 without grains
+  bool anyWall() const;         // an active wall
   struct Wall {
     std::unique_ptr<WallGeometry> geometry;
     WallMotion motion;
