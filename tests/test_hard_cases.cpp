@@ -130,30 +130,57 @@ TEST_CASE("a static bed under gravity for 1e5 steps: the kinetic energy decays a
   }
 }
 
-TEST_CASE("a frictional bed with strong damping settles at the tangential dashpot's bound on dt",
+TEST_CASE("at the tangential contact's bound on dt a frictional bed settles and a sphere ends rolling",
           "[hard][bed][friction]") {
-  // The bound (contact/laws.hpp, tangentialDashpotBound): 3.5 c_t dt / m_eff at most 0.5 with verlet, 1 with
-  // verlet_halfstep, for two grains (m_eff = m/2, c_t = gamma_n m_eff). Beyond about 0.7 (1.3) this bed's
-  // sticking contacts chattered at the Coulomb limit: e = 0.04 at t_c/10 flung grains 0.47 m, and e = 0.04
-  // at t_c/30 or e = 0.2 at t_c/15 never settled (kinetic energy held at 1e-15 to 1e-14 J, creep of 0.5 nm).
-  struct Case {
-    double e;
-    Integrator scheme;
-    double load;
+  // The bound (contact/laws.hpp, tangentialBound) keeps one sticking contact's step map, with twice the
+  // feedback, within a growth of 1e-4 a step. Beyond it this bed's sticking contacts chattered at the
+  // Coulomb limit: e = 0.04 at t_c/10 flung grains 0.47 m, and e = 0.04 at t_c/30 or e = 0.2 at t_c/15 never
+  // settled (kinetic energy held at 1e-15 to 1e-14 J, creep of 0.5 nm).
+  const double m = grainMass(), r = 0.5 * kDiameter;
+  auto bound = [&](const WorldSettings& s) {
+    const double tc = s.grainContacts.contactTime(0.5 * m);
+    return tangentialBound(s.grainContacts, s.wallContacts, m, true,
+                           s.integrator == Integrator::VerletHalfStep, s.maxDtOverTc * tc)
+        .dt;
   };
-  for (const Case c : {Case{0.04, Integrator::Verlet, 0.5}, Case{0.2, Integrator::Verlet, 0.5},
-                       Case{0.2, Integrator::VerletHalfStep, 1.0}}) {
-    const double meff = 0.5 * grainMass(), z = -std::log(c.e) / std::hypot(M_PI, std::log(c.e));
-    const double dt = c.load / (3.5 * 2.0 * z * std::sqrt(500.0 / meff));
-    const StaticBed b = staticBed(c.e, 100000, c.scheme, dt);
-    const double tc = collisionSettings(c.e).grainContacts.contactTime(meff);
-    const std::string name = "frictional static bed, e = " + std::string(c.e == 0.04 ? "0.04" : "0.2") +
-                             ", " + integratorName(c.scheme) + " at the tangential dashpot's bound";
+  for (const auto& [e, scheme] : {std::pair{0.04, Integrator::Verlet}, std::pair{0.2, Integrator::Verlet},
+                                  std::pair{0.2, Integrator::VerletHalfStep}}) {
+    WorldSettings s = collisionSettings(e, scheme);
+    s.grainContacts.friction = 0.5;
+    s.wallContacts = s.grainContacts;
+    const double dt = bound(s), tc = s.grainContacts.contactTime(0.5 * m);
+    const StaticBed b = staticBed(e, 100000, scheme, dt);
+    const std::string name = "frictional static bed, e = " + std::string(e == 0.04 ? "0.04" : "0.2") + ", " +
+                             integratorName(scheme) + " at the tangential contact's bound";
     INFO(name << " (dt = t_c/" << tc / dt << "): kinetic energy peak " << b.kineticPeak << " J, at 25 % "
               << b.kineticAt25 << " J, at the end " << b.kineticEnd
               << " J; largest displacement over the last 50,000 steps " << b.creep << " m");
+    CHECK(tc / dt > (scheme == Integrator::Verlet ? 20.0 : 10.0));  // it binds
     CHECK(withinLimit(name, "final / peak kinetic energy", b.kineticEnd / b.kineticPeak, 1e-6));
     CHECK(withinLimit(name, "largest displacement over the last 5e4 steps (m)", b.creep, 1e-12));
+  }
+  // Weak damping (e = 0.99) and a stiff spring (k_t = 10 k_n, e = 0.61): a sphere set sliding at v_0 on a
+  // plane ends rolling at 5/7 v_0 without slip (m r v + I w is kept about the contact point). Beyond the
+  // bound (1.1 times the single contact's limit, about 2.2 times the bound) it kept a slip of 1.6e-5 and
+  // 8.9e-6 m/s with the force flipping between +-mu F_n.
+  for (const auto& [e, stiffness] : {std::pair{0.99, 500.0}, std::pair{0.61, 5000.0}}) {
+    WorldSettings s = collisionSettings(e);
+    s.gravity = {0, 0, -9.81};
+    s.wallContacts.friction = s.grainContacts.friction = 0.5;
+    s.wallContacts.tangentialStiffness = s.grainContacts.tangentialStiffness = stiffness;
+    s.dt = bound(s);
+    World w(s);
+    w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+    w.addGrain({0, 0, r - m * 9.81 / 500.0}, r, {0.05, 0, 0});
+    while (w.time() < 0.02)  // rolling from 2.9 ms on
+      w.step();
+    const double v = w.grains().velocity[0].x, slip = v - r * w.grains().angularVelocity[0].y;
+    INFO("e = " << e << ", k_t = " << stiffness << " N/m, dt = t_c/"
+                << s.grainContacts.contactTime(0.5 * m) / s.dt << ": v_x = " << v << " m/s, slip " << slip
+                << " m/s");
+    CHECK(s.dt < 0.06 * s.grainContacts.contactTime(0.5 * m));  // it binds
+    CHECK(v == Approx(0.05 * 5.0 / 7.0).epsilon(1e-9));
+    CHECK(std::fabs(slip) < 1e-12);
   }
 }
 

@@ -667,47 +667,56 @@ TEST_CASE("an override of dt replaces the file's dt_over_tc, and the other way r
                     Catch::Contains("give either dt or dt_over_tc, not both"));
 }
 
-TEST_CASE(
-    "with friction and strong damping the tangential dashpot bounds dt: given above, refused; by default, "
-    "met",
-    "[scene][cli]") {
-  // The bound 3.5 c_t dt / m_eff <= 0.5 (verlet) for two of kGood's grains, m_eff = m/2 = 5.23599e-9 kg,
-  // c_t = gamma_n m_eff with gamma_n = 2 zeta (k_n / m_eff)^(1/2), zeta = -ln e / (pi^2 + ln^2 e)^(1/2)
-  // (a grain against the wall, m_eff = m, has the smaller gamma).
-  auto bound = [](double e, double load) {
+TEST_CASE("with friction the tangential contact bounds dt: given above, refused; by default, met",
+          "[scene][cli]") {
+  // Strong damping: the bound is a = 3.5 c_t dt / m_eff = 0.5 (twice the feedback at the single contact's
+  // a = 1) to within the growth tolerated, 1e-4 a step; for two of kGood's grains m_eff = m/2 = 5.23599e-9
+  // kg, c_t = gamma_n m_eff, gamma_n = 2 zeta (k_n / m_eff)^(1/2), zeta = -ln e / (pi^2 + ln^2 e)^(1/2) (a
+  // grain against the wall, m_eff = m, has the smaller gamma).
+  auto damped = [](double e, double load) {
     const double m = 2500.0 * M_PI / 6.0 * 8e-12, meff = 0.5 * m,
                  z = -std::log(e) / std::hypot(M_PI, std::log(e));
     return load / (3.5 * 2.0 * z * std::sqrt(500.0 / meff));
   };
-  const double b04 = bound(0.04, 0.5);  // 3.22989e-7 s
-  char limit[32];
-  std::snprintf(limit, sizeof limit, "the limit %g s", b04);
-  const std::string damped = replace(kGood, "restitution = 0.61", "restitution = 0.04");
-  const Outcome above = run("td_above", replace(damped, "dt = 2e-7", "dt = 4e-7"));
-  expectError(above, "td_above.toml", 3, "simulation.dt", limit);
-  CHECK(above.err.find("3.5 c_t dt / m_eff must stay at most 0.5 with integrator 'verlet'") !=
-        std::string::npos);
-  const Outcome ratio = run("td_ratio", replace(damped, "dt = 2e-7", "dt_over_tc = 0.1"));
-  expectError(ratio, "td_ratio.toml", 3, "simulation.dt_over_tc", limit);
-  // Just below the bound; without friction (grains and wall) there is none; verlet_halfstep allows twice a.
-  CHECK(run("td_below", replace(damped, "dt = 2e-7", "dt = 3.2e-7")).code == 0);
+  auto limitIn = [](const std::string& err) {  // the number after "above the limit ", s
+    const auto at = err.find("above the limit ");
+    return at == std::string::npos ? 0.0 : std::stod(err.substr(at + 16));
+  };
+  const std::string e04 = replace(kGood, "restitution = 0.61", "restitution = 0.04");
+  const Outcome above = run("td_above", replace(e04, "dt = 2e-7", "dt = 4e-7"));
+  expectError(above, "td_above.toml", 3, "simulation.dt", "that friction sets (integrator 'verlet')");
+  CHECK(limitIn(above.err) == Approx(damped(0.04, 0.5)).epsilon(2e-4));  // 3.22989e-7 s
+  const Outcome ratio = run("td_ratio", replace(e04, "dt = 2e-7", "dt_over_tc = 0.1"));
+  expectError(ratio, "td_ratio.toml", 3, "simulation.dt_over_tc", "that friction sets");
+  CHECK(run("td_below", replace(e04, "dt = 2e-7", "dt = 3.2e-7")).code == 0);
+  // Without friction (grains and wall) there is no bound; verlet_halfstep's is about twice verlet's.
   const std::string frictionless =
-      replace(replace(damped, "dt = 2e-7", "dt = 4e-7"), "friction = 0.5", "friction = 0.0") +
+      replace(replace(e04, "dt = 2e-7", "dt = 4e-7"), "friction = 0.5", "friction = 0.0") +
       "[wall_material]\nfriction = 0.0\n";
   CHECK(run("td_frictionless", frictionless).code == 0);
-  const std::string half =
-      replace(replace(damped, "dt = 2e-7", "dt = 6e-7"), "\"verlet\"", "\"verlet_halfstep\"");
-  CHECK(run("td_half", half).code == 0);
-  CHECK(bound(0.04, 1.0) > 6e-7);
+  CHECK(run("td_half", replace(replace(e04, "dt = 2e-7", "dt = 5.5e-7"), "\"verlet\"", "\"verlet_halfstep\""))
+            .code == 0);
+  // Weak damping and stiff springs: e = 0.99 and k_t = 10 k_n (e = 0.61) are bound near t_c/20 (0.050 and
+  // 0.043 t_c) where e = 0.61, k_t = k_n is not bound below t_c/10.
+  auto at = [&](const std::string& scene, const char* name, double tcs) {
+    return run(name, replace(scene, "dt = 2e-7", "dt_over_tc = " + std::to_string(tcs)));
+  };
+  const std::string e99 = replace(kGood, "restitution = 0.61", "restitution = 0.99");
+  const std::string stiff = replace(kGood, "kt = 500.0", "kt = 5000.0");
+  expectError(at(e99, "td_e99", 0.1), "td_e99.toml", 3, "simulation.dt_over_tc", "that friction sets");
+  CHECK(at(e99, "td_e99_ok", 0.045).code == 0);
+  expectError(at(stiff, "td_stiff", 0.1), "td_stiff.toml", 3, "simulation.dt_over_tc", "k_t = 5000 N/m");
+  CHECK(at(stiff, "td_stiff_ok", 0.04).code == 0);
+  CHECK(at(kGood, "td_plain", 0.1).code == 0);
   // Left out, the step is the default 0.02 t_c, or the bound where that is above it (e = 0.01: 0.0155 t_c).
   const std::string unset = replace(kGood, "dt = 2e-7\n", "");
-  const gd::SceneDesc e04 =
+  const gd::SceneDesc d04 =
       gd::parseScene(replace(unset, "restitution = 0.61", "restitution = 0.04"), "d.toml", {});
-  CHECK(e04.dtOverTc == Approx(0.02).epsilon(1e-12));
-  const gd::SceneDesc e01 =
+  CHECK(d04.dtOverTc == Approx(0.02).epsilon(1e-12));
+  const gd::SceneDesc d01 =
       gd::parseScene(replace(unset, "restitution = 0.61", "restitution = 0.01"), "d.toml", {});
-  CHECK(e01.dt == Approx(bound(0.01, 0.5)).epsilon(1e-12));
-  CHECK(e01.dtOverTc < 0.016);
+  CHECK(d01.dt == Approx(damped(0.01, 0.5)).epsilon(2e-4));
+  CHECK(d01.dtOverTc < 0.016);
 }
 
 TEST_CASE("a value with a unit is the decimal number it names, to the bit", "[scene]") {

@@ -84,34 +84,87 @@ inline ShortestContact shortestContact(const InteractionParameters& grains,
   return wall.time < pair.time ? wall : pair;
 }
 
-// The tangential dashpot's bound on the time step. The dashpot sees the predicted contact velocity (scheme
-// "verlet"; the half-step one with "verlet_halfstep"), which already holds this contact's own last force:
-// a tangential impulse J changes the contact point's velocity by J (1/m_i + 1/m_j + r_i^2/I_i + r_j^2/I_j) =
-// kContactPointCompliance J / m_eff for solid spheres, so each step feeds a = 3.5 c_t dt / m_eff of the
-// force back, against itself. A single sticking contact then oscillates without bound beyond a = 1 (2 with
-// half-step velocities), cut only by the Coulomb limit; the contacts of a bed also feed each other, and a
-// bed of them chatters at the limit instead of settling from a ~ 0.7 (1.3) on (docs/model.md). The largest
-// dt with a <= limit, for two of the lightest grains (m/2, the grains' parameters) and, where there are
-// walls, one against a wall (m, the walls'); infinite without friction.
+// The tangential contact's bound on the time step. A sticking contact's tangential force is a spring-dashpot
+// on the contact point's slip, and a tangential impulse J changes the slip velocity by J (1/m_i + 1/m_j +
+// r_i^2/I_i + r_j^2/I_j) = kContactPointCompliance J / m_eff for solid spheres. With a = 3.5 c_t dt / m_eff
+// and b = 3.5 k_t dt^2 / m_eff a step maps (slip velocity, force, stored spring) linearly; its spectral
+// radius is the step's growth factor (stickingGrowth). verlet's dashpot is explicit, seeing the predicted
+// velocity, which holds the contact's own last force, and its spring advances by the trapezoid of
+// predicted velocities: the map grows beyond a = 1 (strong damping), for stiff springs, and slowly for weak
+// damping (2.4e-5 per step at e = 1, t_c/50). verlet_halfstep's LAMMPS update (dashpot and increment at the
+// half-step velocity) grows beyond a + b/2 = 2. A bed's contacts also feed each other (a bed chatters from
+// about 0.7 of the single contact's a on, docs/model.md): the bound is the largest dt at which the map
+// with a and b doubled grows by at most kStickingGrowth per step.
 constexpr double kContactPointCompliance = 3.5;  // 1 + m r^2 / I, solid spheres
-struct TangentialDashpotBound {
+constexpr double kStickingGrowth = 1e-4;         // per step, of the map with twice the feedback
+
+// Spectral radius of one step's map of a sticking contact (units dt = 1, m_eff / 3.5 = 1), as
+// lim |M^n|^(1/n), n = 2^40 by squaring.
+inline double stickingGrowth(double a, double b, bool halfStep) {
+  double m[3][3];
+  for (int k = 0; k < 3; ++k) {
+    const double u = k == 0, f = k == 1, spring = k == 2;  // slip velocity, force, stored spring
+    const double half = u + 0.5 * f;                       // after the closing half kick
+    double force, stored;
+    if (halfStep) {
+      const double xi = spring + half;
+      force = -b * xi - a * half, stored = xi;
+    } else {
+      const double predicted = half + 0.5 * f, xi = spring + 0.5 * predicted;
+      force = -b * xi - a * predicted, stored = xi + 0.5 * predicted;
+    }
+    m[0][k] = half + 0.5 * force, m[1][k] = force, m[2][k] = stored;
+  }
+  double logScale = 0.0;  // M^(2^s) = exp(logScale) m
+  for (int s = 0; s < 40; ++s) {
+    double q[3][3] = {}, largest = 0.0;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        for (int k = 0; k < 3; ++k)
+          q[r][c] += m[r][k] * m[k][c];
+        largest = std::max(largest, std::fabs(q[r][c]));
+      }
+    if (largest == 0.0) return 0.0;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c)
+        m[r][c] = q[r][c] / largest;
+    logScale = 2.0 * logScale + std::log(largest);
+  }
+  return std::exp(logScale / 1099511627776.0);  // 2^40
+}
+
+struct TangentialBound {
   double dt = std::numeric_limits<double>::infinity();  // s
   double effectiveMass = 0.0;                           // kg
   bool againstWall = false;
   const InteractionParameters* parameters = nullptr;
 };
-inline TangentialDashpotBound tangentialDashpotBound(const InteractionParameters& grains,
-                                                     const InteractionParameters& walls, double mass,
-                                                     bool hasWalls, double limit) {
+// The largest dt up to dtMax (s) for two of the lightest grains (m/2, the grains' parameters) and, where
+// there are walls, one against a wall (m, the walls'); infinite without friction, or where dtMax itself is
+// within.
+inline TangentialBound tangentialBound(const InteractionParameters& grains,
+                                       const InteractionParameters& walls, double mass, bool hasWalls,
+                                       bool halfStep, double dtMax) {
   auto of = [&](const InteractionParameters& p, double effectiveMass, bool againstWall) {
-    TangentialDashpotBound b{std::numeric_limits<double>::infinity(), effectiveMass, againstWall, &p};
-    if (p.hasFriction() && p.tangentialDamping() > 0.0)
-      b.dt = limit * std::sqrt(effectiveMass) / (kContactPointCompliance * p.tangentialDamping());
-    return b;
+    TangentialBound bound{std::numeric_limits<double>::infinity(), effectiveMass, againstWall, &p};
+    if (!p.hasFriction()) return bound;
+    const double c = kContactPointCompliance * p.tangentialDamping() / std::sqrt(effectiveMass);  // a / dt
+    const double k = kContactPointCompliance * p.tangentialStiffness / effectiveMass;             // b / dt^2
+    auto within = [&](double dt) {
+      return stickingGrowth(2.0 * c * dt, 2.0 * k * dt * dt, halfStep) <= 1.0 + kStickingGrowth;
+    };
+    if (within(dtMax)) return bound;
+    double lo = 0.0, hi = dtMax;
+    for (int s = 0; s < 60; ++s) {
+      const double mid = 0.5 * (lo + hi);
+      (within(mid) ? lo : hi) = mid;
+    }
+    bound.dt = lo;
+    return bound;
   };
-  const TangentialDashpotBound pair = of(grains, 0.5 * mass, false);
+  const TangentialBound pair = of(grains, 0.5 * mass, false);
   if (!hasWalls) return pair;
-  const TangentialDashpotBound wall = of(walls, mass, true);
+  const TangentialBound wall = of(walls, mass, true);
   return wall.dt < pair.dt ? wall : pair;
 }
 

@@ -960,29 +960,33 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
                        " N/m, m_eff = " + show(shortest.effectiveMass) +
                        " kg, e = " + show(shortest.parameters->restitution) + ")");
   }
-  // With friction and strong damping, the tangential dashpot's bound (tangentialDashpotBound): the default
-  // step is lowered to it, a step given (dt or dt_over_tc) above it is refused.
-  const double load = tangentialDashpotLimit(scene.integrator);
-  const TangentialDashpotBound bound =
-      tangentialDashpotBound(scene.grainContacts, scene.wallContacts, lightest, hasWalls, load);
+  // With friction, the tangential contact's bound (tangentialBound): the default step is lowered to it, a
+  // step given (dt or dt_over_tc) above it is refused.
+  const bool halfStep = scene.integrator == Integrator::VerletHalfStep;
+  const TangentialBound bound = tangentialBound(scene.grainContacts, scene.wallContacts, lightest, hasWalls,
+                                                halfStep, scene.maxDtOverTc * tc);
   if (scene.dt > bound.dt * (1.0 + 1e-12)) {
     if (!hasDt && !hasRatio) {
       scene.dt = bound.dt;
       scene.dtOverTc = scene.dt / tc;
     } else {
       const InteractionParameters& p = *bound.parameters;
-      const double damping = p.tangentialDamping() * std::sqrt(bound.effectiveMass);
+      const double m = bound.effectiveMass,
+                   ct = std::fabs(p.tangentialDamping()) * std::sqrt(m);  // e = 1: not -0
+      const double damping = kContactPointCompliance * ct * scene.dt / m;
+      const double spring = kContactPointCompliance * p.tangentialStiffness * scene.dt * scene.dt / m;
       sim.error(
           hasDt ? "dt" : "dt_over_tc",
-          "dt = " + show(scene.dt) + " s is above the limit " + show(bound.dt) + " s = " +
-              show(bound.dt / tc) + " t_c that friction sets with this damping: 3.5 c_t dt / m_eff " +
-              "must stay at most " + show(load) + " with integrator '" + integratorName(scene.integrator) +
-              "', or the tangential dashpot, which sees the predicted contact velocity, feeds its own " +
-              "force back and sticking contacts chatter at the Coulomb limit instead of settling (c_t = " +
-              show(damping) + " kg/s, m_eff = " + show(bound.effectiveMass) + " kg" +
+          "dt = " + show(scene.dt) + " s is above the limit " + show(bound.dt) +
+              " s = " + show(bound.dt / tc) + " t_c that friction sets (integrator '" +
+              integratorName(scene.integrator) + "'): beyond it a sticking contact's tangential force " +
+              "grows from step to step (with twice the feedback, for a bed's neighbours, by more than " +
+              "1e-4 a step) and chatters at the Coulomb limit; here a = 3.5 c_t dt / m_eff = " +
+              show(damping) + " and b = 3.5 k_t dt^2 / m_eff = " + show(spring) + " (c_t = " + show(ct) +
+              " kg/s, k_t = " + show(p.tangentialStiffness) + " N/m, m_eff = " + show(m) + " kg" +
               (bound.againstWall ? " of a grain against a wall" : "") + ", e = " + show(p.restitution) +
-              "); lower it, or leave dt and dt_over_tc out (the default step, " +
-              "0.02 t_c, is lowered to the limit where it is above)");
+              "); lower it, or leave dt and dt_over_tc out (the default step, 0.02 t_c, is lowered to " +
+              "the limit where it is above)");
     }
   }
   sim.finish();

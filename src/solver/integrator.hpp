@@ -34,14 +34,6 @@ inline bool correctsEvents(Integrator s) {
   return s == Integrator::Verlet;
 }
 
-// The largest a = 3.5 c_t dt / m_eff the tangential dashpot is allowed (tangentialDashpotBound): half the
-// single contact's stability limit, 1 with the predicted velocity of verlet and 2 with the half-step one of
-// verlet_halfstep; a bed of frictional grains at e = 0.04 and 0.2 settles up to a ~ 0.7 and 1.3
-// (docs/model.md).
-inline double tangentialDashpotLimit(Integrator s) {
-  return s == Integrator::Verlet ? 0.5 : 1.0;
-}
-
 // Default of WorldSettings::parallelGrains: below this many grains the integration loops run on one thread.
 constexpr std::size_t kParallelGrains = 8192;
 

@@ -240,15 +240,15 @@ void World::createBullet() {
       << " t_c = " << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc << " s)";
     throw std::invalid_argument(m.str());
   }
-  const double load = tangentialDashpotLimit(settings_.integrator);
-  const TangentialDashpotBound bound = tangentialDashpotBound(settings_.grainContacts, settings_.wallContacts,
-                                                              lightestMass(), anyWall(), load);
+  const TangentialBound bound =
+      tangentialBound(settings_.grainContacts, settings_.wallContacts, lightestMass(), anyWall(),
+                      settings_.integrator == Integrator::VerletHalfStep, settings_.maxDtOverTc * tc);
   if (settings_.dt > bound.dt * (1.0 + 1e-12)) {
     std::ostringstream m;
     m.precision(4);
-    m << "dt = " << settings_.dt << " s is above the tangential dashpot's limit " << bound.dt
-      << " s (3.5 c_t dt / m_eff at most " << load << ", m_eff = " << bound.effectiveMass << " kg"
-      << (bound.againstWall ? " against a wall" : "") << ")";
+    m << "dt = " << settings_.dt << " s is above the tangential contact's limit " << bound.dt
+      << " s (m_eff = " << bound.effectiveMass << " kg" << (bound.againstWall ? " against a wall" : "")
+      << "): a sticking contact's tangential force would grow from step to step";
     throw std::invalid_argument(m.str());
   }
   if (settings_.skinMax < 0.0) settings_.skinMax = 5.0 * settings_.skin;
