@@ -184,6 +184,21 @@ TEST_CASE("at the tangential contact's bound on dt a frictional bed settles and 
   }
 }
 
+TEST_CASE("a world with friction but no grain yet has no tangential bound to refuse its step by",
+          "[friction]") {
+  // The bound needs the lightest grain's mass; a world that starts empty (a hopper rains its grains in) and
+  // an empty one that only steps must not be refused for want of one.
+  WorldSettings s = collisionSettings(0.04);
+  s.wallContacts.friction = s.grainContacts.friction = 0.5;
+  s.dt = 1e-6;  // 3.1 times the bound for two 200 um grains
+  World w(s);
+  w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  CHECK_NOTHROW(w.step());
+  World withGrain(s);
+  withGrain.addGrain({0, 0, 1e-3}, 0.5 * kDiameter);
+  CHECK_THROWS_WITH(withGrain.step(), Catch::Contains("above the tangential contact's limit"));
+}
+
 TEST_CASE("a collision 100 m from the origin gives the restitution of one at the origin",
           "[hard][precision]") {
   HeadOnSetup near, far;

@@ -140,14 +140,14 @@ struct TangentialBound {
   const InteractionParameters* parameters = nullptr;
 };
 // The largest dt up to dtMax (s) for two of the lightest grains (m/2, the grains' parameters) and, where
-// there are walls, one against a wall (m, the walls'); infinite without friction, or where dtMax itself is
-// within.
+// there are walls, one against a wall (m, the walls'); infinite without friction, without grains (m = 0, or
+// dtMax infinite), or where dtMax itself is within.
 inline TangentialBound tangentialBound(const InteractionParameters& grains,
                                        const InteractionParameters& walls, double mass, bool hasWalls,
                                        bool halfStep, double dtMax) {
   auto of = [&](const InteractionParameters& p, double effectiveMass, bool againstWall) {
     TangentialBound bound{std::numeric_limits<double>::infinity(), effectiveMass, againstWall, &p};
-    if (!p.hasFriction()) return bound;
+    if (!p.hasFriction() || !(effectiveMass > 0.0) || !std::isfinite(dtMax)) return bound;  // no grain yet
     const double c = kContactPointCompliance * p.tangentialDamping() / std::sqrt(effectiveMass);  // a / dt
     const double k = kContactPointCompliance * p.tangentialStiffness / effectiveMass;             // b / dt^2
     auto within = [&](double dt) {
