@@ -46,6 +46,50 @@ double lastTrajectoryValue(const std::string& path, int k) {
   return std::stod(lines.back().at(std::size_t(k)));
 }
 
+// A grain 5 um above a plane, without gravity, at `velocity` and `spin` (TOML arrays, m/s and rad/s), with
+// trajectory.csv and walls.csv every 2e-5 s.
+std::string bounceScene(double friction, const std::string& velocity, const std::string& spin) {
+  return R"([simulation]
+duration = 2e-4
+dt_over_tc = 0.02
+gravity = [0.0, 0.0, 0.0]
+[material]
+diameter = 200e-6
+friction = )" +
+         std::to_string(friction) +
+         R"(
+[[grains]]
+position = [0.0, 0.0, 1.05e-4]
+velocity = )" +
+         velocity + "\nangular_velocity = " + spin + R"(
+[[walls]]
+type = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+[output]
+every = 2e-5
+trajectory = true
+wall_forces = true
+)";
+}
+
+struct Impulse {
+  double x = 0.0, y = 0.0, z = 0.0;  // N s
+};
+
+// The plane's impulse over the run: walls.csv's mean forces times the spans of their intervals (every row is
+// walls[0]'s).
+Impulse planeImpulse(const std::string& path) {
+  Impulse j;
+  double t = 0.0;
+  for (const WallRow& r : wallRows(path)) {
+    CHECK(r.wall == "walls[0]");
+    j.x += r.fx * (r.t - t), j.y += r.fy * (r.t - t), j.z += r.fz * (r.t - t);
+    t = r.t;
+  }
+  return j;
+}
+
 int run(const std::string& scene, const std::string& name, const std::string& options) {
   std::ofstream(name + ".toml") << scene;
   return gd::test::graindrop("run " + name + ".toml --quiet --out " + name + "_out " + options);
@@ -55,45 +99,21 @@ int run(const std::string& scene, const std::string& name, const std::string& op
 
 TEST_CASE("a grain's impulse on a plane is m (1 + e) v, the opposite of its momentum change",
           "[walls][analytic][cli]") {
-  // A grain 5 um above a plane, falling at 0.1 m/s without gravity; the rows' mean forces times their spans
-  // add up to the impulse.
-  const std::string scene = R"([simulation]
-duration = 2e-4
-dt_over_tc = 0.02
-gravity = [0.0, 0.0, 0.0]
-[material]
-diameter = 200e-6
-friction = 0.0
-[[grains]]
-position = [0.0, 0.0, 1.05e-4]
-velocity = [0.0, 0.0, -0.1]
-[[walls]]
-type = "plane"
-point = [0.0, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-[output]
-every = 2e-5
-trajectory = true
-wall_forces = true
-)";
+  // Falling at 0.1 m/s onto the plane; the rows' mean forces times their spans add up to the impulse.
+  const std::string scene = bounceScene(0.0, "[0.0, 0.0, -0.1]", "[0.0, 0.0, 0.0]");
   const double m = grainMass(), v = 0.1;
   for (const double e : {0.4, 0.88}) {
     INFO("e = " << e);
     const std::string name = "wall_impulse_" + std::to_string(int(100 * e));
     REQUIRE(run(scene, name, "--set material.restitution=" + std::to_string(e)) == 0);
-    double t = 0.0, jx = 0.0, jz = 0.0;
-    for (const WallRow& r : wallRows(name + "_out/walls.csv")) {
-      CHECK(r.wall == "walls[0]");
-      jx += r.fx * (r.t - t), jz += r.fz * (r.t - t);
-      t = r.t;
-    }
+    const Impulse j = planeImpulse(name + "_out/walls.csv");
     const double vzEnd = lastTrajectoryValue(name + "_out/trajectory.csv", 8);
     CHECK(vzEnd > 0.0);  // it has rebounded
     // The wall is pushed down by the grain's whole change of momentum, m (1 + e) v (e within 0.5 %, as the
     // restitution tests), and by nothing else.
-    CHECK(-jz == Approx(m * (1.0 + e) * v).epsilon(0.005));
-    CHECK(-jz == Approx(m * (vzEnd + v)).epsilon(1e-12));
-    CHECK(jx == 0.0);
+    CHECK(-j.z == Approx(m * (1.0 + e) * v).epsilon(0.005));
+    CHECK(-j.z == Approx(m * (vzEnd + v)).epsilon(1e-12));
+    CHECK(j.x == 0.0);
   }
 }
 
@@ -102,42 +122,18 @@ TEST_CASE("a spinning grain's oblique bounce pushes the plane along it by its ta
   // With friction the contact's onset adds a tangential event impulse (TangentialSpringCoulomb::onsetImpulse)
   // to the grain and its opposite to the wall: the wall's impulse stays the opposite of the grain's momentum
   // change in every direction.
-  const std::string scene = R"([simulation]
-duration = 2e-4
-dt_over_tc = 0.02
-gravity = [0.0, 0.0, 0.0]
-[material]
-diameter = 200e-6
-friction = 0.5
-[[grains]]
-position = [0.0, 0.0, 1.05e-4]
-velocity = [0.03, 0.0, -0.1]
-angular_velocity = [0.0, 1500.0, 0.0]
-[[walls]]
-type = "plane"
-point = [0.0, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-[output]
-every = 2e-5
-trajectory = true
-wall_forces = true
-)";
   const double m = grainMass();
-  REQUIRE(run(scene, "wall_impulse_spin", "") == 0);
-  double t = 0.0, jx = 0.0, jy = 0.0, jz = 0.0;
-  for (const WallRow& r : wallRows("wall_impulse_spin_out/walls.csv")) {
-    jx += r.fx * (r.t - t), jy += r.fy * (r.t - t), jz += r.fz * (r.t - t);
-    t = r.t;
-  }
+  REQUIRE(run(bounceScene(0.5, "[0.03, 0.0, -0.1]", "[0.0, 1500.0, 0.0]"), "wall_impulse_spin", "") == 0);
+  const Impulse j = planeImpulse("wall_impulse_spin_out/walls.csv");
   const double vxEnd = lastTrajectoryValue("wall_impulse_spin_out/trajectory.csv", 6);
   const double vzEnd = lastTrajectoryValue("wall_impulse_spin_out/trajectory.csv", 8);
   INFO("v_x " << vxEnd << " m/s, v_z " << vzEnd << " m/s after the bounce");
   // r w_y = 0.15 m/s against v_x = 0.03 m/s: the contact point slips backwards and friction pushes the grain
   // forwards.
   CHECK(vxEnd > 0.03 + 0.01);
-  CHECK(-jx == Approx(m * (vxEnd - 0.03)).epsilon(1e-12));
-  CHECK(-jz == Approx(m * (vzEnd + 0.1)).epsilon(1e-12));
-  CHECK(jy == 0.0);
+  CHECK(-j.x == Approx(m * (vxEnd - 0.03)).epsilon(1e-12));
+  CHECK(-j.z == Approx(m * (vzEnd + 0.1)).epsilon(1e-12));
+  CHECK(j.y == 0.0);
 }
 
 TEST_CASE("a settled column weighs on its base plane with its weight, on 1 and 2 threads",
