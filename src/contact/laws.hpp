@@ -138,6 +138,8 @@ struct TangentialBound {
   double effectiveMass = 0.0;                           // kg
   bool againstWall = false;
   const InteractionParameters* parameters = nullptr;
+  double dampingRate = 0.0;  // a / dt = 3.5 c_t / m_eff, 1/s
+  double springRate = 0.0;   // b / dt^2 = 3.5 k_t / m_eff, 1/s^2
 };
 // The largest dt up to dtMax (s) for two of the lightest grains (m/2, the grains' parameters) and, where
 // there are walls, one against a wall (m, the walls'); infinite without friction, without grains (m = 0, or
@@ -146,12 +148,13 @@ inline TangentialBound tangentialBound(const InteractionParameters& grains,
                                        const InteractionParameters& walls, double mass, bool hasWalls,
                                        bool halfStep, double dtMax) {
   auto of = [&](const InteractionParameters& p, double effectiveMass, bool againstWall) {
-    TangentialBound bound{std::numeric_limits<double>::infinity(), effectiveMass, againstWall, &p};
+    TangentialBound bound{std::numeric_limits<double>::infinity(), effectiveMass, againstWall, &p, 0.0, 0.0};
     if (!p.hasFriction() || !(effectiveMass > 0.0) || !std::isfinite(dtMax)) return bound;  // no grain yet
-    const double c = kContactPointCompliance * p.tangentialDamping() / std::sqrt(effectiveMass);  // a / dt
-    const double k = kContactPointCompliance * p.tangentialStiffness / effectiveMass;             // b / dt^2
+    bound.dampingRate = kContactPointCompliance * p.tangentialDamping() / std::sqrt(effectiveMass);
+    bound.springRate = kContactPointCompliance * p.tangentialStiffness / effectiveMass;
     auto within = [&](double dt) {
-      return stickingGrowth(2.0 * c * dt, 2.0 * k * dt * dt, halfStep) <= 1.0 + kStickingGrowth;
+      return stickingGrowth(2.0 * bound.dampingRate * dt, 2.0 * bound.springRate * dt * dt, halfStep) <=
+             1.0 + kStickingGrowth;
     };
     if (within(dtMax)) return bound;
     double lo = 0.0, hi = dtMax;

@@ -971,10 +971,9 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       scene.dtOverTc = scene.dt / tc;
     } else {
       const InteractionParameters& p = *bound.parameters;
-      const double m = bound.effectiveMass,
-                   ct = std::fabs(p.tangentialDamping()) * std::sqrt(m);  // e = 1: not -0
-      const double damping = kContactPointCompliance * ct * scene.dt / m;
-      const double spring = kContactPointCompliance * p.tangentialStiffness * scene.dt * scene.dt / m;
+      const double m = bound.effectiveMass, ct = std::fabs(bound.dampingRate) * m / kContactPointCompliance;
+      const double damping = std::fabs(bound.dampingRate) * scene.dt;  // e = 1: 0, not -0
+      const double spring = bound.springRate * scene.dt * scene.dt;
       sim.error(
           hasDt ? "dt" : "dt_over_tc",
           "dt = " + show(scene.dt) + " s is above the limit " + show(bound.dt) +
