@@ -139,7 +139,7 @@ TEST_CASE("at the tangential contact's bound on dt a frictional bed settles and 
   const double m = grainMass(), r = 0.5 * kDiameter;
   auto bound = [&](const WorldSettings& s) {
     const double tc = s.grainContacts.contactTime(0.5 * m);
-    return tangentialBound(s.grainContacts, s.wallContacts, m, true,
+    return tangentialBound(s.grainContacts, s.wallContacts, m, true, true,
                            s.integrator == Integrator::VerletHalfStep, s.maxDtOverTc * tc)
         .dt;
   };
@@ -184,19 +184,51 @@ TEST_CASE("at the tangential contact's bound on dt a frictional bed settles and 
   }
 }
 
-TEST_CASE("a world with friction but no grain yet has no tangential bound to refuse its step by",
+TEST_CASE("a world's tangential bound counts the contacts its grains can form, and does not refuse a step",
           "[friction]") {
-  // The bound needs the lightest grain's mass; a world that starts empty (a hopper rains its grains in) and
-  // an empty one that only steps must not be refused for want of one.
+  // The bound needs the lightest grain's mass: a world that starts empty (a hopper rains its grains in) has
+  // none. A lone grain has only its wall contact (m_eff = m), two grains also their pair (m/2). A dt above
+  // the bound runs (only sticking contacts suffer; the scene warns of it): a head-on bounce is as exact.
   WorldSettings s = collisionSettings(0.04);
   s.wallContacts.friction = s.grainContacts.friction = 0.5;
+  const double m = grainMass(), r = 0.5 * kDiameter;
+  // Strong damping: the bound is a = 3.5 c_t dt / m_eff = 0.5 (the single contact's a = 1, its feedback
+  // doubled), c_t = gamma_n m_eff with gamma_n = 2 zeta (k_n / m_eff)^(1/2), zeta = -ln e / (pi^2 + ln^2
+  // e)^(1/2): dt = 0.5 / (7 zeta (k_n / m_eff)^(1/2)), to the growth tolerated (1e-4 a step).
+  const double zeta = -std::log(0.04) / std::hypot(M_PI, std::log(0.04));
+  auto closedForm = [&](double meff) { return 0.5 / (7.0 * zeta * std::sqrt(500.0 / meff)); };
   s.dt = 1e-6;  // 3.1 times the bound for two 200 um grains
-  World w(s);
-  w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
-  CHECK_NOTHROW(w.step());
-  World withGrain(s);
-  withGrain.addGrain({0, 0, 1e-3}, 0.5 * kDiameter);
-  CHECK_THROWS_WITH(withGrain.step(), Catch::Contains("above the tangential contact's limit"));
+  World empty(s);
+  empty.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  CHECK(std::isinf(empty.tangentialLimit().dt));
+  CHECK_NOTHROW(empty.step());
+  s.dt = 0.9 * closedForm(m);  // within the wall contact's bound, above the pair's (m/2: 1/sqrt 2 of it)
+  World lone(s);
+  lone.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  lone.addGrain({0, 0, 1.01 * r}, r, {0, 0, -0.01});
+  CHECK(lone.tangentialLimit().dt == Approx(closedForm(m)).epsilon(2e-4));
+  CHECK(lone.tangentialLimit().againstWall);
+  CHECK(lone.contactTime() == Approx(s.wallContacts.contactTime(m)).epsilon(1e-12));
+  World pair(s);
+  pair.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  pair.addGrain({0, 0, 1.01 * r}, r, {0, 0, -0.01});
+  pair.addGrain({0, 0, 1e-3}, r);
+  CHECK(pair.tangentialLimit().dt == Approx(closedForm(0.5 * m)).epsilon(2e-4));
+  CHECK_FALSE(pair.tangentialLimit().againstWall);
+  CHECK(pair.contactTime() == Approx(s.grainContacts.contactTime(0.5 * m)).epsilon(1e-12));
+  // Above the lone grain's bound too, its head-on bounce still rebounds with e (the tangential force is
+  // zero throughout).
+  s.dt = 1.5 * closedForm(m);
+  World fast(s);
+  fast.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  fast.addGrain({0, 0, 1.01 * r}, r, {0, 0, -0.01});
+  while (fast.time() < 20.0 * s.wallContacts.contactTime(m))
+    fast.step();
+  INFO("dt = " << s.dt / fast.tangentialLimit().dt << " times the bound: rebound "
+               << fast.grains().velocity[0].z << " m/s");
+  CHECK(fast.tangentialLimit().dt < s.dt);
+  CHECK(fast.grains().velocity[0].z == Approx(0.04 * 0.01).epsilon(5e-3));
+  CHECK(fast.grains().angularVelocity[0].y == 0.0);
 }
 
 TEST_CASE("a collision 100 m from the origin gives the restitution of one at the origin",

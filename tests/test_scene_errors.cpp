@@ -667,35 +667,71 @@ TEST_CASE("an override of dt replaces the file's dt_over_tc, and the other way r
                     Catch::Contains("give either dt or dt_over_tc, not both"));
 }
 
-TEST_CASE("with friction the tangential contact bounds dt: given above, refused; by default, met",
+TEST_CASE("with friction the tangential contact bounds dt: given above, warned of; by default, met",
           "[scene][cli]") {
   // Strong damping: the bound is a = 3.5 c_t dt / m_eff = 0.5 (twice the feedback at the single contact's
   // a = 1) to within the growth tolerated, 1e-4 a step; for two of kGood's grains m_eff = m/2 = 5.23599e-9
   // kg, c_t = gamma_n m_eff, gamma_n = 2 zeta (k_n / m_eff)^(1/2), zeta = -ln e / (pi^2 + ln^2 e)^(1/2) (a
   // grain against the wall, m_eff = m, has the smaller gamma).
-  auto damped = [](double e, double load) {
-    const double m = 2500.0 * M_PI / 6.0 * 8e-12, meff = 0.5 * m,
-                 z = -std::log(e) / std::hypot(M_PI, std::log(e));
+  const double m = 2500.0 * M_PI / 6.0 * 8e-12;
+  auto damped = [&](double e, double load, double meff) {
+    const double z = -std::log(e) / std::hypot(M_PI, std::log(e));
     return load / (3.5 * 2.0 * z * std::sqrt(500.0 / meff));
   };
   auto limitIn = [](const std::string& err) {  // the number after "above the limit ", s
     const auto at = err.find("above the limit ");
     return at == std::string::npos ? 0.0 : std::stod(err.substr(at + 16));
   };
+  // A step above the bound runs, warned of on stderr (also with --quiet) and in summary.json, naming the
+  // file, the line and the key as an error does; one within it has no warning.
+  auto warned = [](const Outcome& o, const std::string& name, int line, const std::string& key,
+                   const std::string& what) {
+    INFO("stderr: " << o.err);
+    CHECK(o.code == 0);
+    CHECK(o.err.find("graindrop: warning: " + name + ".toml:" + std::to_string(line) + ": key '" + key +
+                     "'") != std::string::npos);
+    CHECK(o.err.find(what) != std::string::npos);
+    const std::string summary = gd::test::slurpFile(name + "_out/summary.json");
+    CHECK(summary.find("\"tangential_bound\"") != std::string::npos);
+  };
+  auto quiet = [](const Outcome& o) {
+    INFO("stderr: " << o.err);
+    CHECK(o.code == 0);
+    CHECK(o.err.find("warning") == std::string::npos);
+  };
   const std::string e04 = replace(kGood, "restitution = 0.61", "restitution = 0.04");
   const Outcome above = run("td_above", replace(e04, "dt = 2e-7", "dt = 4e-7"));
-  expectError(above, "td_above.toml", 3, "simulation.dt", "that friction sets (integrator 'verlet')");
-  CHECK(limitIn(above.err) == Approx(damped(0.04, 0.5)).epsilon(2e-4));  // 3.22989e-7 s
-  const Outcome ratio = run("td_ratio", replace(e04, "dt = 2e-7", "dt_over_tc = 0.1"));
-  expectError(ratio, "td_ratio.toml", 3, "simulation.dt_over_tc", "that friction sets");
-  CHECK(run("td_below", replace(e04, "dt = 2e-7", "dt = 3.2e-7")).code == 0);
+  warned(above, "td_above", 3, "simulation.dt", "that friction sets (integrator 'verlet')");
+  CHECK(limitIn(above.err) == Approx(damped(0.04, 0.5, 0.5 * m)).epsilon(2e-4));  // 3.22989e-7 s
+  warned(run("td_ratio", replace(e04, "dt = 2e-7", "dt_over_tc = 0.1")), "td_ratio", 3,
+         "simulation.dt_over_tc", "that friction sets");
+  quiet(run("td_below", replace(e04, "dt = 2e-7", "dt = 3.2e-7")));
+  {  // a step set from the command line is named as its error would be
+    const Outcome set = run("td_set", e04, "--set simulation.dt=4e-7");
+    INFO("stderr: " << set.err);
+    CHECK(set.code == 0);
+    CHECK(set.err.find("graindrop: warning: --set simulation.dt=4e-7: key 'simulation.dt'") !=
+          std::string::npos);
+  }
   // Without friction (grains and wall) there is no bound; verlet_halfstep's is about twice verlet's.
   const std::string frictionless =
       replace(replace(e04, "dt = 2e-7", "dt = 4e-7"), "friction = 0.5", "friction = 0.0") +
       "[wall_material]\nfriction = 0.0\n";
-  CHECK(run("td_frictionless", frictionless).code == 0);
-  CHECK(run("td_half", replace(replace(e04, "dt = 2e-7", "dt = 5.5e-7"), "\"verlet\"", "\"verlet_halfstep\""))
-            .code == 0);
+  quiet(run("td_frictionless", frictionless));
+  quiet(
+      run("td_half", replace(replace(e04, "dt = 2e-7", "dt = 5.5e-7"), "\"verlet\"", "\"verlet_halfstep\"")));
+  // A lone grain against the wall has only that contact: its bound (m_eff = m) is sqrt 2 times the pair's,
+  // and its t_c is the wall contact's.
+  const std::string lone = replace(e04, "[[grains]]\nposition = [0.0, 0.0, 3e-4]\n", "");
+  quiet(run("td_lone", replace(lone, "dt = 2e-7", "dt = 4e-7")));
+  const Outcome loneAbove = run("td_lone_above", replace(lone, "dt = 2e-7", "dt = 4.7e-7"));
+  warned(loneAbove, "td_lone_above", 3, "simulation.dt", "of a grain against a wall");
+  CHECK(limitIn(loneAbove.err) == Approx(damped(0.04, 0.5, m)).epsilon(2e-4));  // 4.56777e-7 s
+  const gd::SceneDesc loneRatio =
+      gd::parseScene(replace(lone, "dt = 2e-7", "dt_over_tc = 0.02"), "l.toml", {});
+  const double z = -std::log(0.04) / std::hypot(M_PI, std::log(0.04));
+  const double wallTc = M_PI / (std::sqrt(500.0 / m) * std::sqrt(1.0 - z * z));  // t_c of m_eff = m
+  CHECK(loneRatio.dt == Approx(0.02 * wallTc).epsilon(1e-12));
   // Weak damping and stiff springs: e = 0.99 and k_t = 10 k_n (e = 0.61) are bound near t_c/20 (0.050 and
   // 0.043 t_c) where e = 0.61, k_t = k_n is not bound below t_c/10.
   auto at = [&](const std::string& scene, const char* name, double tcs) {
@@ -703,20 +739,22 @@ TEST_CASE("with friction the tangential contact bounds dt: given above, refused;
   };
   const std::string e99 = replace(kGood, "restitution = 0.61", "restitution = 0.99");
   const std::string stiff = replace(kGood, "kt = 500.0", "kt = 5000.0");
-  expectError(at(e99, "td_e99", 0.1), "td_e99.toml", 3, "simulation.dt_over_tc", "that friction sets");
-  CHECK(at(e99, "td_e99_ok", 0.045).code == 0);
-  expectError(at(stiff, "td_stiff", 0.1), "td_stiff.toml", 3, "simulation.dt_over_tc", "k_t = 5000 N/m");
-  CHECK(at(stiff, "td_stiff_ok", 0.04).code == 0);
-  CHECK(at(kGood, "td_plain", 0.1).code == 0);
+  warned(at(e99, "td_e99", 0.1), "td_e99", 3, "simulation.dt_over_tc", "that friction sets");
+  quiet(at(e99, "td_e99_ok", 0.045));
+  warned(at(stiff, "td_stiff", 0.1), "td_stiff", 3, "simulation.dt_over_tc", "k_t = 5000 N/m");
+  quiet(at(stiff, "td_stiff_ok", 0.04));
+  quiet(at(kGood, "td_plain", 0.1));
   // Left out, the step is the default 0.02 t_c, or the bound where that is above it (e = 0.01: 0.0155 t_c).
   const std::string unset = replace(kGood, "dt = 2e-7\n", "");
   const gd::SceneDesc d04 =
       gd::parseScene(replace(unset, "restitution = 0.61", "restitution = 0.04"), "d.toml", {});
   CHECK(d04.dtOverTc == Approx(0.02).epsilon(1e-12));
+  CHECK(d04.warnings.empty());
   const gd::SceneDesc d01 =
       gd::parseScene(replace(unset, "restitution = 0.61", "restitution = 0.01"), "d.toml", {});
-  CHECK(d01.dt == Approx(damped(0.01, 0.5)).epsilon(2e-4));
+  CHECK(d01.dt == Approx(damped(0.01, 0.5, 0.5 * m)).epsilon(2e-4));
   CHECK(d01.dtOverTc < 0.016);
+  CHECK(d01.warnings.empty());
 }
 
 TEST_CASE("a value with a unit is the decimal number it names, to the bit", "[scene]") {

@@ -338,6 +338,9 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
   }
 
   if (!createOutputDirectory(outDir)) return 1;
+  // The scene's own warnings, also with --quiet, before the run; summary.json keeps them with the run's.
+  for (const auto& w : scene.warnings)
+    std::cerr << "graindrop: warning: " << w.second << "\n";
 
   // Ctrl-C stops after the current step (a sweep's handler, if any, comes back at the end).
   const auto previousInt = std::signal(SIGINT, onSignal), previousTerm = std::signal(SIGTERM, onSignal);
@@ -463,7 +466,8 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     const double wallTime = std::chrono::duration<double>(clock::now() - start).count();
     // Warnings, also with --quiet, and in summary.json: the run's contacts far from the small overlaps the
     // spring-dashpot models.
-    std::vector<std::pair<std::string, std::string>> warnings;
+    std::vector<std::pair<std::string, std::string>> warnings = scene.warnings;
+    const std::size_t sceneWarnings = warnings.size();
     const double overlap = world->maxOverlapRatioHere();
     if (overlap > kOverlapWarning) {
       std::ostringstream m;
@@ -478,8 +482,8 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
           std::to_string(crossings) +
               " contact-steps had a grain's centre past a wall's surface (final.wall_crossings): "
               "a grain pressed that far may pass through; stiffer walls or slower grains");
-    for (const auto& w : warnings)
-      std::cerr << "graindrop: warning: " << w.second << "\n";
+    for (std::size_t k = sceneWarnings; k < warnings.size(); ++k)
+      std::cerr << "graindrop: warning: " << warnings[k].second << "\n";
     writeFileAtomically(outDir + "/summary.json",
                         summaryJson(scene, *world, hopper.get(), wallTime, stepTime, openedWall, interrupted,
                                     threads, from, wallForces, warnings));

@@ -68,8 +68,10 @@ struct InteractionParameters {
 };
 
 // The shortest contact of grains of mass m (kg, the lightest): two of them (m_eff = m/2, the grains'
-// parameters) or, where there are walls, one against a wall (m_eff = m, the walls' parameters; the shorter
-// only for walls stiffer than about twice the grains' k_n). The time step is bounded by its t_c.
+// parameters) where there can be two, or, where there are walls, one against a wall (m_eff = m, the walls'
+// parameters; the shorter only for walls stiffer than about twice the grains' k_n). A lone grain with walls
+// has only its wall contact; one with neither keeps the pair's t_c, so that dt_over_tc still means
+// something. The time step is bounded by its t_c.
 struct ShortestContact {
   double time;           // t_c, s
   double effectiveMass;  // kg
@@ -77,11 +79,12 @@ struct ShortestContact {
   const InteractionParameters* parameters;
 };
 inline ShortestContact shortestContact(const InteractionParameters& grains,
-                                       const InteractionParameters& walls, double mass, bool hasWalls) {
+                                       const InteractionParameters& walls, double mass, bool hasPairs,
+                                       bool hasWalls) {
   const ShortestContact pair{grains.contactTime(0.5 * mass), 0.5 * mass, false, &grains};
   if (!hasWalls) return pair;
   const ShortestContact wall{walls.contactTime(mass), mass, true, &walls};
-  return wall.time < pair.time ? wall : pair;
+  return !hasPairs || wall.time < pair.time ? wall : pair;
 }
 
 // The tangential contact's bound on the time step. A sticking contact's tangential force is a spring-dashpot
@@ -141,12 +144,13 @@ struct TangentialBound {
   double dampingRate = 0.0;  // a / dt = 3.5 c_t / m_eff, 1/s
   double springRate = 0.0;   // b / dt^2 = 3.5 k_t / m_eff, 1/s^2
 };
-// The largest dt up to dtMax (s) for two of the lightest grains (m/2, the grains' parameters) and, where
-// there are walls, one against a wall (m, the walls'); infinite without friction, without grains (m = 0, or
-// dtMax infinite), or where dtMax itself is within.
+// The largest dt up to dtMax (s) for two of the lightest grains (m/2, the grains' parameters) where there
+// can be two and, where there are walls, one against a wall (m, the walls'); infinite without friction,
+// without grains (m = 0, or dtMax infinite), without a contact (a lone grain, no wall), or where dtMax
+// itself is within.
 inline TangentialBound tangentialBound(const InteractionParameters& grains,
-                                       const InteractionParameters& walls, double mass, bool hasWalls,
-                                       bool halfStep, double dtMax) {
+                                       const InteractionParameters& walls, double mass, bool hasPairs,
+                                       bool hasWalls, bool halfStep, double dtMax) {
   auto of = [&](const InteractionParameters& p, double effectiveMass, bool againstWall) {
     TangentialBound bound{std::numeric_limits<double>::infinity(), effectiveMass, againstWall, &p, 0.0, 0.0};
     if (!p.hasFriction() || !(effectiveMass > 0.0) || !std::isfinite(dtMax)) return bound;  // no grain yet
@@ -165,7 +169,7 @@ inline TangentialBound tangentialBound(const InteractionParameters& grains,
     bound.dt = lo;
     return bound;
   };
-  const TangentialBound pair = of(grains, 0.5 * mass, false);
+  const TangentialBound pair = hasPairs ? of(grains, 0.5 * mass, false) : TangentialBound{};
   if (!hasWalls) return pair;
   const TangentialBound wall = of(walls, mass, true);
   return wall.dt < pair.dt ? wall : pair;

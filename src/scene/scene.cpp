@@ -939,14 +939,19 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     scene.sweeps.push_back(d);
   }
 
-  // The time step, against the shortest contact of the smallest grains (shortestContact).
-  double dmin = scene.diameter;
+  // The time step, against the shortest contact of the smallest grains (shortestContact) that the scene can
+  // form: where its grains are all known (no hopper raining in, no checkpoint to resume) their own smallest
+  // diameter, and a lone grain has only its wall contact, as World sees them; otherwise the material's
+  // grains too, and pairs.
+  const bool grainsKnown = !scene.hopper.enabled && scene.startFrom.empty() && !scene.grains.empty();
+  double dmin = grainsKnown ? scene.grains.front().diameter : scene.diameter;
   for (const auto& g : scene.grains)
     dmin = std::min(dmin, g.diameter);
   const double lightest = scene.density * sphereVolume(dmin);
   const bool hasWalls = !scene.walls.empty() || scene.hopper.enabled;
+  const bool hasPairs = !grainsKnown || scene.grains.size() >= 2;
   const ShortestContact shortest =
-      shortestContact(scene.grainContacts, scene.wallContacts, lightest, hasWalls);
+      shortestContact(scene.grainContacts, scene.wallContacts, lightest, hasPairs, hasWalls);
   const double tc = shortest.time;
   scene.dt = hasDt ? dt : ratio * tc;
   scene.dtOverTc = scene.dt / tc;
@@ -960,11 +965,12 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
                        " N/m, m_eff = " + show(shortest.effectiveMass) +
                        " kg, e = " + show(shortest.parameters->restitution) + ")");
   }
-  // With friction, the tangential contact's bound (tangentialBound): the default step is lowered to it, a
-  // step given (dt or dt_over_tc) above it is refused.
+  // With friction, the tangential contact's bound (tangentialBound): the default step is lowered to it; a
+  // step given (dt or dt_over_tc) above it runs, with a warning (SceneDesc::warnings). Above the bound
+  // only sticking contacts go wrong; a head-on collision, or a gas, runs as exactly as below it.
   const bool halfStep = scene.integrator == Integrator::VerletHalfStep;
-  const TangentialBound bound = tangentialBound(scene.grainContacts, scene.wallContacts, lightest, hasWalls,
-                                                halfStep, scene.maxDtOverTc * tc);
+  const TangentialBound bound = tangentialBound(scene.grainContacts, scene.wallContacts, lightest, hasPairs,
+                                                hasWalls, halfStep, scene.maxDtOverTc * tc);
   if (scene.dt > bound.dt * (1.0 + 1e-12)) {
     if (!hasDt && !hasRatio) {
       scene.dt = bound.dt;
@@ -974,18 +980,24 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       const double m = bound.effectiveMass, ct = std::fabs(bound.dampingRate) * m / kContactPointCompliance;
       const double damping = std::fabs(bound.dampingRate) * scene.dt;  // e = 1: 0, not -0
       const double spring = bound.springRate * scene.dt * scene.dt;
-      sim.error(
-          hasDt ? "dt" : "dt_over_tc",
-          "dt = " + show(scene.dt) + " s is above the limit " + show(bound.dt) +
+      const std::string key = hasDt ? "dt" : "dt_over_tc";
+      const ValueOrigin o = originOf(c, sim.lineOfKey(key), sim.keyName(key));  // as SceneError names it
+      scene.warnings.emplace_back(
+          "tangential_bound",
+          o.source + (o.line > 0 ? ":" + std::to_string(o.line) : std::string()) + ": key '" + o.key + "'" +
+              o.note + ": dt = " + show(scene.dt) + " s is above the limit " + show(bound.dt) +
               " s = " + show(bound.dt / tc) + " t_c that friction sets (integrator '" +
-              integratorName(scene.integrator) + "'): beyond it a sticking contact's tangential force " +
-              "grows from step to step (with twice the feedback, for a bed's neighbours, by more than " +
-              "1e-4 a step) and chatters at the Coulomb limit; here a = 3.5 c_t dt / m_eff = " +
-              show(damping) + " and b = 3.5 k_t dt^2 / m_eff = " + show(spring) + " (c_t = " + show(ct) +
+              integratorName(scene.integrator) +
+              "'): beyond it a sticking contact's tangential force grows from step to step (with twice the " +
+              "feedback, for a bed's neighbours, by more than 1e-4 a step) and chatters at the Coulomb " +
+              "limit; here a = 3.5 c_t dt / m_eff = " + show(damping) +
+              " and b = 3.5 k_t dt^2 / m_eff = " + show(spring) + " (c_t = " + show(ct) +
               " kg/s, k_t = " + show(p.tangentialStiffness) + " N/m, m_eff = " + show(m) + " kg" +
               (bound.againstWall ? " of a grain against a wall" : "") + ", e = " + show(p.restitution) +
-              "); lower it, or leave dt and dt_over_tc out (the default step, 0.02 t_c, is lowered to " +
-              "the limit where it is above)");
+              "). Contacts that never stick, as in head-on collisions, are not affected; for beds, rolling " +
+              "or oblique impacts lower it, or leave dt and dt_over_tc out (the default step, 0.02 t_c, is "
+              "lowered to the limit " +
+              "where it is above)");
     }
   }
   sim.finish();

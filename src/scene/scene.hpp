@@ -117,6 +117,9 @@ struct SceneDesc {
   std::vector<SweepDesc> sweeps;  // [[sweep]]: the scene is run once per combination of their values
   // This run's swept keys and values, if it is one of a sweep's (SweepPoint::values).
   std::vector<std::pair<std::string, std::string>> sweepPoint;
+  // What the scene runs with but should not: (key, message), printed when a run starts and kept in
+  // summary.json's warnings (a step above the tangential contact's bound).
+  std::vector<std::pair<std::string, std::string>> warnings;
   std::uint64_t steps() const;  // integer number of steps the run adds
 };
 

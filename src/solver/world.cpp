@@ -161,7 +161,15 @@ bool World::anyWall() const {
 
 double World::contactTime() const {
   if (grains_.size() == 0) return std::numeric_limits<double>::infinity();
-  return shortestContact(settings_.grainContacts, settings_.wallContacts, lightestMass(), anyWall()).time;
+  return shortestContact(settings_.grainContacts, settings_.wallContacts, lightestMass(), grains_.size() >= 2,
+                         anyWall())
+      .time;
+}
+
+TangentialBound World::tangentialLimit() const {
+  return tangentialBound(settings_.grainContacts, settings_.wallContacts, lightestMass(), grains_.size() >= 2,
+                         anyWall(), settings_.integrator == Integrator::VerletHalfStep,
+                         settings_.maxDtOverTc * contactTime());
 }
 
 void World::reorderGrains(const std::vector<std::uint32_t>& order) {
@@ -238,17 +246,6 @@ void World::createBullet() {
     m.precision(4);
     m << "dt = " << settings_.dt << " s is above the limit " << settings_.maxDtOverTc
       << " t_c = " << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc << " s)";
-    throw std::invalid_argument(m.str());
-  }
-  const TangentialBound bound =
-      tangentialBound(settings_.grainContacts, settings_.wallContacts, lightestMass(), anyWall(),
-                      settings_.integrator == Integrator::VerletHalfStep, settings_.maxDtOverTc * tc);
-  if (settings_.dt > bound.dt * (1.0 + 1e-12)) {
-    std::ostringstream m;
-    m.precision(4);
-    m << "dt = " << settings_.dt << " s is above the tangential contact's limit " << bound.dt
-      << " s (m_eff = " << bound.effectiveMass << " kg" << (bound.againstWall ? " against a wall" : "")
-      << "): a sticking contact's tangential force would grow from step to step";
     throw std::invalid_argument(m.str());
   }
   if (settings_.skinMax < 0.0) settings_.skinMax = 5.0 * settings_.skin;

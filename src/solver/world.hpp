@@ -148,9 +148,13 @@ class World {
                : 0;
   }
   double skin() const { return settings_.skin; }
-  // Shortest contact time t_c over the grains present and the walls (s): two of the lightest grains, or one
-  // against a wall.
+  // Shortest contact time t_c over the grains present and the walls (s): two of the lightest grains (where
+  // there are two), or one against a wall.
   double contactTime() const;
+  // The tangential contact's bound on dt for the grains present and the walls (contact/laws.hpp,
+  // tangentialBound; infinite without friction or grains). A dt above it runs: only sticking contacts
+  // suffer, and the scene warns of it.
+  TangentialBound tangentialLimit() const;
   // What the chosen kernel computes.
   bool modelsFriction() const {
     return settings_.grainContacts.hasFriction() || settings_.wallContacts.hasFriction();
