@@ -995,9 +995,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
               " kg/s, k_t = " + show(p.tangentialStiffness) + " N/m, m_eff = " + show(m) + " kg" +
               (bound.againstWall ? " of a grain against a wall" : "") + ", e = " + show(p.restitution) +
               "). Contacts that never stick, as in head-on collisions, are not affected; for beds, rolling " +
-              "or oblique impacts lower it, or leave dt and dt_over_tc out (the default step, 0.02 t_c, is "
-              "lowered to the limit " +
-              "where it is above)");
+              "or oblique impacts lower it, or leave dt and dt_over_tc out (the default step, 0.02 t_c, is " +
+              "lowered to the limit where it is above)");
     }
   }
   sim.finish();
