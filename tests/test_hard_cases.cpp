@@ -184,6 +184,39 @@ TEST_CASE("at the tangential contact's bound on dt a frictional bed settles and 
   }
 }
 
+TEST_CASE("a grain added to a stepping world that would put dt above t_c/10 is refused, and nothing is added",
+          "[world]") {
+  // createBullet checks the grains a world starts with; one added later may shorten t_c: the second grain
+  // (the first pair, m_eff = m/2 where a lone grain's wall contact had m) or a lighter one.
+  WorldSettings s = collisionSettings(0.61);
+  const double m = grainMass(), r = 0.5 * kDiameter;
+  s.dt = 0.09 * s.wallContacts.contactTime(m);  // within the lone grain's limit, 0.127 of the pair's t_c
+  World lone(s);
+  lone.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  lone.addGrain({0, 0, 1e-3}, r);
+  lone.step();
+  CHECK_THROWS_WITH(lone.addGrain({0, 0, 3e-3}, r), Catch::Contains("above the limit"));
+  CHECK(lone.grains().size() == 1);
+  CHECK_NOTHROW(lone.step());
+  World empty(s);  // stepped without grains: its first grain is checked against its wall contact
+  empty.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  empty.step();
+  CHECK_THROWS_WITH(empty.addGrain({0, 0, 1e-3}, 0.5 * r), Catch::Contains("above the limit"));
+  CHECK(empty.grains().size() == 0);
+  CHECK_NOTHROW(empty.addGrain({0, 0, 1e-3}, r));
+  s.dt = 0.05 * s.grainContacts.contactTime(0.5 * m);
+  World pair(s);
+  pair.addGrain({0, 0, 0}, r);
+  pair.addGrain({0, 0, 1e-3}, r);
+  pair.step();
+  CHECK_THROWS_WITH(pair.addGrain({0, 0, 2e-3}, 0.25 * r), Catch::Contains("above the limit"));  // t_c / 8
+  CHECK(pair.grains().size() == 2);
+  CHECK_NOTHROW(pair.addGrain({0, 0, 2e-3}, 0.8 * r));  // 0.512 m: t_c 0.716 times, dt = 0.070 of it
+  CHECK_NOTHROW(pair.addGrain({0, 0, 3e-3}, r));
+  CHECK(pair.grains().size() == 4);
+  CHECK_NOTHROW(pair.step());
+}
+
 TEST_CASE("a world's tangential bound counts the contacts its grains can form, and does not refuse a step",
           "[friction]") {
   // The bound needs the lightest grain's mass: a world that starts empty (a hopper rains its grains in) has

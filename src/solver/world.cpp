@@ -59,10 +59,27 @@ World::~World() = default;
 GrainId World::addGrain(const Vec3& position, double radius, const Vec3& velocity,
                         const Vec3& angularVelocity) {
   if (!(radius > 0.0)) throw std::invalid_argument("grain radius must be positive");
-  closeKick();
   const std::size_t i = grains_.size();
-  grains_.resize(i + 1);
   const double mass = settings_.density * sphereVolume(2.0 * radius);
+  // Once stepping, the first grain (a world that started empty), the second (the first pair) or one lighter
+  // than all before it sets a new t_c: the step must still be within its limit (createBullet checked the
+  // grains it started with). Nothing is added where it is not.
+  const bool likeAll = i > 0 && uniformGrains_ && radius == grains_.radius[0];  // no O(N) search for a rain
+  if (initialised_ && (i <= 1 || (!likeAll && mass < lightestMass()))) {
+    const double tc = shortestContact(settings_.grainContacts, settings_.wallContacts,
+                                      i == 0 ? mass : std::min(mass, lightestMass()), i + 1 >= 2, anyWall())
+                          .time;
+    if (settings_.dt > settings_.maxDtOverTc * tc * (1.0 + 1e-12)) {
+      std::ostringstream m;
+      m.precision(4);
+      m << "a grain of radius " << radius << " m: dt = " << settings_.dt << " s is above the limit "
+        << settings_.maxDtOverTc << " t_c = " << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc
+        << " s with it)";
+      throw std::invalid_argument(m.str());
+    }
+  }
+  closeKick();
+  grains_.resize(i + 1);
   grains_.position[i] = position;
   grains_.velocity[i] = velocity;
   grains_.angularVelocity[i] = angularVelocity;

@@ -82,7 +82,9 @@ class World {
   World& operator=(const World&) = delete;
 
   // Adds a solid sphere of the world's density; returns its id (unique over the run). Grains may be added
-  // between steps; the next step consults the broadphase.
+  // between steps; the next step consults the broadphase. Once the world has stepped, a grain that would put
+  // dt above its limit (the second grain, a first pair; a lighter one) throws std::invalid_argument and is
+  // not added.
   GrainId addGrain(const Vec3& position, double radius, const Vec3& velocity = {},
                    const Vec3& angularVelocity = {});
   // Returns the wall index (stable: removed walls keep theirs).
