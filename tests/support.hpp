@@ -2,6 +2,7 @@
 // (never from the engine's internal contact state), so that each test checks physics against theory.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -20,6 +21,15 @@ inline double grainMass(double diameter = kDiameter) {
 
 // Grain-grain settings of the paper (k_n = k_t = 500 N/m), no gravity, no friction, no cohesion.
 WorldSettings collisionSettings(double restitution, Integrator integrator = Integrator::Verlet);
+
+// The tangential contact's bound on dt (s) in closed form where strong damping sets it (verlet, k_t = k_n,
+// gamma_t = gamma_n): a = 3.5 c_t dt / m_eff = 0.5, twice the feedback at the single contact's a = 1, with
+// c_t = gamma_n m_eff, gamma_n = 2 zeta (k_n / m_eff)^(1/2), zeta = -ln e / (pi^2 + ln^2 e)^(1/2). The
+// engine's bisection meets it to the growth it tolerates (1e-4 a step).
+inline double dampedTangentialBound(double restitution, double normalStiffness, double effectiveMass) {
+  const double zeta = -std::log(restitution) / std::hypot(kPi, std::log(restitution));
+  return 0.5 / (3.5 * 2.0 * zeta * std::sqrt(normalStiffness / effectiveMass));
+}
 
 struct HeadOn {
   double restitution = 0.0;     // normal relative speed after / before

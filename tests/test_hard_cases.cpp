@@ -225,11 +225,8 @@ TEST_CASE("a world's tangential bound counts the contacts its grains can form, a
   WorldSettings s = collisionSettings(0.04);
   s.wallContacts.friction = s.grainContacts.friction = 0.5;
   const double m = grainMass(), r = 0.5 * kDiameter;
-  // Strong damping: the bound is a = 3.5 c_t dt / m_eff = 0.5 (the single contact's a = 1, its feedback
-  // doubled), c_t = gamma_n m_eff with gamma_n = 2 zeta (k_n / m_eff)^(1/2), zeta = -ln e / (pi^2 + ln^2
-  // e)^(1/2): dt = 0.5 / (7 zeta (k_n / m_eff)^(1/2)), to the growth tolerated (1e-4 a step).
-  const double zeta = -std::log(0.04) / std::hypot(M_PI, std::log(0.04));
-  auto closedForm = [&](double meff) { return 0.5 / (7.0 * zeta * std::sqrt(500.0 / meff)); };
+  // Strong damping: the bound in closed form (a = 0.5, dampedTangentialBound).
+  auto closedForm = [&](double meff) { return dampedTangentialBound(0.04, 500.0, meff); };
   s.dt = 1e-6;  // 3.1 times the bound for two 200 um grains
   World empty(s);
   empty.addWall(planeWall({0, 0, 0}, {0, 0, 1}));

@@ -669,15 +669,11 @@ TEST_CASE("an override of dt replaces the file's dt_over_tc, and the other way r
 
 TEST_CASE("with friction the tangential contact bounds dt: given above, warned of; by default, met",
           "[scene][cli]") {
-  // Strong damping: the bound is a = 3.5 c_t dt / m_eff = 0.5 (twice the feedback at the single contact's
-  // a = 1) to within the growth tolerated, 1e-4 a step; for two of kGood's grains m_eff = m/2 = 5.23599e-9
-  // kg, c_t = gamma_n m_eff, gamma_n = 2 zeta (k_n / m_eff)^(1/2), zeta = -ln e / (pi^2 + ln^2 e)^(1/2) (a
-  // grain against the wall, m_eff = m, has the smaller gamma).
+  // Strong damping: the bound in closed form, a = 3.5 c_t dt / m_eff = 0.5 (dampedTangentialBound); for two
+  // of kGood's grains m_eff = m/2 = 5.23599e-9 kg (a grain against the wall, m_eff = m, has the smaller
+  // gamma).
   const double m = 2500.0 * M_PI / 6.0 * 8e-12;
-  auto damped = [&](double e, double load, double meff) {
-    const double z = -std::log(e) / std::hypot(M_PI, std::log(e));
-    return load / (3.5 * 2.0 * z * std::sqrt(500.0 / meff));
-  };
+  auto damped = [&](double e, double meff) { return gd::test::dampedTangentialBound(e, 500.0, meff); };
   auto limitIn = [](const std::string& err) {  // the number after "above the limit ", s
     const auto at = err.find("above the limit ");
     return at == std::string::npos ? 0.0 : std::stod(err.substr(at + 16));
@@ -702,7 +698,7 @@ TEST_CASE("with friction the tangential contact bounds dt: given above, warned o
   const std::string e04 = replace(kGood, "restitution = 0.61", "restitution = 0.04");
   const Outcome above = run("td_above", replace(e04, "dt = 2e-7", "dt = 4e-7"));
   warned(above, "td_above", 3, "simulation.dt", "that friction sets (integrator 'verlet')");
-  CHECK(limitIn(above.err) == Approx(damped(0.04, 0.5, 0.5 * m)).epsilon(2e-4));  // 3.22989e-7 s
+  CHECK(limitIn(above.err) == Approx(damped(0.04, 0.5 * m)).epsilon(2e-4));  // 3.22989e-7 s
   warned(run("td_ratio", replace(e04, "dt = 2e-7", "dt_over_tc = 0.1")), "td_ratio", 3,
          "simulation.dt_over_tc", "that friction sets");
   quiet(run("td_below", replace(e04, "dt = 2e-7", "dt = 3.2e-7")));
@@ -726,7 +722,7 @@ TEST_CASE("with friction the tangential contact bounds dt: given above, warned o
   quiet(run("td_lone", replace(lone, "dt = 2e-7", "dt = 4e-7")));
   const Outcome loneAbove = run("td_lone_above", replace(lone, "dt = 2e-7", "dt = 4.7e-7"));
   warned(loneAbove, "td_lone_above", 3, "simulation.dt", "of a grain against a wall");
-  CHECK(limitIn(loneAbove.err) == Approx(damped(0.04, 0.5, m)).epsilon(2e-4));  // 4.56777e-7 s
+  CHECK(limitIn(loneAbove.err) == Approx(damped(0.04, m)).epsilon(2e-4));  // 4.56777e-7 s
   const gd::SceneDesc loneRatio =
       gd::parseScene(replace(lone, "dt = 2e-7", "dt_over_tc = 0.02"), "l.toml", {});
   const double z = -std::log(0.04) / std::hypot(M_PI, std::log(0.04));
@@ -752,7 +748,7 @@ TEST_CASE("with friction the tangential contact bounds dt: given above, warned o
   CHECK(d04.warnings.empty());
   const gd::SceneDesc d01 =
       gd::parseScene(replace(unset, "restitution = 0.61", "restitution = 0.01"), "d.toml", {});
-  CHECK(d01.dt == Approx(damped(0.01, 0.5, 0.5 * m)).epsilon(2e-4));
+  CHECK(d01.dt == Approx(damped(0.01, 0.5 * m)).epsilon(2e-4));
   CHECK(d01.dtOverTc < 0.016);
   CHECK(d01.warnings.empty());
 }
