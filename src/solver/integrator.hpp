@@ -35,7 +35,7 @@ inline bool correctsEvents(Integrator s) {
 }
 
 // Default of WorldSettings::parallelGrains: below this many grains the integration loops run on one thread.
-constexpr std::size_t kParallelGrains = 8192;
+constexpr std::size_t kParallelGrains = 1024;
 
 // How a World steps its grains.
 struct Stepping {

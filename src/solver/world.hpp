@@ -43,8 +43,9 @@ struct WorldSettings {
   double maxDtOverTc = 0.1;  // dt above this fraction of t_c is refused (raise only for dt studies)
   int threads = 1;
   // Below this many contacts a step runs its force pass on one thread (fork and join would cost more);
-  // results do not depend on it.
-  std::size_t parallelContacts = 20000;
+  // results do not depend on it. Measured (docs/model.md, "Determinism and threads"): a 900-grain bed
+  // (about 3,000 contacts) gains nothing on two threads, 2,700 and 5,400 grains 1.37 and 1.49 times.
+  std::size_t parallelContacts = 2000;
   std::size_t parallelGrains = kParallelGrains;  // likewise for the integration loops
   std::uint32_t sortInterval = 50;               // pair updates between spatial re-orderings (0: never)
 };
