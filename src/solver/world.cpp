@@ -65,17 +65,17 @@ GrainId World::addGrain(const Vec3& position, double radius, const Vec3& velocit
   // than all before it sets a new t_c: the step must still be within its limit (createBullet checked the
   // grains it started with). Nothing is added where it is not.
   const bool likeAll = i > 0 && uniformGrains_ && radius == grains_.radius[0];  // no O(N) search for a rain
-  if (initialised_ && (i <= 1 || (!likeAll && mass < lightestMass()))) {
-    const double tc = shortestContact(settings_.grainContacts, settings_.wallContacts,
-                                      i == 0 ? mass : std::min(mass, lightestMass()), i + 1 >= 2, anyWall())
-                          .time;
-    if (settings_.dt > settings_.maxDtOverTc * tc * (1.0 + 1e-12)) {
-      std::ostringstream m;
-      m.precision(4);
-      m << "a grain of radius " << radius << " m: dt = " << settings_.dt << " s is above the limit "
-        << settings_.maxDtOverTc << " t_c = " << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc
-        << " s with it)";
-      throw std::invalid_argument(m.str());
+  if (initialised_ && (i <= 1 || !likeAll)) {
+    const double before = i == 0 ? mass : lightestMass();  // kg; one scan, and only for an unlike grain
+    if (i <= 1 || mass < before) {
+      std::ostringstream what;
+      what.precision(4);
+      what << "a grain of radius " << radius << " m: ";
+      const double lightest = std::min(mass, before);
+      checkStep(
+          shortestContact(settings_.grainContacts, settings_.wallContacts, lightest, i + 1 >= 2, anyWall())
+              .time,
+          what.str(), " with it");
     }
   }
   closeKick();
@@ -183,6 +183,15 @@ double World::contactTime() const {
       .time;
 }
 
+void World::checkStep(double tc, const std::string& before, const std::string& after) const {
+  if (settings_.dt <= settings_.maxDtOverTc * tc * (1.0 + 1e-12)) return;
+  std::ostringstream m;
+  m.precision(4);
+  m << before << "dt = " << settings_.dt << " s is above the limit " << settings_.maxDtOverTc
+    << " t_c = " << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc << " s" << after << ")";
+  throw std::invalid_argument(m.str());
+}
+
 TangentialBound World::tangentialLimit() const {
   return tangentialBound(settings_.grainContacts, settings_.wallContacts, lightestMass(), grains_.size() >= 2,
                          anyWall(), settings_.integrator == Integrator::VerletHalfStep,
@@ -258,13 +267,7 @@ void World::createBullet() {
         rmax > 0.0 ? 0.4 * rmax : 1e-6;  // 0.2 d: among the fastest on stream_200um (bench/stream)
   }
   const double tc = contactTime();
-  if (settings_.dt > settings_.maxDtOverTc * tc * (1.0 + 1e-12)) {
-    std::ostringstream m;
-    m.precision(4);
-    m << "dt = " << settings_.dt << " s is above the limit " << settings_.maxDtOverTc
-      << " t_c = " << settings_.maxDtOverTc * tc << " s (contact time t_c = " << tc << " s)";
-    throw std::invalid_argument(m.str());
-  }
+  checkStep(tc);
   if (settings_.skinMax < 0.0) settings_.skinMax = 5.0 * settings_.skin;
   if (settings_.skinTime < 0.0) settings_.skinTime = 10.0 * tc;
   if (settings_.flightTime < 0.0) settings_.flightTime = 100.0 * tc;

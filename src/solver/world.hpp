@@ -187,7 +187,10 @@ class World {
 
  private:
   double lightestMass() const;  // kg, 0 without grains
-  bool anyWall() const;         // an active wall
+  // Throws std::invalid_argument, the message framed by `before` and `after`, where dt is above
+  // maxDtOverTc t_c for this t_c (s).
+  void checkStep(double tc, const std::string& before = "", const std::string& after = "") const;
+  bool anyWall() const;  // an active wall
   struct Wall {
     std::unique_ptr<WallGeometry> geometry;
     WallMotion motion;
