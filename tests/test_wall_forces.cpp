@@ -73,14 +73,10 @@ wall_forces = true
 )";
 }
 
-struct Impulse {
-  double x = 0.0, y = 0.0, z = 0.0;  // N s
-};
-
-// The plane's impulse over the run: walls.csv's mean forces times the spans of their intervals (every row is
-// walls[0]'s).
-Impulse planeImpulse(const std::string& path) {
-  Impulse j;
+// The plane's impulse over the run (N s): walls.csv's mean forces times the spans of their intervals (every
+// row is walls[0]'s).
+gd::Vec3 planeImpulse(const std::string& path) {
+  gd::Vec3 j{};
   double t = 0.0;
   for (const WallRow& r : wallRows(path)) {
     CHECK(r.wall == "walls[0]");
@@ -106,7 +102,7 @@ TEST_CASE("a grain's impulse on a plane is m (1 + e) v, the opposite of its mome
     INFO("e = " << e);
     const std::string name = "wall_impulse_" + std::to_string(int(100 * e));
     REQUIRE(run(scene, name, "--set material.restitution=" + std::to_string(e)) == 0);
-    const Impulse j = planeImpulse(name + "_out/walls.csv");
+    const gd::Vec3 j = planeImpulse(name + "_out/walls.csv");
     const double vzEnd = lastTrajectoryValue(name + "_out/trajectory.csv", 8);
     CHECK(vzEnd > 0.0);  // it has rebounded
     // The wall is pushed down by the grain's whole change of momentum, m (1 + e) v (e within 0.5 %, as the
@@ -124,7 +120,7 @@ TEST_CASE("a spinning grain's oblique bounce pushes the plane along it by its ta
   // change in every direction.
   const double m = grainMass();
   REQUIRE(run(bounceScene(0.5, "[0.03, 0.0, -0.1]", "[0.0, 1500.0, 0.0]"), "wall_impulse_spin", "") == 0);
-  const Impulse j = planeImpulse("wall_impulse_spin_out/walls.csv");
+  const gd::Vec3 j = planeImpulse("wall_impulse_spin_out/walls.csv");
   const double vxEnd = lastTrajectoryValue("wall_impulse_spin_out/trajectory.csv", 6);
   const double vzEnd = lastTrajectoryValue("wall_impulse_spin_out/trajectory.csv", 8);
   INFO("v_x " << vxEnd << " m/s, v_z " << vzEnd << " m/s after the bounce");
