@@ -39,6 +39,16 @@ void writeCheckpoint(const std::string& path, const World& world, const HopperCo
   writeFileAtomically(path, std::string(out.bytes().begin(), out.bytes().end()));
 }
 
+Grains checkpointGrains(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open checkpoint");
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (const std::string why = headerError(bytes); !why.empty()) throw std::runtime_error(path + ": " + why);
+  BinaryReader r(bytes.data(), bytes.size(), path);
+  r.expect(kCheckpointMagic);
+  return World::readGrains(r);
+}
+
 std::string checkpointHeaderError(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return path + ": cannot open checkpoint";

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -939,17 +940,29 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     scene.sweeps.push_back(d);
   }
 
-  // The time step, against the shortest contact of the smallest grains (shortestContact) that the scene can
-  // form: where its grains are all known (no hopper raining in, no checkpoint to resume) their own smallest
-  // diameter, and a lone grain has only its wall contact, as World sees them; otherwise the material's
-  // grains too, and pairs.
-  const bool grainsKnown = !scene.hopper.enabled && scene.startFrom.empty() && !scene.grains.empty();
-  double dmin = grainsKnown ? scene.grains.front().diameter : scene.diameter;
+  // The time step, against the shortest contact of the lightest grains (shortestContact) that the scene can
+  // form. The grains it starts with: a resumed checkpoint's (with their own masses, which it keeps), else its
+  // own. Where these are all (no hopper raining in) their lightest, and a lone grain has only its wall
+  // contact, as World sees them; otherwise the material's grains too, and pairs.
+  std::size_t count = scene.grains.size();
+  double lightest = std::numeric_limits<double>::infinity();
   for (const auto& g : scene.grains)
-    dmin = std::min(dmin, g.diameter);
-  const double lightest = scene.density * sphereVolume(dmin);
+    lightest = std::min(lightest, scene.density * sphereVolume(g.diameter));
+  if (!scene.startFrom.empty()) {
+    Grains resumed;
+    try {
+      resumed = checkpointGrains(scene.startFrom);
+    } catch (const std::runtime_error& e) {
+      sim.error("start_from", e.what());
+    }
+    count = resumed.size(), lightest = std::numeric_limits<double>::infinity();
+    for (const double m : resumed.mass)
+      lightest = std::min(lightest, m);
+  }
+  const bool grainsKnown = !scene.hopper.enabled && count > 0;
+  if (!grainsKnown) lightest = std::min(lightest, scene.density * sphereVolume(scene.diameter));
   const bool hasWalls = !scene.walls.empty() || scene.hopper.enabled;
-  const bool hasPairs = !grainsKnown || scene.grains.size() >= 2;
+  const bool hasPairs = !grainsKnown || count >= 2;
   const ShortestContact shortest =
       shortestContact(scene.grainContacts, scene.wallContacts, lightest, hasPairs, hasWalls);
   const double tc = shortest.time;

@@ -733,25 +733,59 @@ void World::save(BinaryWriter& out) const {
   out.tag("end of world");
 }
 
+namespace {
+
+// What save() writes before the walls: the clock, the pair finder's settings and bookkeeping, the grains.
+struct SavedHead {
+  std::uint64_t steps = 0, stepOrigin = 0;
+  double timeOrigin = 0.0, dt = 0.0, skin = 0.0, shell = 0.0, wallShell = 0.0;
+  GrainId nextId = 0;
+  std::uint64_t updatesSinceSort = 0;
+  bool needsPairUpdate = false, forceAllAabbs = false, uniformGrains = false;
+  RunTally tally;
+  std::uint64_t pairUpdates = 0, spatialSorts = 0;
+};
+
+SavedHead readHead(BinaryReader& in, Grains& grains) {
+  SavedHead h;
+  in.expect("world");
+  h.steps = in.get<std::uint64_t>();
+  h.stepOrigin = in.get<std::uint64_t>();
+  h.timeOrigin = in.get<double>();
+  h.dt = in.get<double>(), h.skin = in.get<double>(), h.shell = in.get<double>();
+  h.wallShell = in.get<double>();
+  h.nextId = in.get<GrainId>();
+  h.updatesSinceSort = in.get<std::uint64_t>();
+  h.needsPairUpdate = in.get<bool>();
+  h.forceAllAabbs = in.get<bool>();
+  h.uniformGrains = in.get<bool>();
+  h.tally = in.get<RunTally>();
+  h.pairUpdates = in.get<std::uint64_t>();
+  h.spatialSorts = in.get<std::uint64_t>();
+  in.expect("grains");
+  grains.forEachArray([&in](auto& a) { in.getVector(a); });
+  return h;
+}
+
+}  // namespace
+
+Grains World::readGrains(BinaryReader& in) {
+  Grains grains;
+  readHead(in, grains);
+  return grains;
+}
+
 void World::load(BinaryReader& in) {
   if (initialised_ || grains_.size() != 0)
     throw std::logic_error("World::load: the world must be new and empty");
-  in.expect("world");
-  steps_ = in.get<std::uint64_t>();
-  stepOrigin_ = in.get<std::uint64_t>();
-  timeOrigin_ = in.get<double>();
-  const double dt = in.get<double>(), skin = in.get<double>(), shell = in.get<double>(),
-               wallShellWas = in.get<double>();
-  nextId_ = in.get<GrainId>();
-  updatesSinceSort_ = in.get<std::uint64_t>();
-  needsPairUpdate_ = in.get<bool>();
-  forceAllAabbs_ = in.get<bool>();
-  uniformGrains_ = in.get<bool>();
-  tally_ = in.get<RunTally>();
-  profile_.pairUpdates = in.get<std::uint64_t>();
-  profile_.spatialSorts = in.get<std::uint64_t>();
-  in.expect("grains");
-  grains_.forEachArray([&in](auto& a) { in.getVector(a); });
+  const SavedHead h = readHead(in, grains_);
+  steps_ = h.steps, stepOrigin_ = h.stepOrigin, timeOrigin_ = h.timeOrigin;
+  const double dt = h.dt, skin = h.skin, shell = h.shell, wallShellWas = h.wallShell;
+  nextId_ = h.nextId;
+  updatesSinceSort_ = h.updatesSinceSort;
+  needsPairUpdate_ = h.needsPairUpdate, forceAllAabbs_ = h.forceAllAabbs, uniformGrains_ = h.uniformGrains;
+  tally_ = h.tally;
+  profile_.pairUpdates = h.pairUpdates, profile_.spatialSorts = h.spatialSorts;
   grains_.keepSpare();
   std::vector<char> fresh;
   in.getVector(fresh);

@@ -178,6 +178,9 @@ class World {
   // and if the pair cutoff changed (skin, cohesion range) every grain's neighbours are found again.
   void save(class BinaryWriter& out) const;
   void load(class BinaryReader& in);
+  // The grains of a saved world alone (save()'s output up to its walls), without building a world: what a
+  // scene resumed from a checkpoint sizes its time step by.
+  static Grains readGrains(class BinaryReader& in);
 
   // Tools for tests and callers that manage grain order: the next step consults the broadphase for every
   // grain; re-order grains (new index k takes old index order[k]); sort them into spatial slabs.
