@@ -189,55 +189,29 @@ TEST_CASE("a resumed run reports its own largest overlap beside the whole run's"
 
 TEST_CASE("a run resumed from a checkpoint sizes its step by the checkpoint's lightest grains",
           "[scene][cli][checkpoint]") {
-  // A grain of 200 um and one of 100 um, checkpointed; resumed by a scene whose material is 200 um. Its t_c
-  // is that of two of the lightest grains, m_eff = m/2 of the 100 um grain (t_c = pi / (omega_0 sqrt(1 -
-  // zeta^2)), as in test_collisions), 2^(3/2) times shorter than the material's: the default step is 0.02 of
-  // it, as in the run that wrote the checkpoint, and a dt above its t_c/10 is refused naming the key.
+  // kBase with grain 1 of 100 um, checkpointed, then resumed by kBase itself (material 200 um; its own grains
+  // are not added). Its t_c is that of two of the lightest grains, m_eff = m/2 of the 100 um grain (t_c = pi
+  // / (omega_0 sqrt(1 - zeta^2)), as above), 2^(3/2) times shorter than the material's: dt_over_tc = 0.02 is
+  // 0.02 of it, as in the run that wrote the checkpoint, and a dt above its t_c/10 is refused naming the key.
   std::filesystem::remove_all("sizes_first");
-  std::ofstream("sizes.toml") << R"([simulation]
-duration = 5e-6
-dt_over_tc = 0.02
-gravity = [0.0, 0.0, 0.0]
-[material]
-density = 2500.0
-diameter = 200e-6
-kn = 500.0
-restitution = 0.61
-friction = 0.5
-[[grains]]
-position = [0.0, 0.0, 0.0]
-velocity = [0.05, 0.0, 0.0]
-[[grains]]
-position = [200e-6, 0.0, 0.0]
-velocity = [-0.05, 0.0, 0.0]
-diameter = 100e-6
-[output]
-checkpoint_every = 5e-6
-)";
-  REQUIRE(gd::test::graindrop("run sizes.toml --quiet --out sizes_first") == 0);
-  std::ofstream("sizes_resumed.toml") << R"([simulation]
-duration = 5e-6
-gravity = [0.0, 0.0, 0.0]
-start_from = "sizes_first/checkpoint.bin"
-[material]
-density = 2500.0
-diameter = 200e-6
-kn = 500.0
-restitution = 0.61
-friction = 0.5
-)";
+  std::ofstream("sizes.toml") << kBase;
+  REQUIRE(gd::test::graindrop("run sizes.toml --quiet --out sizes_first --set simulation.duration=5e-6 "
+                              "--set output.checkpoint_every=5e-6 --set grains.1.diameter=100e-6") == 0);
+  const std::string resume =
+      "run sizes.toml --quiet --set simulation.duration=5e-6 "
+      "--set simulation.start_from='\"sizes_first/checkpoint.bin\"' ";
   const double e = 0.61, kn = 500.0, meff = 0.5 * 2500.0 * M_PI / 6.0 * 1e-12;
   const double zeta = -std::log(e) / std::sqrt(M_PI * M_PI + std::log(e) * std::log(e));
   const double tc = M_PI / (std::sqrt(kn / meff) * std::sqrt(1.0 - zeta * zeta));
-  std::filesystem::remove_all("sizes_default");
-  REQUIRE(gd::test::graindrop("run sizes_resumed.toml --quiet --out sizes_default") == 0);
-  for (const char* run : {"sizes_first", "sizes_default"}) {
+  std::filesystem::remove_all("sizes_resumed");
+  REQUIRE(gd::test::graindrop(resume + "--out sizes_resumed") == 0);
+  for (const char* run : {"sizes_first", "sizes_resumed"}) {
     INFO(run);
     const std::string summary = slurpFile(std::string(run) + "/summary.json");
     CHECK(gd::test::jsonNumber(summary, "dt") == Approx(0.02 * tc).epsilon(1e-12));
     CHECK(gd::test::jsonNumber(summary, "dt_over_tc") == Approx(0.02).epsilon(1e-12));
   }
-  // 0.09 t_c runs; 0.15 t_c (0.053 of the material's) is refused, naming the line of dt, and writes nothing.
+  // 0.09 t_c runs; 0.15 t_c (0.053 of the material's) is refused, naming the key, and writes nothing.
   auto seconds = [](double v) {
     std::ostringstream o;
     o.precision(17);
@@ -245,18 +219,15 @@ friction = 0.5
     return o.str();
   };
   std::filesystem::remove_all("sizes_dt");
-  REQUIRE(gd::test::graindrop("run sizes_resumed.toml --quiet --out sizes_dt --set simulation.dt=" +
-                              seconds(0.09 * tc)) == 0);
-  CHECK(gd::test::jsonNumber(slurpFile("sizes_dt/summary.json"), "dt_over_tc") == Approx(0.09).epsilon(1e-5));
+  REQUIRE(gd::test::graindrop(resume + "--out sizes_dt --set simulation.dt=" + seconds(0.09 * tc)) == 0);
+  CHECK(gd::test::jsonNumber(slurpFile("sizes_dt/summary.json"), "dt_over_tc") ==
+        Approx(0.09).epsilon(1e-12));
   std::filesystem::remove_all("sizes_refused");
-  const std::string text = slurpFile("sizes_resumed.toml");
-  std::ofstream("sizes_refused.toml")
-      << text.substr(0, text.find("gravity")) << "dt = " << seconds(0.15 * tc) << "\n"
-      << text.substr(text.find("gravity"));
-  CHECK(gd::test::graindrop("run sizes_refused.toml --quiet --out sizes_refused 2> sizes_refused.err") == 2);
+  CHECK(gd::test::graindrop(resume + "--out sizes_refused --set simulation.dt=" + seconds(0.15 * tc) +
+                            " 2> sizes_refused.err") == 2);
   const std::string err = slurpFile("sizes_refused.err");
   INFO(err);
-  CHECK(err.find("sizes_refused.toml:3: key 'simulation.dt'") != std::string::npos);
+  CHECK(err.find("--set simulation.dt=" + seconds(0.15 * tc) + ": key 'simulation.dt'") != std::string::npos);
   CHECK(err.find("above the limit t_c/10") != std::string::npos);
   CHECK_FALSE(std::filesystem::exists("sizes_refused"));
 }

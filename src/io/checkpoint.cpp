@@ -28,6 +28,15 @@ std::string headerError(const std::string& bytes) {
   return "";
 }
 
+// The file's bytes, checked to open as a checkpoint; throws std::runtime_error naming it.
+std::string checkpointBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open checkpoint");
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (const std::string why = headerError(bytes); !why.empty()) throw std::runtime_error(path + ": " + why);
+  return bytes;
+}
+
 }  // namespace
 
 void writeCheckpoint(const std::string& path, const World& world, const HopperController* hopper) {
@@ -40,10 +49,7 @@ void writeCheckpoint(const std::string& path, const World& world, const HopperCo
 }
 
 Grains checkpointGrains(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open checkpoint");
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (const std::string why = headerError(bytes); !why.empty()) throw std::runtime_error(path + ": " + why);
+  const std::string bytes = checkpointBytes(path);
   BinaryReader r(bytes.data(), bytes.size(), path);
   r.expect(kCheckpointMagic);
   return World::readGrains(r);
@@ -60,10 +66,7 @@ std::string checkpointHeaderError(const std::string& path) {
 }
 
 void readCheckpoint(const std::string& path, World& world, HopperController* hopper) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open checkpoint");
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (const std::string why = headerError(bytes); !why.empty()) throw std::runtime_error(path + ": " + why);
+  const std::string bytes = checkpointBytes(path);
   BinaryReader r(bytes.data(), bytes.size(), path);
   r.expect(kCheckpointMagic);
   world.load(r);
