@@ -211,6 +211,18 @@ TEST_CASE("a run resumed from a checkpoint sizes its step by the checkpoint's li
     CHECK(gd::test::jsonNumber(summary, "dt") == Approx(0.02 * tc).epsilon(1e-12));
     CHECK(gd::test::jsonNumber(summary, "dt_over_tc") == Approx(0.02).epsilon(1e-12));
   }
+  // kBase's own two grains are not added (the run has the checkpoint's two), and the run says so; a resumed
+  // scene without grains of its own has nothing to warn of.
+  const std::string resumed = slurpFile("sizes_resumed/summary.json");
+  CHECK(gd::test::jsonNumber(resumed, "grains") == 2.0);
+  CHECK(resumed.find("\"start_from_grains\"") != std::string::npos);
+  CHECK(resumed.find("the scene's 2 grains ([[grains]] and [[fill]]) are not added") != std::string::npos);
+  std::ofstream("sizes_bare.toml")
+      << "[simulation]\nduration = 1e-6\nstart_from = \"sizes_first/checkpoint.bin\"\n"
+         "[material]\ndiameter = 200e-6\nkn = 500.0\nrestitution = 0.61\n";
+  std::filesystem::remove_all("sizes_bare");
+  REQUIRE(gd::test::graindrop("run sizes_bare.toml --quiet --out sizes_bare") == 0);
+  CHECK(slurpFile("sizes_bare/summary.json").find("\"warnings\": {}") != std::string::npos);
   // 0.09 t_c runs; 0.15 t_c (0.053 of the material's) is refused, naming the key, and writes nothing.
   auto seconds = [](double v) {
     std::ostringstream o;

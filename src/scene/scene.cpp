@@ -67,6 +67,12 @@ ValueOrigin originOf(const Context& c, long line, const std::string& key) {
   return it == c.overridden.end() ? ValueOrigin{c.source, line, key, ""} : originOf(it->second, key);
 }
 
+// Where a value came from, as a warning names it: "file:line: key 'k'" (or the --set), and the sweep's note.
+std::string describe(const ValueOrigin& o) {
+  return o.source + (o.line > 0 ? ":" + std::to_string(o.line) : std::string()) + ": key '" + o.key + "'" +
+         o.note;
+}
+
 [[noreturn]] void fail(const Context& c, long line, const std::string& key, const std::string& message) {
   auto it = c.overridden.find(key);
   if (it != c.overridden.end()) refuseOverride(it->second, key, message);
@@ -955,6 +961,13 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     } catch (const std::runtime_error& e) {
       sim.error("start_from", e.what());
     }
+    if (!scene.grains.empty())
+      scene.warnings.emplace_back(
+          "start_from_grains", describe(scene.startFromOrigin) + ": the scene's " +
+                                   std::to_string(scene.grains.size()) +
+                                   " grains ([[grains]] and [[fill]]) are not added: a run resumed from a " +
+                                   "checkpoint starts with the checkpoint's grains alone (" +
+                                   std::to_string(resumed.size()) + " of them)");
     count = resumed.size(), lightest = std::numeric_limits<double>::infinity();
     for (const double m : resumed.mass)
       lightest = std::min(lightest, m);
@@ -997,8 +1010,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       const ValueOrigin o = originOf(c, sim.lineOfKey(key), sim.keyName(key));  // as SceneError names it
       scene.warnings.emplace_back(
           "tangential_bound",
-          o.source + (o.line > 0 ? ":" + std::to_string(o.line) : std::string()) + ": key '" + o.key + "'" +
-              o.note + ": dt = " + show(scene.dt) + " s is above the limit " + show(bound.dt) +
+          describe(o) + ": dt = " + show(scene.dt) + " s is above the limit " + show(bound.dt) +
               " s = " + show(bound.dt / tc) + " t_c that friction sets (integrator '" +
               integratorName(scene.integrator) +
               "'): beyond it a sticking contact's tangential force grows from step to step (with twice the " +
