@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -242,6 +243,51 @@ TEST_CASE("a run resumed from a checkpoint sizes its step by the checkpoint's li
   CHECK(err.find("--set simulation.dt=" + seconds(0.15 * tc) + ": key 'simulation.dt'") != std::string::npos);
   CHECK(err.find("above the limit t_c/10") != std::string::npos);
   CHECK_FALSE(std::filesystem::exists("sizes_refused"));
+}
+
+TEST_CASE("add_grains adds a resumed scene's grains to the checkpoint's, and refuses one that overlaps them",
+          "[scene][cli][checkpoint]") {
+  // kBase's pair checkpointed before it touches, then resumed with add_grains: kBase's own two grains, moved
+  // 1 and 2 mm aside and set moving along z at +-2 cm/s, join it. The pair collides with e (0.5 % at t_c/50,
+  // as above); the added grains fly free, z = v (t - t_0), and take the next ids. kBase's grains where the
+  // file puts them overlap the checkpoint's and are refused, naming the first one's line.
+  std::filesystem::remove_all("add_first");
+  std::ofstream("add.toml") << kBase;
+  REQUIRE(gd::test::graindrop("run add.toml --quiet --out add_first --set simulation.duration=5e-6 "
+                              "--set output.checkpoint_every=5e-6") == 0);
+  const std::string resume =
+      "run add.toml --quiet --set simulation.add_grains=true "
+      "--set simulation.start_from='\"add_first/checkpoint.bin\"' ";
+  std::filesystem::remove_all("add_resumed");
+  REQUIRE(gd::test::graindrop(resume + "--out add_resumed --set 'grains.0.position=[0.0, 1e-3, 0.0]' "
+                                       "--set 'grains.1.position=[0.0, 2e-3, 0.0]' "
+                                       "--set 'grains.0.velocity=[0.0, 0.0, 0.02]' "
+                                       "--set 'grains.1.velocity=[0.0, 0.0, -0.02]'") == 0);
+  const std::string summary = slurpFile("add_resumed/summary.json");
+  CHECK(gd::test::jsonNumber(summary, "grains") == 4.0);
+  CHECK(summary.find("\"warnings\": {}") != std::string::npos);
+  const std::vector<gd::test::CsvRow> rows = gd::test::csvRows("add_resumed/trajectory.csv");
+  REQUIRE(rows.size() == 9);  // the header, then four grains at the start and at the end
+  std::map<std::string, const gd::test::CsvRow*> first, last;
+  for (std::size_t r = 1; r < rows.size(); ++r)
+    (r <= 4 ? first : last)[rows[r].at(2)] = &rows[r];
+  REQUIRE(last.size() == 4);
+  REQUIRE(last.count("2") == 1);
+  REQUIRE(last.count("3") == 1);
+  const double v0 = std::stod(last["0"]->at(6)), v1 = std::stod(last["1"]->at(6));
+  CHECK((v1 - v0) / 0.1 == Approx(0.61).epsilon(0.005));
+  const double flight = std::stod(last["2"]->at(1)) - std::stod(first["2"]->at(1));
+  CHECK(std::stod(first["2"]->at(5)) == 0.0);
+  CHECK(std::stod(last["2"]->at(5)) == Approx(0.02 * flight).epsilon(1e-9));
+  CHECK(std::stod(last["3"]->at(5)) == Approx(-0.02 * flight).epsilon(1e-9));
+  CHECK(std::stod(last["3"]->at(4)) == 2e-3);
+  std::filesystem::remove_all("add_refused");
+  CHECK(gd::test::graindrop(resume + "--out add_refused 2> add_refused.err") == 2);
+  const std::string err = slurpFile("add_refused.err");
+  INFO(err);
+  CHECK(err.find("add.toml:12: key 'grains[0].position'") != std::string::npos);
+  CHECK(err.find("overlaps its grain id 0") != std::string::npos);
+  CHECK_FALSE(std::filesystem::exists("add_refused"));
 }
 
 TEST_CASE("a run started from a checkpoint takes the scene's own e, F_coh and mu, not the checkpoint's",

@@ -552,6 +552,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   scene.flightTime = sim.number("flight_time", Quantity::Time, -1.0);
   sim.nonNegative("flight_time", scene.flightTime);
   scene.startFrom = sim.text("start_from", std::string());
+  scene.addGrains = sim.boolean("add_grains", false);
   if (!scene.startFrom.empty()) {
     std::filesystem::path p(scene.startFrom);
     if (p.is_relative() && !std::filesystem::exists(p)) p = sceneDir / p;
@@ -660,6 +661,14 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     ++k;
   }
 
+  // Where the scene gives grain i: an explicit grain's position, or its fill's min (line, key).
+  auto grainKey = [&](std::size_t i) -> std::pair<long, std::string> {
+    if (i < grainLines.size()) return {grainLines[i], "grains[" + std::to_string(i) + "].position"};
+    const std::size_t f =
+        std::size_t(std::upper_bound(fillBegin.begin(), fillBegin.end(), i) - fillBegin.begin()) - 1;
+    return {fillMinLines[f], "fill[" + std::to_string(f) + "].min"};
+  };
+
   // No grain may start with its centre behind a plane (on its solid side, more than a radius into it): a
   // plane's normal pointing away from the grains, or a fill's box reaching through it. A cylinder has grains
   // on either side, and a plate or a mesh two free sides, so only planes have a side that no grain can be on.
@@ -673,12 +682,10 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
                                 ") m is behind walls[" + std::to_string(w) + "] (the plane of line " +
                                 std::to_string(scene.walls[w].line) + ", normal (" + show(g.axis.x) + ", " +
                                 show(g.axis.y) + ", " + show(g.axis.z) + "), which points to its free side)";
-      if (i < grainLines.size())
-        fail(c, grainLines[i], "grains[" + std::to_string(i) + "].position", "the grain's " + where);
-      const std::size_t f =
-          std::size_t(std::upper_bound(fillBegin.begin(), fillBegin.end(), i) - fillBegin.begin()) - 1;
-      fail(c, fillMinLines[f], "fill[" + std::to_string(f) + "].min",
-           "the box reaches behind a plane: a filled grain's " + where);
+      const auto [line, key] = grainKey(i);
+      fail(c, line, key,
+           i < grainLines.size() ? "the grain's " + where
+                                 : "the box reaches behind a plane: a filled grain's " + where);
     }
   }
 
@@ -961,14 +968,31 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     } catch (const std::runtime_error& e) {
       sim.error("start_from", e.what());
     }
-    if (!scene.grains.empty())
+    if (scene.addGrains) {
+      // The scene's grains join the checkpoint's (an impactor into a settled bed): none may overlap one.
+      std::vector<GrainDesc> all;
+      all.reserve(resumed.size() + scene.grains.size());
+      for (std::size_t i = 0; i < resumed.size(); ++i)
+        all.push_back({resumed.position[i], Vec3{}, Vec3{}, 2.0 * resumed.radius[i]});
+      all.insert(all.end(), scene.grains.begin(), scene.grains.end());
+      if (findOverlap(all, resumed.size(), a, b)) {
+        const auto [line, key] = grainKey(b - resumed.size());  // the scene's grain; a is the checkpoint's
+        const Vec3& p = resumed.position[a];
+        fail(c, line, key,
+             "a grain added to the checkpoint's (add_grains) overlaps its grain id " +
+                 std::to_string(resumed.id[a]) + " at [" + show(p.x) + ", " + show(p.y) + ", " + show(p.z) +
+                 "] m (centres closer than the sum of the radii)");
+      }
+    } else if (!scene.grains.empty()) {
       scene.warnings.emplace_back(
           "start_from_grains", describe(scene.startFromOrigin) + ": the scene's " +
                                    std::to_string(scene.grains.size()) +
                                    " grains ([[grains]] and [[fill]]) are not added: a run resumed from a " +
                                    "checkpoint starts with the checkpoint's grains alone (" +
-                                   std::to_string(resumed.size()) + " of them)");
-    count = resumed.size(), lightest = std::numeric_limits<double>::infinity();
+                                   std::to_string(resumed.size()) + " of them; add_grains = true adds them)");
+    }
+    count = resumed.size() + (scene.addGrains ? scene.grains.size() : 0);
+    if (!scene.addGrains) lightest = std::numeric_limits<double>::infinity();
     for (const double m : resumed.mass)
       lightest = std::min(lightest, m);
   }

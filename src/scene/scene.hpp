@@ -112,6 +112,7 @@ struct SceneDesc {
   HopperDesc hopper;
   std::vector<RenderDesc> renders;  // [[render]] views
   std::string startFrom;            // checkpoint to resume from (its grains replace the scene's)
+  bool addGrains = false;           // with startFrom: the scene's grains join the checkpoint's instead
   ValueOrigin startFromOrigin;      // where start_from was given, for errors found reading the checkpoint
   OutputDesc output;
   std::vector<SweepDesc> sweeps;  // [[sweep]]: the scene is run once per combination of their values
