@@ -835,6 +835,12 @@ TEST_CASE("the overlap check finds the overlapping grains, also on the faces of 
     CHECK(a == 17);
     CHECK(b == grains.size() - 1);
   }
+  // Among the new ones alone (amongNew false: add_grains's check of a scene's grains against a checkpoint's,
+  // where a lattice may let its own grains overlap): the pair is found only while grain 17 is an old one.
+  CHECK_FALSE(gd::findOverlap(grains, 17, a, b, false));
+  REQUIRE(gd::findOverlap(grains, 18, a, b, false));
+  CHECK(a == 17);
+  CHECK(b == grains.size() - 1);
 }
 
 TEST_CASE("random fills place their count inside their boxes, overlapping no grain placed before",

@@ -88,7 +88,8 @@ bool overlaps(const GrainDesc& a, const GrainDesc& b) {
 
 }  // namespace
 
-bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std::size_t& a, std::size_t& b) {
+bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std::size_t& a, std::size_t& b,
+                 bool amongNew) {
   if (grains.empty()) return false;
   Vec3 lo = grains[0].position, hi = lo;  // the centres' box
   for (const GrainDesc& g : grains)
@@ -104,7 +105,7 @@ bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std
       b = i;
       return true;
     }
-    grid.insert(grains[i].position, i);
+    if (i < firstNew || amongNew) grid.insert(grains[i].position, i);
   }
   return false;
 }

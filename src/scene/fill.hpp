@@ -47,8 +47,10 @@ constexpr double kWallTouchTolerance = 1e-9;
 // than filled for hours or killed for its memory.
 std::string grainLimit(double total);
 
-// Finds a pair of overlapping grains among grains[firstNew, N) and between those and grains[0, firstNew).
-// Returns true and the pair (a < b) if one exists. Over a grid of the centres' box: no all-pairs pass.
-bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std::size_t& a, std::size_t& b);
+// Finds a pair of overlapping grains among grains[firstNew, N) (unless amongNew is false) and between those
+// and grains[0, firstNew). Returns true and the pair (a < b) if one exists. Over a grid of the centres' box:
+// no all-pairs pass.
+bool findOverlap(const std::vector<GrainDesc>& grains, std::size_t firstNew, std::size_t& a, std::size_t& b,
+                 bool amongNew = true);
 
 }  // namespace gd

@@ -969,13 +969,14 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       sim.error("start_from", e.what());
     }
     if (scene.addGrains) {
-      // The scene's grains join the checkpoint's (an impactor into a settled bed): none may overlap one.
+      // The scene's grains join the checkpoint's (an impactor into a settled bed): none may overlap one of
+      // those (among themselves they were checked above, where a lattice may allow it).
       std::vector<GrainDesc> all;
       all.reserve(resumed.size() + scene.grains.size());
       for (std::size_t i = 0; i < resumed.size(); ++i)
         all.push_back({resumed.position[i], Vec3{}, Vec3{}, 2.0 * resumed.radius[i]});
       all.insert(all.end(), scene.grains.begin(), scene.grains.end());
-      if (findOverlap(all, resumed.size(), a, b)) {
+      if (findOverlap(all, resumed.size(), a, b, false)) {
         const auto [line, key] = grainKey(b - resumed.size());  // the scene's grain; a is the checkpoint's
         const Vec3& p = resumed.position[a];
         fail(c, line, key,
