@@ -22,13 +22,24 @@ inline double grainMass(double diameter = kDiameter) {
 // Grain-grain settings of the paper (k_n = k_t = 500 N/m), no gravity, no friction, no cohesion.
 WorldSettings collisionSettings(double restitution, Integrator integrator = Integrator::Verlet);
 
+// The damping ratio of the spring-dashpot whose restitution is e: zeta = -ln e / (pi^2 + ln^2 e)^(1/2).
+inline double dampingRatio(double restitution) {
+  return -std::log(restitution) / std::hypot(kPi, std::log(restitution));
+}
+
+// The analytic contact time of the linear spring-dashpot, s: t_c = pi / (omega_0 (1 - zeta^2)^(1/2)),
+// omega_0 = (k_n / m_eff)^(1/2).
+inline double contactTime(double restitution, double normalStiffness, double effectiveMass) {
+  const double zeta = dampingRatio(restitution);
+  return kPi / (std::sqrt(normalStiffness / effectiveMass) * std::sqrt(1.0 - zeta * zeta));
+}
+
 // The tangential contact's bound on dt (s) in closed form where strong damping sets it (verlet, k_t = k_n,
 // gamma_t = gamma_n): a = 3.5 c_t dt / m_eff = 0.5, twice the feedback at the single contact's a = 1, with
 // c_t = gamma_n m_eff, gamma_n = 2 zeta (k_n / m_eff)^(1/2), zeta = -ln e / (pi^2 + ln^2 e)^(1/2). The
 // engine's bisection meets it to the growth it tolerates (1e-4 a step).
 inline double dampedTangentialBound(double restitution, double normalStiffness, double effectiveMass) {
-  const double zeta = -std::log(restitution) / std::hypot(kPi, std::log(restitution));
-  return 0.5 / (3.5 * 2.0 * zeta * std::sqrt(normalStiffness / effectiveMass));
+  return 0.5 / (3.5 * 2.0 * dampingRatio(restitution) * std::sqrt(normalStiffness / effectiveMass));
 }
 
 struct HeadOn {

@@ -725,8 +725,7 @@ TEST_CASE("with friction the tangential contact bounds dt: given above, warned o
   CHECK(limitIn(loneAbove.err) == Approx(damped(0.04, m)).epsilon(2e-4));  // 4.56777e-7 s
   const gd::SceneDesc loneRatio =
       gd::parseScene(replace(lone, "dt = 2e-7", "dt_over_tc = 0.02"), "l.toml", {});
-  const double z = -std::log(0.04) / std::hypot(M_PI, std::log(0.04));
-  const double wallTc = M_PI / (std::sqrt(500.0 / m) * std::sqrt(1.0 - z * z));  // t_c of m_eff = m
+  const double wallTc = gd::test::contactTime(0.04, 500.0, m);  // t_c of m_eff = m
   CHECK(loneRatio.dt == Approx(0.02 * wallTc).epsilon(1e-12));
   // Weak damping and stiff springs: e = 0.99 and k_t = 10 k_n (e = 0.61) are bound near t_c/20 (0.050 and
   // 0.043 t_c) where e = 0.61, k_t = k_n is not bound below t_c/10.

@@ -103,11 +103,9 @@ void checkRun(const std::string& dir, double e, double kn, const std::string& eT
   // 0.5 % at t_c/50 as in test_collisions).
   const auto [v0, v1] = finalVelocities(dir + "/trajectory.csv");
   CHECK((v1 - v0) / 0.1 == Approx(e).epsilon(0.005));
-  // Contact time of its own k_n and e: t_c = pi / (omega_0 sqrt(1 - zeta^2)), zeta = -ln e / sqrt(pi^2 +
-  // ln^2 e), omega_0 = sqrt(k_n / m_eff).
+  // Contact time of its own k_n and e, analytic (contactTime).
   const double meff = 0.5 * 2500.0 * gd::sphereVolume(200e-6);
-  const double l = std::log(e), zeta = -l / std::sqrt(M_PI * M_PI + l * l);
-  const double tc = M_PI / (std::sqrt(kn / meff) * std::sqrt(1.0 - zeta * zeta));
+  const double tc = gd::test::contactTime(e, kn, meff);
   const std::string summary = slurpFile(dir + "/summary.json");
   const auto at = summary.find("\"contact_time_s\": ");
   REQUIRE(at != std::string::npos);
@@ -188,22 +186,35 @@ TEST_CASE("a resumed run reports its own largest overlap beside the whole run's"
   CHECK(field(second, "max_overlap_over_diameter_this_invocation") == 0.0);
 }
 
+// Writes kBase as <name>.toml and runs it to 5e-6 s, before its grains touch, with a checkpoint there, into
+// <name>_first (`extra`: more options); returns the command line that resumes from that checkpoint.
+std::string checkpointedBase(const std::string& name, const std::string& extra = "") {
+  std::filesystem::remove_all(name + "_first");
+  std::ofstream(name + ".toml") << kBase;
+  REQUIRE(gd::test::graindrop("run " + name + ".toml --quiet --out " + name +
+                              "_first --set simulation.duration=5e-6 --set output.checkpoint_every=5e-6 " +
+                              extra) == 0);
+  return "run " + name + ".toml --quiet --set simulation.start_from='\"" + name + "_first/checkpoint.bin\"' ";
+}
+
+// Runs `command` into `out`: it must be refused (exit 2) and write nothing. Returns what it printed.
+std::string refusal(const std::string& command, const std::string& out) {
+  std::filesystem::remove_all(out);
+  CHECK(gd::test::graindrop(command + "--out " + out + " 2> " + out + ".err") == 2);
+  CHECK_FALSE(std::filesystem::exists(out));
+  return slurpFile(out + ".err");
+}
+
 TEST_CASE("a run resumed from a checkpoint sizes its step by the checkpoint's lightest grains",
           "[scene][cli][checkpoint]") {
   // kBase with grain 1 of 100 um, checkpointed, then resumed by kBase itself (material 200 um; its own grains
-  // are not added). Its t_c is that of two of the lightest grains, m_eff = m/2 of the 100 um grain (t_c = pi
-  // / (omega_0 sqrt(1 - zeta^2)), as above), 2^(3/2) times shorter than the material's: dt_over_tc = 0.02 is
-  // 0.02 of it, as in the run that wrote the checkpoint, and a dt above its t_c/10 is refused naming the key.
-  std::filesystem::remove_all("sizes_first");
-  std::ofstream("sizes.toml") << kBase;
-  REQUIRE(gd::test::graindrop("run sizes.toml --quiet --out sizes_first --set simulation.duration=5e-6 "
-                              "--set output.checkpoint_every=5e-6 --set grains.1.diameter=100e-6") == 0);
+  // are not added). Its t_c is that of two of the lightest grains, m_eff = m/2 of the 100 um grain (the
+  // analytic contactTime), 2^(3/2) times shorter than the material's: dt_over_tc = 0.02 is 0.02 of it, as in
+  // the run that wrote the checkpoint, and a dt above its t_c/10 is refused naming the key.
   const std::string resume =
-      "run sizes.toml --quiet --set simulation.duration=5e-6 "
-      "--set simulation.start_from='\"sizes_first/checkpoint.bin\"' ";
+      checkpointedBase("sizes", "--set grains.1.diameter=100e-6") + "--set simulation.duration=5e-6 ";
   const double e = 0.61, kn = 500.0, meff = 0.5 * 2500.0 * M_PI / 6.0 * 1e-12;
-  const double zeta = -std::log(e) / std::sqrt(M_PI * M_PI + std::log(e) * std::log(e));
-  const double tc = M_PI / (std::sqrt(kn / meff) * std::sqrt(1.0 - zeta * zeta));
+  const double tc = gd::test::contactTime(e, kn, meff);
   std::filesystem::remove_all("sizes_resumed");
   REQUIRE(gd::test::graindrop(resume + "--out sizes_resumed") == 0);
   for (const char* run : {"sizes_first", "sizes_resumed"}) {
@@ -235,14 +246,11 @@ TEST_CASE("a run resumed from a checkpoint sizes its step by the checkpoint's li
   REQUIRE(gd::test::graindrop(resume + "--out sizes_dt --set simulation.dt=" + seconds(0.09 * tc)) == 0);
   CHECK(gd::test::jsonNumber(slurpFile("sizes_dt/summary.json"), "dt_over_tc") ==
         Approx(0.09).epsilon(1e-12));
-  std::filesystem::remove_all("sizes_refused");
-  CHECK(gd::test::graindrop(resume + "--out sizes_refused --set simulation.dt=" + seconds(0.15 * tc) +
-                            " 2> sizes_refused.err") == 2);
-  const std::string err = slurpFile("sizes_refused.err");
+  const std::string err =
+      refusal(resume + "--set simulation.dt=" + seconds(0.15 * tc) + " ", "sizes_refused");
   INFO(err);
   CHECK(err.find("--set simulation.dt=" + seconds(0.15 * tc) + ": key 'simulation.dt'") != std::string::npos);
   CHECK(err.find("above the limit t_c/10") != std::string::npos);
-  CHECK_FALSE(std::filesystem::exists("sizes_refused"));
 }
 
 TEST_CASE("add_grains adds a resumed scene's grains to the checkpoint's, and refuses one that overlaps them",
@@ -251,13 +259,7 @@ TEST_CASE("add_grains adds a resumed scene's grains to the checkpoint's, and ref
   // 1 and 2 mm aside and set moving along z at +-2 cm/s, join it. The pair collides with e (0.5 % at t_c/50,
   // as above); the added grains fly free, z = v (t - t_0), and take the next ids. kBase's grains where the
   // file puts them overlap the checkpoint's and are refused, naming the first one's line.
-  std::filesystem::remove_all("add_first");
-  std::ofstream("add.toml") << kBase;
-  REQUIRE(gd::test::graindrop("run add.toml --quiet --out add_first --set simulation.duration=5e-6 "
-                              "--set output.checkpoint_every=5e-6") == 0);
-  const std::string resume =
-      "run add.toml --quiet --set simulation.add_grains=true "
-      "--set simulation.start_from='\"add_first/checkpoint.bin\"' ";
+  const std::string resume = checkpointedBase("add") + "--set simulation.add_grains=true ";
   std::filesystem::remove_all("add_resumed");
   REQUIRE(gd::test::graindrop(resume + "--out add_resumed --set 'grains.0.position=[0.0, 1e-3, 0.0]' "
                                        "--set 'grains.1.position=[0.0, 2e-3, 0.0]' "
@@ -281,13 +283,10 @@ TEST_CASE("add_grains adds a resumed scene's grains to the checkpoint's, and ref
   CHECK(std::stod(last["2"]->at(5)) == Approx(0.02 * flight).epsilon(1e-9));
   CHECK(std::stod(last["3"]->at(5)) == Approx(-0.02 * flight).epsilon(1e-9));
   CHECK(std::stod(last["3"]->at(4)) == 2e-3);
-  std::filesystem::remove_all("add_refused");
-  CHECK(gd::test::graindrop(resume + "--out add_refused 2> add_refused.err") == 2);
-  const std::string err = slurpFile("add_refused.err");
+  const std::string err = refusal(resume, "add_refused");
   INFO(err);
   CHECK(err.find("add.toml:12: key 'grains[0].position'") != std::string::npos);
   CHECK(err.find("overlaps its grain id 0") != std::string::npos);
-  CHECK_FALSE(std::filesystem::exists("add_refused"));
 }
 
 TEST_CASE("a run started from a checkpoint takes the scene's own e, F_coh and mu, not the checkpoint's",
@@ -296,13 +295,7 @@ TEST_CASE("a run started from a checkpoint takes the scene's own e, F_coh and mu
   // no cohesion, then the rest of the collision from it: with e = 0.4 they part at 0.4 of the approach speed
   // (the analytic e of the spring-dashpot, 0.5 % at t_c/50); with F_coh = 1 mN, far above what captures them
   // (v_cap = sqrt(2 l_c F_coh / (m_eff e^2)) = 0.32 m/s), they stick.
-  std::filesystem::remove_all("switch_first");
-  std::ofstream("switch.toml") << kBase;
-  REQUIRE(gd::test::graindrop("run switch.toml --quiet --out switch_first --set simulation.duration=5e-6 "
-                              "--set output.checkpoint_every=5e-6") == 0);
-  const std::string resume =
-      "run switch.toml --quiet --set simulation.duration=4e-5 "
-      "--set simulation.start_from='\"switch_first/checkpoint.bin\"' ";
+  const std::string resume = checkpointedBase("switch") + "--set simulation.duration=4e-5 ";
   for (double e : {0.61, 0.4}) {
     INFO("e = " << e);
     std::filesystem::remove_all("switch_e");
@@ -332,10 +325,7 @@ TEST_CASE("a run started from a checkpoint takes the scene's own e, F_coh and mu
   // Friction: the same checkpoint with grain 0 also moving sideways at 3 cm/s (taken frictionless, as kBase
   // is), resumed with mu = 0 and 0.5. Only friction spins the grains: none without it; with it both alike
   // (equal grains, equal and opposite tangential forces), about z.
-  std::filesystem::remove_all("switch_first");
-  REQUIRE(gd::test::graindrop(
-              "run switch.toml --quiet --out switch_first --set simulation.duration=5e-6 "
-              "--set output.checkpoint_every=5e-6 --set 'grains.0.velocity=[0.05, 0.03, 0.0]'") == 0);
+  checkpointedBase("switch", "--set 'grains.0.velocity=[0.05, 0.03, 0.0]'");
   for (const char* mu : {"0.0", "0.5"}) {
     INFO("mu = " << mu);
     std::filesystem::remove_all("switch_mu");

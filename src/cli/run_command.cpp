@@ -332,9 +332,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
         const ValueOrigin& o = scene.startFromOrigin;
         throw SceneError(o.source, o.line, o.key, e.what() + o.note);
       }
-      if (scene.addGrains)  // checked against the checkpoint's grains and the step when the scene loaded
-        for (const GrainDesc& g : scene.grains)
-          world->addGrain(g.position, 0.5 * g.diameter, g.velocity, g.angularVelocity);
+      if (scene.addGrains) addSceneGrains(scene, *world);  // checked against the checkpoint's when it loaded
     }
   } catch (const std::exception& e) {
     return refuseInput(e, options.scene);

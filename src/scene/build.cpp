@@ -23,11 +23,14 @@ std::unique_ptr<World> buildWorld(const SceneDesc& scene, int threads) {
   return buildWorld(scene, worldSettings(scene, threads));
 }
 
+void addSceneGrains(const SceneDesc& scene, World& world) {
+  for (const GrainDesc& g : scene.grains)
+    world.addGrain(g.position, 0.5 * g.diameter, g.velocity, g.angularVelocity);
+}
+
 std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings, bool withGrains) {
   auto world = std::make_unique<World>(settings);
-  if (withGrains)
-    for (const GrainDesc& g : scene.grains)
-      world->addGrain(g.position, 0.5 * g.diameter, g.velocity, g.angularVelocity);
+  if (withGrains) addSceneGrains(scene, *world);
   for (const WallDesc& w : scene.walls)
     world->addWall(w.geometry, w.motion);
   return world;

@@ -957,10 +957,13 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   // form. The grains it starts with: a resumed checkpoint's (with their own masses, which it keeps), else its
   // own. Where these are all (no hopper raining in) their lightest, and a lone grain has only its wall
   // contact, as World sees them; otherwise the material's grains too, and pairs.
-  std::size_t count = scene.grains.size();
+  std::size_t count = 0;
   double lightest = std::numeric_limits<double>::infinity();
-  for (const auto& g : scene.grains)
-    lightest = std::min(lightest, scene.density * sphereVolume(g.diameter));
+  if (scene.startFrom.empty() || scene.addGrains) {
+    count = scene.grains.size();
+    for (const auto& g : scene.grains)
+      lightest = std::min(lightest, scene.density * sphereVolume(g.diameter));
+  }
   if (!scene.startFrom.empty()) {
     Grains resumed;
     try {
@@ -992,8 +995,7 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
                                    "checkpoint starts with the checkpoint's grains alone (" +
                                    std::to_string(resumed.size()) + " of them; add_grains = true adds them)");
     }
-    count = resumed.size() + (scene.addGrains ? scene.grains.size() : 0);
-    if (!scene.addGrains) lightest = std::numeric_limits<double>::infinity();
+    count += resumed.size();
     for (const double m : resumed.mass)
       lightest = std::min(lightest, m);
   }

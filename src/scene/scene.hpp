@@ -160,5 +160,7 @@ std::unique_ptr<World> buildWorld(const SceneDesc& scene, int threads);
 // The scene's walls, and its grains unless `withGrains` is false (a run resumed from a checkpoint).
 std::unique_ptr<World> buildWorld(const SceneDesc& scene, const WorldSettings& settings,
                                   bool withGrains = true);
+// Adds the scene's grains (explicit and filled) to a world: buildWorld's, or a resumed one's (add_grains).
+void addSceneGrains(const SceneDesc& scene, World& world);
 
 }  // namespace gd

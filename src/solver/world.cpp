@@ -780,7 +780,6 @@ void World::load(BinaryReader& in) {
     throw std::logic_error("World::load: the world must be new and empty");
   const SavedHead h = readHead(in, grains_);
   steps_ = h.steps, stepOrigin_ = h.stepOrigin, timeOrigin_ = h.timeOrigin;
-  const double dt = h.dt, skin = h.skin, shell = h.shell, wallShellWas = h.wallShell;
   nextId_ = h.nextId;
   updatesSinceSort_ = h.updatesSinceSort;
   needsPairUpdate_ = h.needsPairUpdate, forceAllAabbs_ = h.forceAllAabbs, uniformGrains_ = h.uniformGrains;
@@ -849,13 +848,13 @@ void World::load(BinaryReader& in) {
 
   layout_ = BlockLayout::forGrains(grains_.size(), minimumBlock_);
   // A different dt continues the clock from the checkpoint's time.
-  if (dt != settings_.dt) {
-    timeOrigin_ = timeOrigin_ + double(steps_ - stepOrigin_) * dt;
+  if (h.dt != settings_.dt) {
+    timeOrigin_ = timeOrigin_ + double(steps_ - stepOrigin_) * h.dt;
     stepOrigin_ = steps_;
   }
-  const bool sameCutoff = (settings_.skin <= 0.0 || settings_.skin == skin) && shell == grainShell() &&
-                          wallShellWas == wallShell();
-  if (settings_.skin <= 0.0) settings_.skin = skin;
+  const bool sameCutoff = (settings_.skin <= 0.0 || settings_.skin == h.skin) && h.shell == grainShell() &&
+                          h.wallShell == wallShell();
+  if (settings_.skin <= 0.0) settings_.skin = h.skin;
   createBullet();
   bullet_->setFreshFlags(fresh);
   if (paths.size() != 0 && sameCutoff) bullet_->setPaths(grains_, paths);
