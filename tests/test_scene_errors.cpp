@@ -145,6 +145,14 @@ TEST_CASE("a run's summary holds the issue's keys, and its progress goes to stde
   CHECK(number("max_overlap_over_diameter") == Approx(sunk / d).epsilon(1e-3));
   for (const char* stage : {"pairs_s", "forces_s", "integration_s", "output_s"})
     CHECK(number(stage) >= 0.0);
+  // The world's set-up (Bullet's world, the first pairs and forces) is a stage of its own, and the rate of
+  // stepping leaves it out with the outputs: the steps' time holds the stages, and fits in the wall time
+  // beside the set-up and the outputs.
+  const double setup = number("setup_s"),
+               stepping = number("grains") * number("steps") / number("particle_steps_per_s");
+  CHECK(setup > 0.0);
+  CHECK(stepping >= number("pairs_s") + number("forces_s") + number("integration_s"));
+  CHECK(stepping + setup + number("output_s") <= number("wall_time_s"));
   // Off a terminal: plain lines, the last at 100 % with the simulated time.
   const std::string err = gd::test::slurpFile("progress.err");
   INFO(err);

@@ -175,7 +175,8 @@ std::string summaryJson(const SceneDesc& scene, World& world, const HopperContro
   j.end();
   j.key("profile").begin();
   j.field("pairs_s", p.pairs).field("forces_s", p.forces).field("integration_s", p.integration);
-  j.field("output_s", p.output).field("pair_updates", p.pairUpdates - from.pairUpdates);
+  j.field("output_s", p.output).field("setup_s", p.setup);
+  j.field("pair_updates", p.pairUpdates - from.pairUpdates);
   j.field("spatial_sorts", p.spatialSorts - from.spatialSorts);
   j.field("relayouts", p.relayouts - from.relayouts);
   j.field("aabb_updates", world.pairFinderStats().aabbUpdates);
@@ -423,7 +424,9 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
     snapshot();
     draw(false);
     const auto stepStart = clock::now();
-    const double outputBefore = world->profile().output;
+    // The steps' time leaves out the outputs and the world's one-off set-up (at its first step), as LAMMPS's
+    // loop time leaves out its setup: particle_steps_per_s is the rate of stepping.
+    const double outputBefore = world->profile().output, setupBefore = world->profile().setup;
     double stepTime = 0.0;
     bool plugged = hopper && hopper->openedAt() < 0.0;
     // The wall time to the plug's removal, if it happens in this run (NaN otherwise).
@@ -453,7 +456,7 @@ int runScene(const RunOptions& options, const SceneDesc& scene, const std::strin
       }
     }
     stepTime = std::chrono::duration<double>(clock::now() - stepStart).count() -
-               (world->profile().output - outputBefore);
+               (world->profile().output - outputBefore) - (world->profile().setup - setupBefore);
     progress.update(world->stepCount() - first, world->time(), true);
     if (trajectory) trajectory->commit();
     wallForces.write(outDir + "/walls.csv");

@@ -11,6 +11,7 @@ struct StageProfile {
   double forces = 0.0;             // s, contact kernels
   double integration = 0.0;        // s, predict and correct
   double output = 0.0;             // s, writing results (filled by the caller that writes them)
+  double setup = 0.0;              // s, the world's one-off set-up: Bullet's world, first pairs and forces
   std::uint64_t pairUpdates = 0;   // broadphase consultations
   std::uint64_t spatialSorts = 0;  // grain re-orderings for locality
   std::uint64_t relayouts = 0;     // contact tables laid out again between pair updates (busy pairs first)

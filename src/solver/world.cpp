@@ -620,7 +620,10 @@ void World::closeKick() const {
 }
 
 void World::step() {
-  if (!initialised_) initialise();
+  if (!initialised_) {
+    StageTimer t(profile_.setup);
+    initialise();
+  }
   const double tNext = double(steps_ + 1) * settings_.dt;
   bool moved;
   {
@@ -855,6 +858,7 @@ void World::load(BinaryReader& in) {
   const bool sameCutoff = (settings_.skin <= 0.0 || settings_.skin == h.skin) && h.shell == grainShell() &&
                           h.wallShell == wallShell();
   if (settings_.skin <= 0.0) settings_.skin = h.skin;
+  StageTimer t(profile_.setup);
   createBullet();
   bullet_->setFreshFlags(fresh);
   if (paths.size() != 0 && sameCutoff) bullet_->setPaths(grains_, paths);
