@@ -135,3 +135,5 @@ add_executable(graindrop_render_bench EXCLUDE_FROM_ALL bench/render/render_bench
 target_link_libraries(graindrop_render_bench PRIVATE graindrop_render)
 add_executable(graindrop_analysis_bench EXCLUDE_FROM_ALL bench/analysis/analysis_bench.cpp)
 target_link_libraries(graindrop_analysis_bench PRIVATE graindrop_scene)
+add_executable(graindrop_oblique_bench EXCLUDE_FROM_ALL bench/oblique/oblique_bench.cpp)
+target_link_libraries(graindrop_oblique_bench PRIVATE graindrop_engine)
