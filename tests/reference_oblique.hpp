@@ -15,6 +15,7 @@ namespace gd::test {
 
 struct ObliqueImpact {
   double stiffness, tangentialStiffness, mass, radius, restitution, friction;
+  double tangentialDampingRatio = -1.0;  // c_t / c_n; < 0: 1 (gamma_t = gamma_n, the paper's choice)
 
   struct Rebound {
     double vx, vz, wy;  // m/s, m/s, rad/s after the contact
@@ -26,7 +27,8 @@ struct ObliqueImpact {
   // vz0 < 0: towards the plane; wy0, rad/s: the spin at first touch (u = v_x - r w_y the contact point's
   // slip).
   Rebound rebound(double vx0, double vz0, double wy0 = 0.0) const {
-    const double c = damping(), inertia = 0.4 * mass * radius * radius;
+    const double c = damping(), ct = c * (tangentialDampingRatio < 0.0 ? 1.0 : tangentialDampingRatio),
+                 inertia = 0.4 * mass * radius * radius;
     const double tc = M_PI / std::sqrt(stiffness / mass - 0.25 * (c / mass) * (c / mass));
     const double h = tc / 100000.0;
     struct S {
@@ -35,7 +37,7 @@ struct ObliqueImpact {
     auto normal = [&](const S& s) { return stiffness * s.delta - c * s.vz; };  // delta' = -v_z
     auto tangential = [&](const S& s) {
       const double u = s.vx - radius * s.wy, limit = friction * std::max(normal(s), 0.0);
-      return std::clamp(-tangentialStiffness * s.xi - c * u, -limit, limit);
+      return std::clamp(-tangentialStiffness * s.xi - ct * u, -limit, limit);
     };
     auto rate = [&](const S& s) {
       const double ft = tangential(s);
@@ -54,9 +56,9 @@ struct ObliqueImpact {
       next = add(next, k4, h / 6.0);
       // A sliding contact's spring is the cut force's.
       const double u = next.vx - radius * next.wy, limit = friction * std::max(normal(next), 0.0);
-      if (std::fabs(-tangentialStiffness * next.xi - c * u) > limit && tangentialStiffness > 0.0)
+      if (std::fabs(-tangentialStiffness * next.xi - ct * u) > limit && tangentialStiffness > 0.0)
         next.xi =
-            -(std::copysign(limit, -tangentialStiffness * next.xi - c * u) + c * u) / tangentialStiffness;
+            -(std::copysign(limit, -tangentialStiffness * next.xi - ct * u) + ct * u) / tangentialStiffness;
       if (next.delta <= 0.0 && k > 0) return {next.vx, next.vz, next.wy};
       s = next;
     }

@@ -22,20 +22,24 @@ struct Errors {
   double vx = 0.0, spin = 0.0;  // |engine - reference| / v_t, for v_x and r w_y
 };
 
-Errors impact(double e, double tangent, int divisions) {
+// e_t < 0: gamma_t = gamma_n (the paper's choice); else gamma_t from e_t (scenes' tangential_restitution).
+Errors impact(double e, double tangent, int divisions, double et = -1.0) {
   const double d = 200e-6, r = 0.5 * d, m = 2500.0 * gd::kPi / 6.0 * d * d * d, vn = 0.1, vt = tangent * vn;
   gd::WorldSettings s;
   s.grainContacts.normalStiffness = s.grainContacts.tangentialStiffness = 500.0;
   s.grainContacts.restitution = e;
   s.grainContacts.friction = 0.5;
   s.grainContacts.cohesionForce = 0.0;
+  s.grainContacts.tangentialRestitution = et;
   s.wallContacts = s.grainContacts;
   s.density = 2500.0;
   s.gravity = {0, 0, 0};
   s.threads = 1;
   const double tc = s.wallContacts.contactTime(m);
   s.dt = tc / divisions;
-  const gd::test::ObliqueImpact reference{500.0, 500.0, m, r, e, 0.5};
+  gd::test::ObliqueImpact reference{500.0, 500.0, m, r, e, 0.5};
+  if (et >= 0.0)  // c_t / c_n (at e = 1 there is no c_n: gamma_t = gamma_n = 0 is the only case run)
+    reference.tangentialDampingRatio = s.wallContacts.tangentialDamping() / s.wallContacts.normalDamping();
   const auto expected = reference.rebound(vt, -vn);
   Errors out;
   for (int phase = 0; phase < 4; ++phase) {
@@ -53,6 +57,27 @@ Errors impact(double e, double tangent, int divisions) {
 
 }  // namespace
 
+// One table row pair (v_x, r w_y) for `label`: the largest errors over v_t/v_n at each dt, and the order.
+void rows(const char* label, double e, double et, const std::vector<double>& tangents,
+          const std::vector<int>& divisions) {
+  std::vector<Errors> worst(divisions.size());
+  for (std::size_t k = 0; k < divisions.size(); ++k)
+    for (const double t : tangents) {
+      const Errors x = impact(e, t, divisions[k], et);
+      worst[k].vx = std::max(worst[k].vx, x.vx);
+      worst[k].spin = std::max(worst[k].spin, x.spin);
+    }
+  for (int which = 0; which < 2; ++which) {
+    std::printf("| %s | %s |", label, which == 0 ? "v_x" : "r w_y");
+    for (const Errors& x : worst)
+      std::printf(" %.2e |", which == 0 ? x.vx : x.spin);
+    const std::size_t n = worst.size();
+    const double a = which == 0 ? worst[n - 2].vx : worst[n - 2].spin,
+                 b = which == 0 ? worst[n - 1].vx : worst[n - 1].spin;
+    std::printf(" %.2f |\n", std::log2(a / b));
+  }
+}
+
 int main() {
   const std::vector<double> restitutions{0.04, 0.1, 0.2, 0.4, 0.61, 0.88, 1.0};
   const std::vector<double> tangents{0.1, 0.5, 1.0, 3.0, 10.0};
@@ -67,22 +92,10 @@ int main() {
       "v_t.\n\n");
   std::printf("| e | error | t_c/25 | t_c/50 | t_c/100 | t_c/200 | order (t_c/100 to t_c/200) |\n");
   std::printf("|---:|---|---:|---:|---:|---:|---:|\n");
-  std::vector<std::vector<Errors>> worstAt;  // [e][dt], for the order
+  char label[32];
   for (const double e : restitutions) {
-    std::vector<Errors> worst(divisions.size());
-    for (std::size_t k = 0; k < divisions.size(); ++k)
-      for (const double t : tangents) {
-        const Errors x = impact(e, t, divisions[k]);
-        worst[k].vx = std::max(worst[k].vx, x.vx);
-        worst[k].spin = std::max(worst[k].spin, x.spin);
-      }
-    for (int which = 0; which < 2; ++which) {
-      std::printf("| %.2f | %s |", e, which == 0 ? "v_x" : "r w_y");
-      for (const Errors& x : worst)
-        std::printf(" %.2e |", which == 0 ? x.vx : x.spin);
-      const double a = which == 0 ? worst[2].vx : worst[2].spin, b = which == 0 ? worst[3].vx : worst[3].spin;
-      std::printf(" %.2f |\n", std::log2(a / b));
-    }
+    std::snprintf(label, sizeof label, "%.2f", e);
+    rows(label, e, -1.0, tangents, divisions);
   }
   std::printf("\nAt t_c/50, by v_t/v_n (the larger of the two errors):\n\n| e |");
   for (const double t : tangents)
@@ -99,5 +112,16 @@ int main() {
     }
     std::printf("\n");
   }
+  std::printf(
+      "\nThe same with a weaker tangential dashpot (gamma_t from e_t, the scenes' "
+      "`tangential_restitution`; the reference with the same c_t): e = 0.04 and 0.1 as above, "
+      "largest errors over v_t/v_n:\n\n");
+  std::printf("| e, e_t | error | t_c/25 | t_c/50 | t_c/100 | t_c/200 | order (t_c/100 to t_c/200) |\n");
+  std::printf("|---|---|---:|---:|---:|---:|---:|\n");
+  for (const double e : {0.04, 0.1})
+    for (const double et : {0.61, 1.0}) {
+      std::snprintf(label, sizeof label, "%.2f, %.2f", e, et);
+      rows(label, e, et, tangents, divisions);
+    }
   return 0;
 }
