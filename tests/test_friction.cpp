@@ -319,6 +319,52 @@ TEST_CASE(
 }
 
 TEST_CASE(
+    "at strong normal damping (e = 0.04) with a tangential dashpot of its own (e_t), oblique impacts rebound "
+    "as the reference, at second order in dt",
+    "[friction][collision][reference][convergence]") {
+  // tangential_restitution sets gamma_t from k_t and e_t: c_t = 2 zeta(e_t) (k_t m_eff)^(1/2), with the
+  // normal dashpot's c_n = 2 zeta(e) (k_n m_eff)^(1/2) left at e = 0.04, where the normal force jumps most at
+  // the onset (its dashpot's c_n v_n) and turns to a pull before the overlap ends. The reference takes the
+  // same c_t. With gamma_t = gamma_n instead, the explicit tangential dashpot (a = 3.5 c_t dt / m_eff = 0.45
+  // at t_c/50) leaves errors of up to 3.3 % of v_t that fall only as dt (bench/oblique, docs/model.md); with
+  // e_t = 0.61 or 1 they are at most 0.65 % at t_c/50 and fall as dt^2. Errors over the incoming v_t (the
+  // spin after a sticking impact can be near zero), the largest over four onset phases within the step.
+  const double e = 0.04, et = GENERATE(0.61, 1.0);
+  const double m = grainMass(), r = 0.5 * kDiameter, vn = 0.1, k = 500.0, mu = 0.5;
+  ObliqueImpact reference{k, k, m, r, e, mu};
+  reference.tangentialDampingRatio = dampingRatio(et) / dampingRatio(e);  // k_t = k_n: c_t / c_n
+  WorldSettings s = collisionSettings(e);
+  s.wallContacts.friction = mu;
+  s.wallContacts.tangentialRestitution = et;
+  const double tc = contactTime(e, k, m);
+  double worst[3] = {0.0, 0.0, 0.0};  // at t_c/50, t_c/100, t_c/200
+  for (const double tangent : {0.1, 0.5, 1.0, 3.0, 10.0}) {
+    const ObliqueImpact::Rebound expected = reference.rebound(tangent * vn, -vn);
+    for (int d = 0; d < 3; ++d) {
+      s.dt = tc / (50.0 * double(1 << d));
+      for (int phase = 0; phase < 4; ++phase) {
+        World w(s);
+        w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+        w.addGrain({0, 0, r + (0.1 + 0.25 * phase) * vn * s.dt}, r, {tangent * vn, 0, -vn});
+        while (w.time() < 3.0 * tc)
+          w.step();
+        const Vec3 v = w.grains().velocity[0], spin = w.grains().angularVelocity[0];
+        const double error =
+            std::max(std::fabs(v.x - expected.vx), r * std::fabs(spin.y - expected.wy)) / (tangent * vn);
+        INFO("e_t = " << et << ", v_t / v_n = " << tangent << ", dt = t_c/" << 50 * (1 << d) << ", phase "
+                      << phase << ": v_x " << v.x << " (reference " << expected.vx << "), w_y " << spin.y
+                      << " (reference " << expected.wy << ")");
+        worst[d] = std::max(worst[d], error);
+      }
+    }
+  }
+  INFO("e_t = " << et << ": largest errors " << worst[0] << ", " << worst[1] << ", " << worst[2]);
+  CHECK(worst[0] < 8e-3);
+  // Second order: halving dt from t_c/100 divides the largest error by 2^1.7 at least (measured 2^1.89).
+  CHECK(worst[1] / worst[2] > std::pow(2.0, 1.7));
+}
+
+TEST_CASE(
     "a plane set moving under a resting sphere carries it to 2/7 of its speed, rolling; removed, it lets the "
     "sphere fall freely",
     "[friction][walls][analytic]") {

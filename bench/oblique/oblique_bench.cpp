@@ -38,8 +38,10 @@ Errors impact(double e, double tangent, int divisions, double et = -1.0) {
   const double tc = s.wallContacts.contactTime(m);
   s.dt = tc / divisions;
   gd::test::ObliqueImpact reference{500.0, 500.0, m, r, e, 0.5};
-  if (et >= 0.0)  // c_t / c_n (at e = 1 there is no c_n: gamma_t = gamma_n = 0 is the only case run)
-    reference.tangentialDampingRatio = s.wallContacts.tangentialDamping() / s.wallContacts.normalDamping();
+  // c_t / c_n = zeta(e_t) / zeta(e) with k_t = k_n, zeta(e) = -ln e / (pi^2 + ln^2 e)^(1/2), from the
+  // definition rather than the engine's (at e = 1 there is no c_n: only gamma_t = gamma_n = 0 is run).
+  auto zeta = [](double x) { return -std::log(x) / std::hypot(gd::kPi, std::log(x)); };
+  if (et >= 0.0) reference.tangentialDampingRatio = zeta(et) / zeta(e);
   const auto expected = reference.rebound(vt, -vn);
   Errors out;
   for (int phase = 0; phase < 4; ++phase) {
