@@ -891,6 +891,49 @@ diameter = 150e-6
   CHECK(close > 50);
 }
 
+TEST_CASE("a fill pressed into the hopper's walls is refused too, and clear_of_walls keeps it clear of them",
+          "[scene][errors][hopper]") {
+  // The hopper's cylinder (D_H = 2 mm: R = 1 mm) and its base plate at z = 0, plugged at the start, are walls
+  // as the scene's own are. A 12 x 12 lattice of 200 um grains, sites at x, y in +-{0.1, 0.3, ..., 1.1} mm:
+  // those with R - r < rho < R + r straddle the cylinder; a layer at z = 0.05 mm presses 50 um into the base.
+  const double R = 1e-3, r = 1e-4;
+  std::size_t straddling = 0, clear = 0;
+  for (int i = 0; i < 12; ++i)
+    for (int j = 0; j < 12; ++j) {
+      const double rho = std::hypot(-1.1e-3 + 0.2e-3 * i, -1.1e-3 + 0.2e-3 * j);
+      (rho > R - r && rho < R + r ? straddling : clear) += 1;
+    }
+  REQUIRE(straddling > 0);
+  auto scene = [](const std::string& min, const std::string& max, const std::string& extra) {
+    return "[simulation]\nduration = 1e-5\ndt = 2e-7\n"  // lines 1-3
+           "[material]\ndiameter = 200e-6\n"             // 4-5
+           "[[fill]]\ntype = \"lattice\"\nmin = " +
+           min + "\nmax = " + max + "\n" +  // 6-9
+           extra +                          // 10, or none
+           "[hopper]\ndiameter = 2e-3\naperture = 0.8e-3\ngrains = 50\nopen_at = 1.0\n";
+  };
+  const std::string wide = "[-1.2e-3, -1.2e-3, 0.5e-3]", wideTop = "[1.2e-3, 1.2e-3, 0.72e-3]";
+  const Outcome o = run("fill_in_hopper", scene(wide, wideTop, ""));
+  expectError(o, "fill_in_hopper.toml", 8, "fill[0].min",
+              "the box reaches into the hopper's cylinder ([hopper] of line 10): " +
+                  std::to_string(straddling) + " of the fill's 144 grains would start pressed into a wall");
+  const Outcome base =
+      run("fill_in_hopper_base", scene("[-0.6e-3, -0.6e-3, -0.05e-3]", "[0.6e-3, 0.6e-3, 0.16e-3]", ""));
+  expectError(base, "fill_in_hopper_base.toml", 8, "fill[0].min",
+              "the box reaches into the hopper's base, its aperture plugged ([hopper] of line 10): 36 of the "
+              "fill's 36 grains would start pressed into a wall, by up to 5e-05 m");
+  // With clear_of_walls the lattice keeps the sites clear of the cylinder, wholly inside or outside it.
+  const gd::SceneDesc s =
+      gd::parseScene(scene(wide, wideTop, "clear_of_walls = true\n"), "clear_hopper.toml", {});
+  REQUIRE(s.grains.size() == clear);
+  std::size_t touching = 0;
+  for (const auto& g : s.grains) {
+    const double rho = std::hypot(g.position.x, g.position.y);
+    touching += rho > R - r * (1.0 + 1e-9) && rho < R + r * (1.0 - 1e-9) ? 1 : 0;
+  }
+  CHECK(touching == 0);
+}
+
 TEST_CASE("a fill pressed into a wall is refused, and clear_of_walls leaves its grains touching walls out",
           "[scene][errors]") {
   // A 10 x 10 x 2 lattice of 200 um grains, sites at x, y in +-{0.1, 0.3, ..., 0.9} mm and z = 1.1 and 1.3

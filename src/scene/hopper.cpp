@@ -33,12 +33,18 @@ const char* HopperController::phaseName() const {
   return "?";
 }
 
+std::array<WallGeometry, 2> hopperWalls(const HopperDesc& d, double grainDiameter) {
+  const double R = 0.5 * d.diameter;
+  return {cylinderWall({0, 0, 0}, {0, 0, 1}, R, d.height),
+          plateWall({0, 0, 0}, {0, 0, 1}, 0.0, R + grainDiameter)};
+}
+
 void HopperController::addWalls(World& world) {
-  const double R = 0.5 * d_.diameter;
-  world.addWall(cylinderWall({0, 0, 0}, {0, 0, 1}, R, d_.height));
+  const std::array<WallGeometry, 2> walls = hopperWalls(d_, grainDiameter_);
+  world.addWall(walls[0]);
   // The base: a plate whose hole is closed (the plug) until the hopper opens; then the same wall gets its
   // aperture, so no grain ever sees two coincident surfaces.
-  plugWall_ = world.addWall(plateWall({0, 0, 0}, {0, 0, 1}, 0.0, R + grainDiameter_));
+  plugWall_ = world.addWall(walls[1]);
   mass_ = world.settings().density * sphereVolume(grainDiameter_);
 }
 

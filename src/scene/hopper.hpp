@@ -37,6 +37,11 @@ struct HopperDesc {
   double actEvery = 0.0;       // s between the controller's actions; 0: from the grain size (see hopper.cpp)
 };
 
+// The hopper's walls as they stand before it opens: the cylinder of diameter D_H and its height on the base
+// plane z = 0, and the base, a plate whose hole is closed by the plug (outer radius D_H/2 + d, d: the grain
+// diameter). HopperController::addWalls adds these; the scene checks its fills against them.
+std::array<WallGeometry, 2> hopperWalls(const HopperDesc& d, double grainDiameter);
+
 // Per-block times split between the grains above the aperture plane (z > 0: the hopper) and below it (the
 // stream), each block's in proportion to its grains on either side. The stream's share also by depth below
 // the plane, in the bins [kStreamDepths[k], kStreamDepths[k + 1]) m, each grain taking its block's mean.

@@ -601,7 +601,80 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     scene.walls.push_back(readWall(w, c, sceneDir));
   }
 
-  const WallClearance clearance(scene.walls);
+  // [hopper], before the fills, which keep clear of its walls too
+  long hopperLine = 0, hopperGrainsLine = 0;
+  if (const toml::table* hop = subTable(c, root, "hopper")) {
+    Section h(c, hop, "hopper", lineOf(hop));
+    hopperLine = lineOf(hop);
+    HopperDesc& d = scene.hopper;
+    d.enabled = true;
+    d.diameter = h.number("diameter", Quantity::Length);
+    h.positive("diameter", d.diameter);
+    // The grains rain in inside the cylinder: it must hold one (the hopper's grains are the material's).
+    if (!(d.diameter > scene.diameter))
+      h.error("diameter",
+              "must exceed the grain diameter " + show(scene.diameter) + " m, got " + show(d.diameter));
+    d.aperture = h.number("aperture", Quantity::Length);
+    h.positive("aperture", d.aperture);
+    if (!(d.aperture < d.diameter)) h.error("aperture", "must be smaller than the hopper's diameter");
+    const std::int64_t n = h.integer("grains", -1);
+    if (n <= 0) h.error("grains", "missing or non-positive N_hop");
+    d.grains = std::uint64_t(n);
+    hopperGrainsLine = h.lineOfKey("grains");  // N_hop with the fills' grains: checked after them
+    // Default height: the settled bed (packing fraction ~0.6) plus room to rain grains in.
+    const double bed =
+        double(d.grains) * sphereVolume(scene.diameter) / (0.6 * kPi * 0.25 * d.diameter * d.diameter);
+    d.height = h.number("height", Quantity::Length, 1.3 * bed + 10.0 * scene.diameter);
+    h.positive("height", d.height);
+    if (d.height < bed + 5.0 * scene.diameter)
+      h.error("height", "too low for N_hop grains and the rain region above them (at least " +
+                            show(bed + 5.0 * scene.diameter) + " m)");
+    d.rainRate = h.number("rain_rate", Quantity::Dimensionless, 0.0);
+    h.nonNegative("rain_rate", d.rainRate);
+    d.rainSpeed = h.number("rain_speed", Quantity::Velocity, 0.3);
+    h.nonNegative("rain_speed", d.rainSpeed);
+    const toml::node* open = hop->get("open_at");
+    std::string why;
+    double seconds = 0.0;
+    if (open && open->is_string() && open->as_string()->get() == "settled") {
+      h.text("open_at");
+      d.openAt = -1.0;
+    } else if (open && open->is_string() &&
+               !parseQuantity(open->as_string()->get(), Quantity::Time, seconds, why)) {
+      h.error("open_at", why + "; open_at is a time (\"20 ms\", or s) or \"settled\"");
+    } else {
+      d.openAt = h.number("open_at", Quantity::Time, -1.0);
+      if (h.has("open_at")) h.nonNegative("open_at", d.openAt);
+    }
+    d.settledSpeed = h.number("settled_speed", Quantity::Velocity, 1e-3);
+    h.positive("settled_speed", d.settledSpeed);
+    d.sinkDepth = h.number("sink_depth", Quantity::Length, std::numeric_limits<double>::infinity());
+    h.positive("sink_depth", d.sinkDepth);
+    const std::int64_t batch = h.integer("batch", 8);
+    if (batch < 1) h.error("batch", "must be at least 1 grain");
+    d.batch = std::uint64_t(batch);
+    d.measureEvery = h.number("measure_every", Quantity::Time, 1e-3);
+    h.positive("measure_every", d.measureEvery);
+    d.transient = h.number("transient", Quantity::Time, 0.0);
+    h.nonNegative("transient", d.transient);
+    h.finish();
+  }
+
+  // The walls the grains start among: the scene's, and the hopper's as they stand before it opens.
+  std::vector<WallDesc> startWalls = scene.walls;
+  if (scene.hopper.enabled)
+    for (const WallGeometry& g : hopperWalls(scene.hopper, scene.diameter))
+      startWalls.push_back({g, WallMotion{}, "", hopperLine});
+  // A start wall as an error message names it.
+  auto startWallName = [&](std::size_t w) {
+    if (w < scene.walls.size())
+      return "walls[" + std::to_string(w) + "] (the " + wallKindName(scene.walls[w].geometry.kind) +
+             " of line " + std::to_string(scene.walls[w].line) + ")";
+    return std::string(w == scene.walls.size() ? "the hopper's cylinder"
+                                               : "the hopper's base, its aperture plugged") +
+           " ([hopper] of line " + std::to_string(hopperLine) + ")";
+  };
+  const WallClearance clearance(startWalls);
 
   // [[fill]]
   k = 0;
@@ -661,6 +734,11 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     ++k;
   }
 
+  if (scene.hopper.enabled)
+    if (const std::string why = grainLimit(double(scene.grains.size()) + double(scene.hopper.grains));
+        !why.empty())
+      fail(c, hopperGrainsLine, "hopper.grains", "with N_hop, the scene's " + why);
+
   // Where the scene gives grain i: an explicit grain's position, or its fill's min (line, key).
   auto grainKey = [&](std::size_t i) -> std::pair<long, std::string> {
     if (i < grainLines.size()) return {grainLines[i], "grains[" + std::to_string(i) + "].position"};
@@ -713,73 +791,14 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     }
     if (pressed == 0) continue;
     std::ostringstream m;
-    m << "the box reaches into walls[" << wall << "] (the " << wallKindName(scene.walls[wall].geometry.kind)
-      << " of line " << scene.walls[wall].line << "): " << pressed << " of the fill's " << end - fillBegin[f]
-      << " grains would start pressed into a wall, by up to " << show(most) << " m (" << show(most / diameter)
-      << " of a diameter)";
+    m << "the box reaches into " << startWallName(wall) << ": " << pressed << " of the fill's "
+      << end - fillBegin[f] << " grains would start pressed into a wall, by up to " << show(most) << " m ("
+      << show(most / diameter) << " of a diameter)";
     if (allowed > 0.0)
       m << ", more than the " << show(allowed) << " m the lattice allows (its grains' overlap "
         << show(compression) << " m and sqrt(3) times its jitter)";
     m << "; shrink the box, or set clear_of_walls = true to leave those grains out";
     fail(c, fillMinLines[f], "fill[" + std::to_string(f) + "].min", m.str());
-  }
-
-  // [hopper]
-  if (const toml::table* hop = subTable(c, root, "hopper")) {
-    Section h(c, hop, "hopper", lineOf(hop));
-    HopperDesc& d = scene.hopper;
-    d.enabled = true;
-    d.diameter = h.number("diameter", Quantity::Length);
-    h.positive("diameter", d.diameter);
-    // The grains rain in inside the cylinder: it must hold one (the hopper's grains are the material's).
-    if (!(d.diameter > scene.diameter))
-      h.error("diameter",
-              "must exceed the grain diameter " + show(scene.diameter) + " m, got " + show(d.diameter));
-    d.aperture = h.number("aperture", Quantity::Length);
-    h.positive("aperture", d.aperture);
-    if (!(d.aperture < d.diameter)) h.error("aperture", "must be smaller than the hopper's diameter");
-    const std::int64_t n = h.integer("grains", -1);
-    if (n <= 0) h.error("grains", "missing or non-positive N_hop");
-    d.grains = std::uint64_t(n);
-    if (const std::string why = grainLimit(double(scene.grains.size()) + double(d.grains)); !why.empty())
-      h.error("grains", "with N_hop, the scene's " + why);
-    // Default height: the settled bed (packing fraction ~0.6) plus room to rain grains in.
-    const double bed =
-        double(d.grains) * sphereVolume(scene.diameter) / (0.6 * kPi * 0.25 * d.diameter * d.diameter);
-    d.height = h.number("height", Quantity::Length, 1.3 * bed + 10.0 * scene.diameter);
-    h.positive("height", d.height);
-    if (d.height < bed + 5.0 * scene.diameter)
-      h.error("height", "too low for N_hop grains and the rain region above them (at least " +
-                            show(bed + 5.0 * scene.diameter) + " m)");
-    d.rainRate = h.number("rain_rate", Quantity::Dimensionless, 0.0);
-    h.nonNegative("rain_rate", d.rainRate);
-    d.rainSpeed = h.number("rain_speed", Quantity::Velocity, 0.3);
-    h.nonNegative("rain_speed", d.rainSpeed);
-    const toml::node* open = hop->get("open_at");
-    std::string why;
-    double seconds = 0.0;
-    if (open && open->is_string() && open->as_string()->get() == "settled") {
-      h.text("open_at");
-      d.openAt = -1.0;
-    } else if (open && open->is_string() &&
-               !parseQuantity(open->as_string()->get(), Quantity::Time, seconds, why)) {
-      h.error("open_at", why + "; open_at is a time (\"20 ms\", or s) or \"settled\"");
-    } else {
-      d.openAt = h.number("open_at", Quantity::Time, -1.0);
-      if (h.has("open_at")) h.nonNegative("open_at", d.openAt);
-    }
-    d.settledSpeed = h.number("settled_speed", Quantity::Velocity, 1e-3);
-    h.positive("settled_speed", d.settledSpeed);
-    d.sinkDepth = h.number("sink_depth", Quantity::Length, std::numeric_limits<double>::infinity());
-    h.positive("sink_depth", d.sinkDepth);
-    const std::int64_t batch = h.integer("batch", 8);
-    if (batch < 1) h.error("batch", "must be at least 1 grain");
-    d.batch = std::uint64_t(batch);
-    d.measureEvery = h.number("measure_every", Quantity::Time, 1e-3);
-    h.positive("measure_every", d.measureEvery);
-    d.transient = h.number("transient", Quantity::Time, 0.0);
-    h.nonNegative("transient", d.transient);
-    h.finish();
   }
 
   // [[render]]
