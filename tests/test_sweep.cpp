@@ -289,6 +289,43 @@ TEST_CASE("add_grains adds a resumed scene's grains to the checkpoint's, and ref
   CHECK(err.find("overlaps its grain id 0") != std::string::npos);
 }
 
+TEST_CASE("add_grains checks the grains it adds against the walls as the checkpoint has them",
+          "[scene][cli][checkpoint][walls]") {
+  // kBase with a floor at z = -0.5 mm rising at 20 m/s until 5e-6 s (at z = -0.4 mm from then on) and a
+  // ceiling at z = 1 mm removed at 2e-6 s, checkpointed at 5e-6 s. A grain added with its centre at z = -0.45
+  // mm is in front of the floor at t = 0 but behind it at the checkpoint: refused. One at z = 1.5 mm is
+  // behind the ceiling at t = 0, which the checkpoint no longer has: accepted, and it flies free.
+  const std::string walls =
+      "[[walls]]\ntype = \"plane\"\npoint = [0.0, 0.0, -0.5e-3]\nnormal = [0.0, 0.0, 1.0]\n"
+      "velocity = [0.0, 0.0, 20.0]\nmove_stop = 5e-6\n"
+      "[[walls]]\ntype = \"plane\"\npoint = [0.0, 0.0, 1e-3]\nnormal = [0.0, 0.0, -1.0]\n"
+      "remove_at = 2e-6\n";
+  std::filesystem::remove_all("moved_first");
+  std::ofstream("moved.toml") << std::string(kBase) + walls;
+  REQUIRE(gd::test::graindrop("run moved.toml --quiet --out moved_first --set simulation.duration=5e-6 "
+                              "--set output.checkpoint_every=5e-6") == 0);
+  const std::string resume =
+      "run moved.toml --quiet --set simulation.start_from='\"moved_first/checkpoint.bin\"' "
+      "--set simulation.add_grains=true --set 'grains.1.position=[0.0, 3e-3, 0.0]' ";
+  const std::string err =
+      refusal(resume + "--set 'grains.0.position=[0.0, 1e-3, -0.45e-3]' ", "moved_refused");
+  INFO(err);
+  CHECK(err.find("key 'grains[0].position'") != std::string::npos);
+  CHECK(err.find("is behind walls[0] (the plane of line") != std::string::npos);
+  std::filesystem::remove_all("moved_added");
+  REQUIRE(gd::test::graindrop(resume + "--out moved_added --set 'grains.0.position=[0.0, 2e-3, 1.5e-3]'") ==
+          0);
+  const std::string summary = slurpFile("moved_added/summary.json");
+  CHECK(gd::test::jsonNumber(summary, "grains") == 4.0);
+  // The same grains at t = 0, without the checkpoint, the other way round: the ceiling refuses the second.
+  const std::string fresh = "run moved.toml --quiet --set 'grains.1.position=[0.0, 3e-3, 0.0]' ";
+  CHECK(gd::test::graindrop(
+            fresh + "--out moved_fresh --set 'grains.0.position=[0.0, 1e-3, -0.45e-3]' 2> /dev/null") == 0);
+  const std::string ceiling =
+      refusal(fresh + "--set 'grains.0.position=[0.0, 2e-3, 1.5e-3]' ", "moved_fresh_refused");
+  CHECK(ceiling.find("is behind walls[1]") != std::string::npos);
+}
+
 TEST_CASE("a run started from a checkpoint takes the scene's own e, F_coh and mu, not the checkpoint's",
           "[scene][cli][checkpoint]") {
   // The grains of kBase approach at 0.1 m/s and touch at 1e-5 s. A checkpoint at 5e-6 s, with e = 0.61 and

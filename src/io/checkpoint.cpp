@@ -48,11 +48,11 @@ void writeCheckpoint(const std::string& path, const World& world, const HopperCo
   writeFileAtomically(path, std::string(out.bytes().begin(), out.bytes().end()));
 }
 
-Grains checkpointGrains(const std::string& path) {
+World::SavedStart checkpointStart(const std::string& path) {
   const std::string bytes = checkpointBytes(path);
   BinaryReader r(bytes.data(), bytes.size(), path);
   r.expect(kCheckpointMagic);
-  return World::readGrains(r);
+  return World::readStart(r);
 }
 
 std::string checkpointHeaderError(const std::string& path) {

@@ -660,11 +660,39 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
     h.finish();
   }
 
-  // The walls the grains start among: the scene's, and the hopper's as they stand before it opens.
+  // A resumed scene's checkpoint: its grains (which size the step, below) and its walls' states.
+  World::SavedStart resumed;
+  if (!scene.startFrom.empty()) {
+    try {
+      resumed = checkpointStart(scene.startFrom);
+    } catch (const std::runtime_error& e) {
+      sim.error("start_from", e.what());
+    }
+  }
+  // The walls the grains start among: the scene's, and the hopper's as they stand before it opens; for
+  // grains added to a checkpoint's (add_grains), the same walls as the checkpoint has them, moved, reshaped
+  // (the hopper's opened base) or removed.
   std::vector<WallDesc> startWalls = scene.walls;
   if (scene.hopper.enabled)
     for (const WallGeometry& g : hopperWalls(scene.hopper, scene.diameter))
       startWalls.push_back({g, WallMotion{}, "", hopperLine});
+  if (scene.addGrains) {
+    if (resumed.walls.size() != startWalls.size())
+      sim.error("start_from",
+                scene.startFrom + ": the scene has another number of walls than the checkpoint");
+    for (std::size_t w = 0; w < startWalls.size(); ++w) {
+      const World::SavedWall& saved = resumed.walls[w];
+      WallGeometry& g = startWalls[w].geometry;
+      if (saved.geometry.kind != g.kind)
+        sim.error("start_from",
+                  scene.startFrom + ": a wall of the scene is of another kind than in the checkpoint");
+      const std::shared_ptr<const TriangleMesh> mesh = g.mesh;
+      g = saved.geometry;
+      g.mesh = mesh;
+      startWalls[w].motion = WallMotion{};
+      if (!saved.active) startWalls[w].motion.removeAt = 0.0;  // gone: no grain meets it
+    }
+  }
   // A start wall as an error message names it.
   auto startWallName = [&](std::size_t w) {
     if (w < scene.walls.size())
@@ -751,11 +779,11 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   // plane's normal pointing away from the grains, or a fill's box reaching through it. A cylinder has grains
   // on either side, and a plate or a mesh two free sides, so only planes have a side that no grain can be on.
   for (std::size_t w = 0; w < scene.walls.size(); ++w) {
-    const WallGeometry& g = scene.walls[w].geometry;
-    if (g.kind != WallKind::Plane || !(scene.walls[w].motion.removeAt > 0.0)) continue;
+    const WallGeometry& g = startWalls[w].geometry;  // at the checkpoint's time for add_grains
+    if (g.kind != WallKind::Plane || !(startWalls[w].motion.removeAt > 0.0)) continue;
     for (std::size_t i = 0; i < scene.grains.size(); ++i) {
       const Vec3& x = scene.grains[i].position;
-      if (!(dot(x - g.point, g.axis) < 0.0)) continue;
+      if (!(dot(x - (g.point + g.offset), g.axis) < 0.0)) continue;
       const std::string where = "centre (" + show(x.x) + ", " + show(x.y) + ", " + show(x.z) +
                                 ") m is behind walls[" + std::to_string(w) + "] (the plane of line " +
                                 std::to_string(scene.walls[w].line) + ", normal (" + show(g.axis.x) + ", " +
@@ -984,26 +1012,21 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       lightest = std::min(lightest, scene.density * sphereVolume(g.diameter));
   }
   if (!scene.startFrom.empty()) {
-    Grains resumed;
-    try {
-      resumed = checkpointGrains(scene.startFrom);
-    } catch (const std::runtime_error& e) {
-      sim.error("start_from", e.what());
-    }
+    const Grains& from = resumed.grains;
     if (scene.addGrains) {
       // The scene's grains join the checkpoint's (an impactor into a settled bed): none may overlap one of
       // those (among themselves they were checked above, where a lattice may allow it).
       std::vector<GrainDesc> all;
-      all.reserve(resumed.size() + scene.grains.size());
-      for (std::size_t i = 0; i < resumed.size(); ++i)
-        all.push_back({resumed.position[i], Vec3{}, Vec3{}, 2.0 * resumed.radius[i]});
+      all.reserve(from.size() + scene.grains.size());
+      for (std::size_t i = 0; i < from.size(); ++i)
+        all.push_back({from.position[i], Vec3{}, Vec3{}, 2.0 * from.radius[i]});
       all.insert(all.end(), scene.grains.begin(), scene.grains.end());
-      if (findOverlap(all, resumed.size(), a, b, false)) {
-        const auto [line, key] = grainKey(b - resumed.size());  // the scene's grain; a is the checkpoint's
-        const Vec3& p = resumed.position[a];
+      if (findOverlap(all, from.size(), a, b, false)) {
+        const auto [line, key] = grainKey(b - from.size());  // the scene's grain; a is the checkpoint's
+        const Vec3& p = from.position[a];
         fail(c, line, key,
              "a grain added to the checkpoint's (add_grains) overlaps its grain id " +
-                 std::to_string(resumed.id[a]) + " at [" + show(p.x) + ", " + show(p.y) + ", " + show(p.z) +
+                 std::to_string(from.id[a]) + " at [" + show(p.x) + ", " + show(p.y) + ", " + show(p.z) +
                  "] m (centres closer than the sum of the radii)");
       }
     } else if (!scene.grains.empty()) {
@@ -1012,10 +1035,10 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
                                    std::to_string(scene.grains.size()) +
                                    " grains ([[grains]] and [[fill]]) are not added: a run resumed from a " +
                                    "checkpoint starts with the checkpoint's grains alone (" +
-                                   std::to_string(resumed.size()) + " of them; add_grains = true adds them)");
+                                   std::to_string(from.size()) + " of them; add_grains = true adds them)");
     }
-    count += resumed.size();
-    for (const double m : resumed.mass)
+    count += from.size();
+    for (const double m : from.mass)
       lightest = std::min(lightest, m);
   }
   const bool grainsKnown = !scene.hopper.enabled && count > 0;

@@ -770,12 +770,33 @@ SavedHead readHead(BinaryReader& in, Grains& grains) {
   return h;
 }
 
+// The walls' section of save() (after the grains' fresh flags): each wall's kind, whether it is still
+// there, and the geometry that motion and reshaping change.
+std::vector<World::SavedWall> readWalls(BinaryReader& in) {
+  in.expect("walls");
+  std::vector<World::SavedWall> walls(in.get<std::uint64_t>());
+  for (World::SavedWall& w : walls) {
+    WallGeometry& g = w.geometry;
+    g.kind = in.get<WallKind>();
+    w.active = in.get<bool>();
+    w.fresh = in.get<bool>();
+    w.offsetAtUpdate = in.get<Vec3>();
+    g.point = in.get<Vec3>(), g.axis = in.get<Vec3>(), g.radius = in.get<double>(),
+    g.outerRadius = in.get<double>();
+    g.length = in.get<double>(), g.thickness = in.get<double>(), g.offset = in.get<Vec3>();
+  }
+  return walls;
+}
+
 }  // namespace
 
-Grains World::readGrains(BinaryReader& in) {
-  Grains grains;
-  readHead(in, grains);
-  return grains;
+World::SavedStart World::readStart(BinaryReader& in) {
+  SavedStart start;
+  readHead(in, start.grains);
+  std::vector<char> fresh;
+  in.getVector(fresh);
+  start.walls = readWalls(in);
+  return start;
 }
 
 void World::load(BinaryReader& in) {
@@ -791,20 +812,19 @@ void World::load(BinaryReader& in) {
   grains_.keepSpare();
   std::vector<char> fresh;
   in.getVector(fresh);
-  in.expect("walls");
-  if (in.get<std::uint64_t>() != walls_.size())
-    in.fail("the scene has another number of walls than the checkpoint");
-  for (Wall& w : walls_) {
+  const std::vector<SavedWall> saved = readWalls(in);
+  if (saved.size() != walls_.size()) in.fail("the scene has another number of walls than the checkpoint");
+  for (std::size_t k = 0; k < walls_.size(); ++k) {
     // The walls' state (moved, reshaped, removed) comes from the checkpoint; meshes keep the scene's file.
+    Wall& w = walls_[k];
     WallGeometry& g = *w.geometry;
-    if (in.get<WallKind>() != g.kind)
+    const SavedWall& from = saved[k];
+    if (from.geometry.kind != g.kind)
       in.fail("a wall of the scene is of another kind than in the checkpoint");
-    w.active = in.get<bool>();
-    w.fresh = in.get<bool>();
-    w.offsetAtUpdate = in.get<Vec3>();
-    g.point = in.get<Vec3>(), g.axis = in.get<Vec3>(), g.radius = in.get<double>(),
-    g.outerRadius = in.get<double>();
-    g.length = in.get<double>(), g.thickness = in.get<double>(), g.offset = in.get<Vec3>();
+    w.active = from.active, w.fresh = from.fresh, w.offsetAtUpdate = from.offsetAtUpdate;
+    const std::shared_ptr<const TriangleMesh> mesh = g.mesh;
+    g = from.geometry;
+    g.mesh = mesh;
   }
   in.expect("pairs");
   in.getVector(pairs_.pair);

@@ -178,9 +178,19 @@ class World {
   // and if the pair cutoff changed (skin, cohesion range) every grain's neighbours are found again.
   void save(class BinaryWriter& out) const;
   void load(class BinaryReader& in);
-  // The grains of a saved world alone (save()'s output up to its walls), without building a world: what a
-  // scene resumed from a checkpoint sizes its time step by.
-  static Grains readGrains(class BinaryReader& in);
+  // A saved world's grains and its walls' states (save()'s output up to its contact tables), without
+  // building a world: what a scene resumed from a checkpoint sizes its time step by, and checks the grains it
+  // adds against (add_grains). Each wall as it stood (moved, reshaped, removed); a mesh keeps no triangles.
+  struct SavedWall {
+    WallGeometry geometry;
+    bool active = true, fresh = false;
+    Vec3 offsetAtUpdate;
+  };
+  struct SavedStart {
+    Grains grains;
+    std::vector<SavedWall> walls;
+  };
+  static SavedStart readStart(class BinaryReader& in);
 
   // Tools for tests and callers that manage grain order: the next step consults the broadphase for every
   // grain; re-order grains (new index k takes old index order[k]); sort them into spatial slabs.
