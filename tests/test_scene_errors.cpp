@@ -109,6 +109,33 @@ Placement placement(const gd::SceneDesc& s, const std::function<int(std::size_t)
   return p;
 }
 
+// The sites of an n x n lattice of grains of radius r at x, y in +-{s/2, 3s/2, ...} (s = 2r) about the axis
+// of a cylinder of radius R: those whose grain straddles its wall (R - r < rho < R + r) and the others.
+struct CylinderSites {
+  std::size_t straddling = 0, clear = 0;
+};
+CylinderSites cylinderSites(int n, double R, double r) {
+  CylinderSites c;
+  const double s = 2.0 * r, first = -0.5 * s * (n - 1);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double rho = std::hypot(first + s * i, first + s * j);
+      (rho > R - r && rho < R + r ? c.straddling : c.clear) += 1;
+    }
+  return c;
+}
+
+// The scene's grains from index `from` on that touch the wall of a cylinder of radius R about the z axis (a
+// part in 10^9 of r either way is not touching).
+std::size_t touchingCylinder(const gd::SceneDesc& s, std::size_t from, double R, double r) {
+  std::size_t touching = 0;
+  for (std::size_t i = from; i < s.grains.size(); ++i) {
+    const double rho = std::hypot(s.grains[i].position.x, s.grains[i].position.y);
+    touching += rho > R - r * (1.0 + 1e-9) && rho < R + r * (1.0 - 1e-9) ? 1 : 0;
+  }
+  return touching;
+}
+
 }  // namespace
 
 TEST_CASE("the reference scene of the issue runs", "[scene][cli]") {
@@ -897,12 +924,7 @@ TEST_CASE("a fill pressed into the hopper's walls is refused too, and clear_of_w
   // as the scene's own are. A 12 x 12 lattice of 200 um grains, sites at x, y in +-{0.1, 0.3, ..., 1.1} mm:
   // those with R - r < rho < R + r straddle the cylinder; a layer at z = 0.05 mm presses 50 um into the base.
   const double R = 1e-3, r = 1e-4;
-  std::size_t straddling = 0, clear = 0;
-  for (int i = 0; i < 12; ++i)
-    for (int j = 0; j < 12; ++j) {
-      const double rho = std::hypot(-1.1e-3 + 0.2e-3 * i, -1.1e-3 + 0.2e-3 * j);
-      (rho > R - r && rho < R + r ? straddling : clear) += 1;
-    }
+  const auto [straddling, clear] = cylinderSites(12, R, r);
   REQUIRE(straddling > 0);
   auto scene = [](const std::string& min, const std::string& max, const std::string& extra) {
     return "[simulation]\nduration = 1e-5\ndt = 2e-7\n"  // lines 1-3
@@ -926,12 +948,7 @@ TEST_CASE("a fill pressed into the hopper's walls is refused too, and clear_of_w
   const gd::SceneDesc s =
       gd::parseScene(scene(wide, wideTop, "clear_of_walls = true\n"), "clear_hopper.toml", {});
   REQUIRE(s.grains.size() == clear);
-  std::size_t touching = 0;
-  for (const auto& g : s.grains) {
-    const double rho = std::hypot(g.position.x, g.position.y);
-    touching += rho > R - r * (1.0 + 1e-9) && rho < R + r * (1.0 - 1e-9) ? 1 : 0;
-  }
-  CHECK(touching == 0);
+  CHECK(touchingCylinder(s, 0, R, r) == 0);
 }
 
 TEST_CASE("a fill pressed into a wall is refused, and clear_of_walls leaves its grains touching walls out",
@@ -940,12 +957,8 @@ TEST_CASE("a fill pressed into a wall is refused, and clear_of_walls leaves its 
   // mm, in the square box of a cylinder of radius R = 1 mm: the sites with R - r < rho < R + r straddle its
   // wall. The geometry is counted here from the sites alone.
   const double R = 1e-3, r = 1e-4;
-  std::size_t straddling = 0, clear = 0;
-  for (int i = 0; i < 10; ++i)
-    for (int j = 0; j < 10; ++j) {
-      const double rho = std::hypot(-0.9e-3 + 0.2e-3 * i, -0.9e-3 + 0.2e-3 * j);
-      (rho > R - r && rho < R + r ? straddling : clear) += 2;
-    }
+  const CylinderSites layer = cylinderSites(10, R, r);
+  const std::size_t straddling = 2 * layer.straddling, clear = 2 * layer.clear;  // two layers
   REQUIRE(straddling > 0);
   const std::string cylinder = "[[walls]]\ntype = \"cylinder\"\nbase = [0.0, 0.0, -1e-4]\nradius = 1e-3\n";
   auto fill = [](const std::string& type, const std::string& extra) {
@@ -970,12 +983,7 @@ TEST_CASE("a fill pressed into a wall is refused, and clear_of_walls leaves its 
         "clear.toml", {});
     INFO(type);
     REQUIRE(s.grains.size() == 2 + (type == "lattice" ? clear : 60));
-    std::size_t touching = 0;
-    for (std::size_t i = 2; i < s.grains.size(); ++i) {
-      const double rho = std::hypot(s.grains[i].position.x, s.grains[i].position.y);
-      touching += rho > R - r * (1.0 + 1e-9) && rho < R + r * (1.0 - 1e-9) ? 1 : 0;
-    }
-    CHECK(touching == 0);
+    CHECK(touchingCylinder(s, 2, R, r) == 0);
     // (Only the random fill: a lattice's neighbours touch, which rounding may count as overlapping.)
     if (type == "random") CHECK(placement(s, [](std::size_t i) { return i < 2 ? -1 : 0; }).overlapping == 0);
   }
