@@ -324,6 +324,9 @@ TEST_CASE("add_grains checks the grains it adds against the walls as the checkpo
   const std::string ceiling =
       refusal(fresh + "--set 'grains.0.position=[0.0, 2e-3, 1.5e-3]' ", "moved_fresh_refused");
   CHECK(ceiling.find("is behind walls[1]") != std::string::npos);
+  // add_grains means nothing without start_from: the scene runs as it is.
+  CHECK(gd::test::graindrop("run moved.toml --quiet --out moved_plain --set simulation.add_grains=true") ==
+        0);
 }
 
 TEST_CASE("a run started from a checkpoint takes the scene's own e, F_coh and mu, not the checkpoint's",

@@ -676,21 +676,16 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
   if (scene.hopper.enabled)
     for (const WallGeometry& g : hopperWalls(scene.hopper, scene.diameter))
       startWalls.push_back({g, WallMotion{}, "", hopperLine});
-  if (scene.addGrains) {
-    if (resumed.walls.size() != startWalls.size())
-      sim.error("start_from",
-                scene.startFrom + ": the scene has another number of walls than the checkpoint");
+  if (scene.addGrains && !scene.startFrom.empty()) {
+    std::vector<WallKind> kinds;
+    for (const WallDesc& w : startWalls)
+      kinds.push_back(w.geometry.kind);
+    if (const std::string why = World::wallsMismatch(resumed.walls, kinds); !why.empty())
+      sim.error("start_from", scene.startFrom + ": " + why);
     for (std::size_t w = 0; w < startWalls.size(); ++w) {
-      const World::SavedWall& saved = resumed.walls[w];
-      WallGeometry& g = startWalls[w].geometry;
-      if (saved.geometry.kind != g.kind)
-        sim.error("start_from",
-                  scene.startFrom + ": a wall of the scene is of another kind than in the checkpoint");
-      const std::shared_ptr<const TriangleMesh> mesh = g.mesh;
-      g = saved.geometry;
-      g.mesh = mesh;
+      startWalls[w].geometry = resumed.walls[w].on(startWalls[w].geometry);
       startWalls[w].motion = WallMotion{};
-      if (!saved.active) startWalls[w].motion.removeAt = 0.0;  // gone: no grain meets it
+      if (!resumed.walls[w].active) startWalls[w].motion.removeAt = 0.0;  // gone: no grain meets it
     }
   }
   // A start wall as an error message names it.

@@ -790,6 +790,14 @@ std::vector<World::SavedWall> readWalls(BinaryReader& in) {
 
 }  // namespace
 
+std::string World::wallsMismatch(const std::vector<SavedWall>& saved, const std::vector<WallKind>& kinds) {
+  if (saved.size() != kinds.size()) return "the scene has another number of walls than the checkpoint";
+  for (std::size_t k = 0; k < kinds.size(); ++k)
+    if (saved[k].geometry.kind != kinds[k])
+      return "a wall of the scene is of another kind than in the checkpoint";
+  return "";
+}
+
 World::SavedStart World::readStart(BinaryReader& in) {
   SavedStart start;
   readHead(in, start.grains);
@@ -813,18 +821,15 @@ void World::load(BinaryReader& in) {
   std::vector<char> fresh;
   in.getVector(fresh);
   const std::vector<SavedWall> saved = readWalls(in);
-  if (saved.size() != walls_.size()) in.fail("the scene has another number of walls than the checkpoint");
+  std::vector<WallKind> kinds;
+  for (const Wall& w : walls_)
+    kinds.push_back(w.geometry->kind);
+  if (const std::string why = wallsMismatch(saved, kinds); !why.empty()) in.fail(why);
   for (std::size_t k = 0; k < walls_.size(); ++k) {
     // The walls' state (moved, reshaped, removed) comes from the checkpoint; meshes keep the scene's file.
     Wall& w = walls_[k];
-    WallGeometry& g = *w.geometry;
-    const SavedWall& from = saved[k];
-    if (from.geometry.kind != g.kind)
-      in.fail("a wall of the scene is of another kind than in the checkpoint");
-    w.active = from.active, w.fresh = from.fresh, w.offsetAtUpdate = from.offsetAtUpdate;
-    const std::shared_ptr<const TriangleMesh> mesh = g.mesh;
-    g = from.geometry;
-    g.mesh = mesh;
+    w.active = saved[k].active, w.fresh = saved[k].fresh, w.offsetAtUpdate = saved[k].offsetAtUpdate;
+    *w.geometry = saved[k].on(*w.geometry);
   }
   in.expect("pairs");
   in.getVector(pairs_.pair);

@@ -185,12 +185,21 @@ class World {
     WallGeometry geometry;
     bool active = true, fresh = false;
     Vec3 offsetAtUpdate;
+    // Its state on the scene's wall: the saved geometry with the scene's mesh (a checkpoint keeps no
+    // triangles).
+    WallGeometry on(const WallGeometry& scene) const {
+      WallGeometry g = geometry;
+      g.mesh = scene.mesh;
+      return g;
+    }
   };
   struct SavedStart {
     Grains grains;
     std::vector<SavedWall> walls;
   };
   static SavedStart readStart(class BinaryReader& in);
+  // Why a scene's walls, of these kinds in this order, cannot take a checkpoint's states ("" if they can).
+  static std::string wallsMismatch(const std::vector<SavedWall>& saved, const std::vector<WallKind>& kinds);
 
   // Tools for tests and callers that manage grain order: the next step consults the broadphase for every
   // grain; re-order grains (new index k takes old index order[k]); sort them into spatial slabs.
