@@ -294,7 +294,7 @@ TEST_CASE("add_grains checks the grains it adds against the walls as the checkpo
   // kBase with a floor at z = -0.5 mm rising at 20 m/s until 5e-6 s (at z = -0.4 mm from then on) and a
   // ceiling at z = 1 mm removed at 2e-6 s, checkpointed at 5e-6 s. A grain added with its centre at z = -0.45
   // mm is in front of the floor at t = 0 but behind it at the checkpoint: refused. One at z = 1.5 mm is
-  // behind the ceiling at t = 0, which the checkpoint no longer has: accepted, and it flies free.
+  // behind the ceiling at t = 0, which the checkpoint no longer has: accepted, the run has its four grains.
   const std::string walls =
       "[[walls]]\ntype = \"plane\"\npoint = [0.0, 0.0, -0.5e-3]\nnormal = [0.0, 0.0, 1.0]\n"
       "velocity = [0.0, 0.0, 20.0]\nmove_stop = 5e-6\n"
