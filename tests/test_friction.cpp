@@ -49,6 +49,21 @@ Slide slideOnPlane(double mu, double wallCohesion, double v0) {
   return {(v1 - v2) / (t2 - t1), vEnd, slip};
 }
 
+// A sphere of radius r meeting the plane z = 0 with velocity v and spin w, its surface `gap` (m) above it at
+// the start, followed to 3 t_c (s): its velocity and spin after the bounce.
+struct PlaneRebound {
+  Vec3 velocity, spin;
+};
+PlaneRebound planeRebound(const WorldSettings& s, double r, const Vec3& v, const Vec3& w, double gap,
+                          double tc) {
+  World world(s);
+  world.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  world.addGrain({0, 0, r + gap}, r, v, w);
+  while (world.time() < 3.0 * tc)
+    world.step();
+  return {world.grains().velocity[0], world.grains().angularVelocity[0]};
+}
+
 }  // namespace
 
 TEST_CASE("a sliding sphere decelerates at mu g and rolls at 5/7 of its speed", "[friction][analytic]") {
@@ -212,12 +227,8 @@ TEST_CASE("an oblique impact on a plane rebounds with the reference's spin and s
       s.wallContacts.normalStiffness, s.wallContacts.tangentialStiffness, m, r, 0.61, 0.5};
   for (const double tangent : {0.1, 0.5, 1.0, 3.0}) {
     const ObliqueImpact::Rebound expected = reference.rebound(tangent * vn, -vn);
-    World w(s);
-    w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
-    w.addGrain({0, 0, r + 0.37 * vn * s.dt}, r, {tangent * vn, 0, -vn});  // touches within the first step
-    while (w.time() < 3.0 * tc)
-      w.step();
-    const Vec3 v = w.grains().velocity[0], spin = w.grains().angularVelocity[0];
+    // It touches within the first step.
+    const auto [v, spin] = planeRebound(s, r, {tangent * vn, 0, -vn}, {}, 0.37 * vn * s.dt, tc);
     INFO("v_t / v_n = " << tangent << ": v_x " << v.x << " (reference " << expected.vx << "), w_y " << spin.y
                         << " (reference " << expected.wy << "), v_z " << v.z << " (reference " << expected.vz
                         << ")");
@@ -343,12 +354,8 @@ TEST_CASE(
     for (int d = 0; d < 3; ++d) {
       s.dt = tc / (50.0 * double(1 << d));
       for (int phase = 0; phase < 4; ++phase) {
-        World w(s);
-        w.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
-        w.addGrain({0, 0, r + (0.1 + 0.25 * phase) * vn * s.dt}, r, {tangent * vn, 0, -vn});
-        while (w.time() < 3.0 * tc)
-          w.step();
-        const Vec3 v = w.grains().velocity[0], spin = w.grains().angularVelocity[0];
+        const auto [v, spin] =
+            planeRebound(s, r, {tangent * vn, 0, -vn}, {}, (0.1 + 0.25 * phase) * vn * s.dt, tc);
         const double error =
             std::max(std::fabs(v.x - expected.vx), r * std::fabs(spin.y - expected.wy)) / (tangent * vn);
         INFO("e_t = " << et << ", v_t / v_n = " << tangent << ", dt = t_c/" << 50 * (1 << d) << ", phase "

@@ -186,11 +186,13 @@ TEST_CASE("a resumed run reports its own largest overlap beside the whole run's"
   CHECK(field(second, "max_overlap_over_diameter_this_invocation") == 0.0);
 }
 
-// Writes kBase as <name>.toml and runs it to 5e-6 s, before its grains touch, with a checkpoint there, into
-// <name>_first (`extra`: more options); returns the command line that resumes from that checkpoint.
-std::string checkpointedBase(const std::string& name, const std::string& extra = "") {
+// Writes `scene` (kBase by default) as <name>.toml and runs it to 5e-6 s, before kBase's grains touch, with
+// a checkpoint there, into <name>_first (`extra`: more options); returns the command line that resumes from
+// that checkpoint.
+std::string checkpointedBase(const std::string& name, const std::string& extra = "",
+                             const std::string& scene = kBase) {
   std::filesystem::remove_all(name + "_first");
-  std::ofstream(name + ".toml") << kBase;
+  std::ofstream(name + ".toml") << scene;
   REQUIRE(gd::test::graindrop("run " + name + ".toml --quiet --out " + name +
                               "_first --set simulation.duration=5e-6 --set output.checkpoint_every=5e-6 " +
                               extra) == 0);
@@ -300,13 +302,8 @@ TEST_CASE("add_grains checks the grains it adds against the walls as the checkpo
       "velocity = [0.0, 0.0, 20.0]\nmove_stop = 5e-6\n"
       "[[walls]]\ntype = \"plane\"\npoint = [0.0, 0.0, 1e-3]\nnormal = [0.0, 0.0, -1.0]\n"
       "remove_at = 2e-6\n";
-  std::filesystem::remove_all("moved_first");
-  std::ofstream("moved.toml") << std::string(kBase) + walls;
-  REQUIRE(gd::test::graindrop("run moved.toml --quiet --out moved_first --set simulation.duration=5e-6 "
-                              "--set output.checkpoint_every=5e-6") == 0);
-  const std::string resume =
-      "run moved.toml --quiet --set simulation.start_from='\"moved_first/checkpoint.bin\"' "
-      "--set simulation.add_grains=true --set 'grains.1.position=[0.0, 3e-3, 0.0]' ";
+  const std::string resume = checkpointedBase("moved", "", std::string(kBase) + walls) +
+                             "--set simulation.add_grains=true --set 'grains.1.position=[0.0, 3e-3, 0.0]' ";
   const std::string err =
       refusal(resume + "--set 'grains.0.position=[0.0, 1e-3, -0.45e-3]' ", "moved_refused");
   INFO(err);

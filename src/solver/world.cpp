@@ -788,6 +788,15 @@ std::vector<World::SavedWall> readWalls(BinaryReader& in) {
   return walls;
 }
 
+// What save() writes before the contact tables: readHead's, the grains' fresh flags and the walls' states.
+SavedHead readStartOf(BinaryReader& in, Grains& grains, std::vector<char>& fresh,
+                      std::vector<World::SavedWall>& walls) {
+  const SavedHead h = readHead(in, grains);
+  in.getVector(fresh);
+  walls = readWalls(in);
+  return h;
+}
+
 }  // namespace
 
 std::string World::wallsMismatch(const std::vector<SavedWall>& saved, const std::vector<WallKind>& kinds) {
@@ -800,17 +809,17 @@ std::string World::wallsMismatch(const std::vector<SavedWall>& saved, const std:
 
 World::SavedStart World::readStart(BinaryReader& in) {
   SavedStart start;
-  readHead(in, start.grains);
   std::vector<char> fresh;
-  in.getVector(fresh);
-  start.walls = readWalls(in);
+  readStartOf(in, start.grains, fresh, start.walls);
   return start;
 }
 
 void World::load(BinaryReader& in) {
   if (initialised_ || grains_.size() != 0)
     throw std::logic_error("World::load: the world must be new and empty");
-  const SavedHead h = readHead(in, grains_);
+  std::vector<char> fresh;
+  std::vector<SavedWall> saved;
+  const SavedHead h = readStartOf(in, grains_, fresh, saved);
   steps_ = h.steps, stepOrigin_ = h.stepOrigin, timeOrigin_ = h.timeOrigin;
   nextId_ = h.nextId;
   updatesSinceSort_ = h.updatesSinceSort;
@@ -818,9 +827,6 @@ void World::load(BinaryReader& in) {
   tally_ = h.tally;
   profile_.pairUpdates = h.pairUpdates, profile_.spatialSorts = h.spatialSorts;
   grains_.keepSpare();
-  std::vector<char> fresh;
-  in.getVector(fresh);
-  const std::vector<SavedWall> saved = readWalls(in);
   std::vector<WallKind> kinds;
   for (const Wall& w : walls_)
     kinds.push_back(w.geometry->kind);
