@@ -215,8 +215,9 @@ TEST_CASE("an oblique impact on a plane rebounds with the reference's spin and s
           "[friction][collision][reference]") {
   // The spring advances by the trapezoid rule (its stored value is xi + u dt/2): the rebound spin was 2.5 %
   // off at t_c/50 (v_t / v_n = 0.5) when it advanced by u dt with the predicted u. From sticking (small
-  // angles) to sliding throughout (large ones). What is left is at most 0.37 %, where the contact sticks; the
-  // onset's tangential impulse took it down from 0.48 %, and the test below follows such errors to dt^2.
+  // angles) to sliding throughout (large ones). What is left is at most 0.31 %, where the contact sticks; the
+  // onset's tangential impulse took it down from 0.48 % (0.37 % before the onset step of
+  // TangentialSpringCoulomb::onsetStep), and the test below follows such errors to dt^2.
   WorldSettings s = collisionSettings(0.61);
   s.gravity = {0, 0, 0};
   s.wallContacts.friction = 0.5;
@@ -284,7 +285,7 @@ TEST_CASE(
   // Chung & Ooi (2011), tests 6 and 8: a normal impact at v_n with spin, r w_y from 0.3 to 3 times v_n, so
   // that the contact point slips from the first touch. The tangential force jumps there, to the dashpot's
   // -c_t u cut at mu c_n v_n, as the normal force does to c_n v_n; the onset's impulse corrects the
-  // trapezoid for both (TangentialSpringCoulomb::onsetImpulse), and the errors fall as dt^2: on the plane
+  // trapezoid for both (TangentialSpringCoulomb::onsetStep), and the errors fall as dt^2: on the plane
   // from at most 0.8 % at t_c/50 to 3e-5 at t_c/800. Without the tangential impulse they fell as dt, to
   // 1.2e-4 to 2.3e-4 at t_c/800. The pair's errors stop falling at 2.4e-4, where its line of centres turns.
   WorldSettings s = collisionSettings(0.61);
@@ -336,10 +337,9 @@ TEST_CASE(
   // tangential_restitution sets gamma_t from k_t and e_t: c_t = 2 zeta(e_t) (k_t m_eff)^(1/2), with the
   // normal dashpot's c_n = 2 zeta(e) (k_n m_eff)^(1/2) left at e = 0.04, where the normal force jumps most at
   // the onset (its dashpot's c_n v_n) and turns to a pull before the overlap ends. The reference takes the
-  // same c_t. With gamma_t = gamma_n instead, the explicit tangential dashpot (a = 3.5 c_t dt / m_eff = 0.45
-  // at t_c/50) leaves errors of up to 3.3 % of v_t that fall only as dt (bench/oblique, docs/model.md); with
-  // e_t = 0.61 or 1 they are at most 0.65 % at t_c/50 and fall as dt^2. Errors over the incoming v_t (the
-  // spin after a sticking impact can be near zero), the largest over four onset phases within the step.
+  // same c_t (gamma_t = gamma_n: the next test). With e_t = 0.61 or 1 the errors are at most 0.54 % at t_c/50
+  // and fall as dt^2. Errors over the incoming v_t (the spin after a sticking impact can be near zero), the
+  // largest over four onset phases within the step.
   const double e = 0.04, et = GENERATE(0.61, 1.0);
   const double m = grainMass(), r = 0.5 * kDiameter, vn = 0.1, k = 500.0, mu = 0.5;
   ObliqueImpact reference{k, k, m, r, e, mu};
@@ -367,8 +367,47 @@ TEST_CASE(
   }
   INFO("e_t = " << et << ": largest errors " << worst[0] << ", " << worst[1] << ", " << worst[2]);
   CHECK(worst[0] < 8e-3);
-  // Second order: halving dt from t_c/100 divides the largest error by 2^1.7 at least (measured 2^1.89).
+  // Second order: halving dt from t_c/100 divides the largest error by 2^1.7 at least (measured 2^1.95).
   CHECK(worst[1] / worst[2] > std::pow(2.0, 1.7));
+}
+
+TEST_CASE(
+    "at strong damping with gamma_t = gamma_n (e = 0.04 and 0.1), oblique impacts rebound as the reference "
+    "within 0.6 % at t_c/50",
+    "[friction][collision][reference]") {
+  // The paper's gamma_t = gamma_n makes the tangential dashpot strongest where e is small: the slip relaxes
+  // in m_eff / (3.5 c_t), t_c / 22.6 at e = 0.04, two steps at t_c/50 (a = 3.5 c_t dt / m_eff = 0.45). Most
+  // impacts start sliding (the dashpot's c_t v_t beyond mu c_n v_n) and stick within a few steps, so the
+  // state the onset's step leaves decides the rebound. Spring and dashpot from the predicted slip velocity,
+  // which holds none of the contact's force yet, left errors of up to 3.3 % of v_t (e = 0.04) and 0.72 %
+  // (e = 0.1) at t_c/50, falling as dt; the onset's own implicit step (TangentialSpringCoulomb::onsetStep)
+  // leaves 0.44 and 0.15 % (bench/oblique). The largest over v_t/v_n = 0.1 to 10 and four onset phases.
+  const double e = GENERATE(0.04, 0.1);
+  const double m = grainMass(), r = 0.5 * kDiameter, vn = 0.1, k = 500.0, mu = 0.5;
+  const ObliqueImpact reference{k, k, m, r, e, mu};
+  WorldSettings s = collisionSettings(e);
+  s.wallContacts.friction = mu;
+  const double tc = contactTime(e, k, m);
+  double worst[2] = {0.0, 0.0};  // at t_c/50, t_c/100
+  for (const double tangent : {0.1, 0.5, 1.0, 3.0, 10.0}) {
+    const ObliqueImpact::Rebound expected = reference.rebound(tangent * vn, -vn);
+    for (int d = 0; d < 2; ++d) {
+      s.dt = tc / (50.0 * double(1 << d));
+      for (int phase = 0; phase < 4; ++phase) {
+        const auto [v, spin] =
+            planeRebound(s, r, {tangent * vn, 0, -vn}, {}, (0.1 + 0.25 * phase) * vn * s.dt, tc);
+        const double error =
+            std::max(std::fabs(v.x - expected.vx), r * std::fabs(spin.y - expected.wy)) / (tangent * vn);
+        INFO("e = " << e << ", v_t / v_n = " << tangent << ", dt = t_c/" << 50 * (1 << d) << ", phase "
+                    << phase << ": v_x " << v.x << " (reference " << expected.vx << "), w_y " << spin.y
+                    << " (reference " << expected.wy << ")");
+        worst[d] = std::max(worst[d], error);
+      }
+    }
+  }
+  INFO("e = " << e << ": largest errors " << worst[0] << ", " << worst[1]);
+  CHECK(worst[0] < 6e-3);
+  CHECK(worst[1] < 3e-3);
 }
 
 TEST_CASE(

@@ -133,13 +133,16 @@ inline Interaction interact(const Law& law, ContactState& st, Vec3* spring, bool
       // The stored spring runs TangentialSpringCoulomb::lead ahead of xi.
       const double lead = TangentialSpringCoulomb::lead<Events>(dt);
       const Vec3 vt = relative - n * dot(relative, n);
-      const Vec3 slip = vt * (onset ? dt * (1.0 - before) : dt - lead);
-      Vec3 xi = TangentialSpringCoulomb::carry(*spring, n, slip);
-      out.tangential = law.tangential.force(xi, vt, k.tangentialDamping, normal);
-      *spring = Events ? xi + vt * lead : xi;
-      if (onset)
-        out.tangentialImpulse =
-            law.tangential.onsetImpulse(before, out.tangential, vt, k.tangentialDamping, -cn * u, dt);
+      if (onset) {
+        const auto step =
+            law.tangential.onsetStep(TangentialSpringCoulomb::carry(*spring, n, {}), vt, k.tangentialDamping,
+                                     -cn * u, normal, before, dt, k.halfStepPerMass, lead);
+        out.tangential = step.force, *spring = step.spring, out.tangentialImpulse = step.impulse;
+      } else {
+        Vec3 xi = TangentialSpringCoulomb::carry(*spring, n, vt * (dt - lead));
+        out.tangential = law.tangential.force(xi, vt, k.tangentialDamping, normal);
+        *spring = Events ? xi + vt * lead : xi;
+      }
     }
   } else {
     if constexpr (Events) {

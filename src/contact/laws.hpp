@@ -289,16 +289,36 @@ struct TangentialSpringCoulomb {
     return f;
   }
 
-  // Contact onset within the step, at a fraction `before` of it still apart (as
-  // NormalSpringDashpot::onsetImpulse): the force starts at the dashpot's -c_t v_t (the spring is zero
-  // there), cut at mu times the normal force at the onset, N, and the trapezoid counted forceNow dt/2 for the
-  // step. Returns the difference, the impulse on grain i, N s. (At the end of a contact there is nothing to
-  // add: the normal force, and with it the Coulomb limit, is down to zero before the overlap is.)
-  Vec3 onsetImpulse(double before, const Vec3& forceNow, const Vec3& tangentialVelocity, double damping,
-                    double normalAtOnset, double dt) const {
-    Vec3 xi{};
-    const Vec3 atOnset = force(xi, tangentialVelocity, damping, normalAtOnset);
-    return ((atOnset + forceNow) * (1.0 - before) - forceNow) * (0.5 * dt);
+  // The step in which a contact begins, at a fraction `before` of it still apart: the part in contact,
+  // sigma = (1 - before) dt, taken as one implicit trapezoid step of this contact alone. The force starts at
+  // the dashpot's -c_t v_t cut at mu times the normal force at the onset, N, with the spring set to match
+  // where it slides; the slip velocity ends at v_t' = v_t + 3.5 sigma / (2 m_eff) (F_onset + F') (the
+  // contact's own impulse, kContactPointCompliance) and the spring at xi + sigma (v_t + v_t') / 2, or where
+  // F' slides, at the cut force's. halfStepPerMass: dt / (2 m_eff), s/kg; vt: the predicted slip
+  // velocity, which holds none of this contact's force yet. Returns F' (on grain i), the stored spring
+  // (lead ahead) and the impulse on i that the kick's trapezoid (F' dt/2 for the step) misses, N s. With
+  // the predicted v_t in the spring and the dashpot instead, the error was first order in dt where the
+  // tangential dashpot is strong (docs/model.md, "Strong damping"). (At the end of a contact there is
+  // nothing to add: the normal force, and with it the Coulomb limit, is down to zero before the overlap is.)
+  struct Onset {
+    Vec3 force, spring, impulse;
+  };
+  Onset onsetStep(Vec3 xi, const Vec3& vt, double damping, double normalAtOnset, double normalNow,
+                  double before, double dt, double halfStepPerMass, double lead) const {
+    const double inside = 1.0 - before, sigma = inside * dt;
+    const double compliance = kContactPointCompliance * halfStepPerMass * inside;  // s/kg, over sigma
+    const Vec3 atOnset = force(xi, vt, damping, normalAtOnset);
+    const double series = 0.5 * stiffness * sigma + damping;  // N s/m: F' = -k_t xi' - c_t v_t'
+    Vec3 f = (-stiffness * (xi + vt * (0.5 * sigma)) - series * (vt + atOnset * compliance)) *
+             (1.0 / (1.0 + series * compliance));
+    const double limit = friction * std::max(normalNow, 0.0);
+    const double f2 = norm2(f);
+    const bool slides = f2 > limit * limit;
+    if (slides) f *= limit / std::sqrt(f2);
+    const Vec3 slip = vt + (atOnset + f) * compliance;
+    xi = slides && stiffness > 0.0 ? -(1.0 / stiffness) * (f + damping * slip)
+                                   : xi + (vt + slip) * (0.5 * sigma);
+    return {f, xi + slip * lead, ((atOnset + f) * inside - f) * (0.5 * dt)};
   }
 };
 struct NoTangential {};
