@@ -115,7 +115,7 @@ TEST_CASE("a grain's impulse on a plane is m (1 + e) v, the opposite of its mome
 
 TEST_CASE("a spinning grain's oblique bounce pushes the plane along it by its tangential momentum change",
           "[walls][friction][cli]") {
-  // With friction the contact's onset adds a tangential event impulse (TangentialSpringCoulomb::onsetImpulse)
+  // With friction the contact's onset adds a tangential event impulse (TangentialSpringCoulomb::onsetStep)
   // to the grain and its opposite to the wall: the wall's impulse stays the opposite of the grain's momentum
   // change in every direction.
   const double m = grainMass();
