@@ -8,6 +8,7 @@
 #include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <vector>
 
 #include "reference_oblique.hpp"
 #include "support.hpp"
@@ -62,6 +63,29 @@ PlaneRebound planeRebound(const WorldSettings& s, double r, const Vec3& v, const
   while (world.time() < 3.0 * tc)
     world.step();
   return {world.grains().velocity[0], world.grains().angularVelocity[0]};
+}
+
+// The largest errors of a sphere's oblique rebounds on the plane z = 0 against `reference` (s's wall
+// contacts, no spin at first touch): of v_x and r w_y, over the incoming v_t, among v_t/v_n = 0.1 to 10
+// (v_n = 0.1 m/s) and four onset phases within the step, at dt = t_c/50, t_c/100, ..., `count` of them.
+std::vector<double> largestObliqueErrors(WorldSettings s, const ObliqueImpact& reference, double tc,
+                                         int count) {
+  const double r = 0.5 * kDiameter, vn = 0.1;
+  std::vector<double> worst(std::size_t(count), 0.0);
+  for (const double tangent : {0.1, 0.5, 1.0, 3.0, 10.0}) {
+    const ObliqueImpact::Rebound expected = reference.rebound(tangent * vn, -vn);
+    for (int d = 0; d < count; ++d) {
+      s.dt = tc / (50.0 * double(1 << d));
+      for (int phase = 0; phase < 4; ++phase) {
+        const auto [v, spin] =
+            planeRebound(s, r, {tangent * vn, 0, -vn}, {}, (0.1 + 0.25 * phase) * vn * s.dt, tc);
+        const double error =
+            std::max(std::fabs(v.x - expected.vx), r * std::fabs(spin.y - expected.wy)) / (tangent * vn);
+        worst[std::size_t(d)] = std::max(worst[std::size_t(d)], error);
+      }
+    }
+  }
+  return worst;
 }
 
 }  // namespace
@@ -341,30 +365,13 @@ TEST_CASE(
   // and fall as dt^2. Errors over the incoming v_t (the spin after a sticking impact can be near zero), the
   // largest over four onset phases within the step.
   const double e = 0.04, et = GENERATE(0.61, 1.0);
-  const double m = grainMass(), r = 0.5 * kDiameter, vn = 0.1, k = 500.0, mu = 0.5;
+  const double m = grainMass(), r = 0.5 * kDiameter, k = 500.0, mu = 0.5;
   ObliqueImpact reference{k, k, m, r, e, mu};
   reference.tangentialDampingRatio = dampingRatio(et) / dampingRatio(e);  // k_t = k_n: c_t / c_n
   WorldSettings s = collisionSettings(e);
   s.wallContacts.friction = mu;
   s.wallContacts.tangentialRestitution = et;
-  const double tc = contactTime(e, k, m);
-  double worst[3] = {0.0, 0.0, 0.0};  // at t_c/50, t_c/100, t_c/200
-  for (const double tangent : {0.1, 0.5, 1.0, 3.0, 10.0}) {
-    const ObliqueImpact::Rebound expected = reference.rebound(tangent * vn, -vn);
-    for (int d = 0; d < 3; ++d) {
-      s.dt = tc / (50.0 * double(1 << d));
-      for (int phase = 0; phase < 4; ++phase) {
-        const auto [v, spin] =
-            planeRebound(s, r, {tangent * vn, 0, -vn}, {}, (0.1 + 0.25 * phase) * vn * s.dt, tc);
-        const double error =
-            std::max(std::fabs(v.x - expected.vx), r * std::fabs(spin.y - expected.wy)) / (tangent * vn);
-        INFO("e_t = " << et << ", v_t / v_n = " << tangent << ", dt = t_c/" << 50 * (1 << d) << ", phase "
-                      << phase << ": v_x " << v.x << " (reference " << expected.vx << "), w_y " << spin.y
-                      << " (reference " << expected.wy << ")");
-        worst[d] = std::max(worst[d], error);
-      }
-    }
-  }
+  const std::vector<double> worst = largestObliqueErrors(s, reference, contactTime(e, k, m), 3);
   INFO("e_t = " << et << ": largest errors " << worst[0] << ", " << worst[1] << ", " << worst[2]);
   CHECK(worst[0] < 8e-3);
   // Second order: halving dt from t_c/100 divides the largest error by 2^1.7 at least (measured 2^1.95).
@@ -383,28 +390,11 @@ TEST_CASE(
   // (e = 0.1) at t_c/50, falling as dt; the onset's own implicit step (TangentialSpringCoulomb::onsetStep)
   // leaves 0.44 and 0.15 % (bench/oblique). The largest over v_t/v_n = 0.1 to 10 and four onset phases.
   const double e = GENERATE(0.04, 0.1);
-  const double m = grainMass(), r = 0.5 * kDiameter, vn = 0.1, k = 500.0, mu = 0.5;
+  const double m = grainMass(), r = 0.5 * kDiameter, k = 500.0, mu = 0.5;
   const ObliqueImpact reference{k, k, m, r, e, mu};
   WorldSettings s = collisionSettings(e);
   s.wallContacts.friction = mu;
-  const double tc = contactTime(e, k, m);
-  double worst[2] = {0.0, 0.0};  // at t_c/50, t_c/100
-  for (const double tangent : {0.1, 0.5, 1.0, 3.0, 10.0}) {
-    const ObliqueImpact::Rebound expected = reference.rebound(tangent * vn, -vn);
-    for (int d = 0; d < 2; ++d) {
-      s.dt = tc / (50.0 * double(1 << d));
-      for (int phase = 0; phase < 4; ++phase) {
-        const auto [v, spin] =
-            planeRebound(s, r, {tangent * vn, 0, -vn}, {}, (0.1 + 0.25 * phase) * vn * s.dt, tc);
-        const double error =
-            std::max(std::fabs(v.x - expected.vx), r * std::fabs(spin.y - expected.wy)) / (tangent * vn);
-        INFO("e = " << e << ", v_t / v_n = " << tangent << ", dt = t_c/" << 50 * (1 << d) << ", phase "
-                    << phase << ": v_x " << v.x << " (reference " << expected.vx << "), w_y " << spin.y
-                    << " (reference " << expected.wy << ")");
-        worst[d] = std::max(worst[d], error);
-      }
-    }
-  }
+  const std::vector<double> worst = largestObliqueErrors(s, reference, contactTime(e, k, m), 2);
   INFO("e = " << e << ": largest errors " << worst[0] << ", " << worst[1]);
   CHECK(worst[0] < 6e-3);
   CHECK(worst[1] < 3e-3);
