@@ -22,7 +22,8 @@ inline double grainMass(double diameter = kDiameter) {
 // Grain-grain settings of the paper (k_n = k_t = 500 N/m), no gravity, no friction, no cohesion.
 WorldSettings collisionSettings(double restitution, Integrator integrator = Integrator::Verlet);
 
-// The damping ratio of the spring-dashpot whose restitution is e: zeta = -ln e / (pi^2 + ln^2 e)^(1/2).
+// The damping ratio of the spring-dashpot whose restitution is e: zeta = -ln e / (pi^2 + ln^2 e)^(1/2)
+// (header-only, as planeRebound).
 inline double dampingRatio(double restitution) {
   return -std::log(restitution) / std::hypot(kPi, std::log(restitution));
 }
@@ -40,6 +41,22 @@ inline double contactTime(double restitution, double normalStiffness, double eff
 // engine's bisection meets it to the growth it tolerates (1e-4 a step).
 inline double dampedTangentialBound(double restitution, double normalStiffness, double effectiveMass) {
   return 0.5 / (3.5 * 2.0 * dampingRatio(restitution) * std::sqrt(normalStiffness / effectiveMass));
+}
+
+// A sphere of radius r meeting the plane z = 0 with velocity v and spin w, its surface `gap` (m) above it at
+// the start, followed to 3 t_c (s): its velocity and spin after the bounce. Header-only, so that
+// bench/oblique, which links the engine alone, runs the same impacts.
+struct PlaneRebound {
+  Vec3 velocity, spin;
+};
+inline PlaneRebound planeRebound(const WorldSettings& s, double r, const Vec3& v, const Vec3& w, double gap,
+                                 double tc) {
+  World world(s);
+  world.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
+  world.addGrain({0, 0, r + gap}, r, v, w);
+  while (world.time() < 3.0 * tc)
+    world.step();
+  return {world.grains().velocity[0], world.grains().angularVelocity[0]};
 }
 
 struct HeadOn {

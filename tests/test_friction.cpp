@@ -50,21 +50,6 @@ Slide slideOnPlane(double mu, double wallCohesion, double v0) {
   return {(v1 - v2) / (t2 - t1), vEnd, slip};
 }
 
-// A sphere of radius r meeting the plane z = 0 with velocity v and spin w, its surface `gap` (m) above it at
-// the start, followed to 3 t_c (s): its velocity and spin after the bounce.
-struct PlaneRebound {
-  Vec3 velocity, spin;
-};
-PlaneRebound planeRebound(const WorldSettings& s, double r, const Vec3& v, const Vec3& w, double gap,
-                          double tc) {
-  World world(s);
-  world.addWall(planeWall({0, 0, 0}, {0, 0, 1}));
-  world.addGrain({0, 0, r + gap}, r, v, w);
-  while (world.time() < 3.0 * tc)
-    world.step();
-  return {world.grains().velocity[0], world.grains().angularVelocity[0]};
-}
-
 // The largest errors of a sphere's oblique rebounds on the plane z = 0 against `reference` (s's wall
 // contacts, no spin at first touch): of v_x and r w_y, over the incoming v_t, among v_t/v_n = 0.1 to 10
 // (v_n = 0.1 m/s) and four onset phases within the step, at dt = t_c/50, t_c/100, ..., `count` of them.

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "../../tests/reference_oblique.hpp"
+#include "../../tests/support.hpp"
 #include "solver/world.hpp"
 
 namespace {
@@ -38,19 +39,14 @@ Errors impact(double e, double tangent, int divisions, double et = -1.0) {
   const double tc = s.wallContacts.contactTime(m);
   s.dt = tc / divisions;
   gd::test::ObliqueImpact reference{500.0, 500.0, m, r, e, 0.5};
-  // c_t / c_n = zeta(e_t) / zeta(e) with k_t = k_n, zeta(e) = -ln e / (pi^2 + ln^2 e)^(1/2), from the
-  // definition rather than the engine's (at e = 1 there is no c_n: only gamma_t = gamma_n = 0 is run).
-  auto zeta = [](double x) { return -std::log(x) / std::hypot(gd::kPi, std::log(x)); };
-  if (et >= 0.0) reference.tangentialDampingRatio = zeta(et) / zeta(e);
+  // c_t / c_n = zeta(e_t) / zeta(e) with k_t = k_n, from the definition (tests/support.hpp) rather than the
+  // engine's (at e = 1 there is no c_n: only gamma_t = gamma_n = 0 is run).
+  if (et >= 0.0) reference.tangentialDampingRatio = gd::test::dampingRatio(et) / gd::test::dampingRatio(e);
   const auto expected = reference.rebound(vt, -vn);
   Errors out;
   for (int phase = 0; phase < 4; ++phase) {
-    gd::World w(s);
-    w.addWall(gd::planeWall({0, 0, 0}, {0, 0, 1}));
-    w.addGrain({0, 0, r + (0.1 + 0.25 * phase) * vn * s.dt}, r, {vt, 0, -vn});  // touches in the first step
-    while (w.time() < 3.0 * tc)
-      w.step();
-    const Vec3 v = w.grains().velocity[0], spin = w.grains().angularVelocity[0];
+    const auto [v, spin] = gd::test::planeRebound(s, r, {vt, 0, -vn}, {}, (0.1 + 0.25 * phase) * vn * s.dt,
+                                                  tc);  // touches in the first step
     out.vx = std::max(out.vx, std::fabs(v.x - expected.vx) / vt);
     out.spin = std::max(out.spin, std::fabs(spin.y - expected.wy) * r / vt);
   }
