@@ -780,9 +780,8 @@ SceneDesc parseScene(const std::string& text, const std::string& sourceName,
       const Vec3& x = scene.grains[i].position;
       if (!(dot(x - (g.point + g.offset), g.axis) < 0.0)) continue;
       const std::string where = "centre (" + show(x.x) + ", " + show(x.y) + ", " + show(x.z) +
-                                ") m is behind walls[" + std::to_string(w) + "] (the plane of line " +
-                                std::to_string(scene.walls[w].line) + ", normal (" + show(g.axis.x) + ", " +
-                                show(g.axis.y) + ", " + show(g.axis.z) + "), which points to its free side)";
+                                ") m is behind " + startWallName(w) + ", whose normal (" + show(g.axis.x) +
+                                ", " + show(g.axis.y) + ", " + show(g.axis.z) + ") points to its free side";
       const auto [line, key] = grainKey(i);
       fail(c, line, key,
            i < grainLines.size() ? "the grain's " + where
