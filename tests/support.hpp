@@ -2,6 +2,7 @@
 // (never from the engine's internal contact state), so that each test checks physics against theory.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -57,6 +58,23 @@ inline PlaneRebound planeRebound(const WorldSettings& s, double r, const Vec3& v
   while (world.time() < 3.0 * tc)
     world.step();
   return {world.grains().velocity[0], world.grains().angularVelocity[0]};
+}
+
+// The largest errors of planeRebound's bounce with velocity (v_t, 0, -v_n) and no spin against the expected
+// v_x and w_y, over four onset phases within the step (the surface 0.1, 0.35, 0.6 and 0.85 of v_n dt above
+// the plane at the start: it touches in the first step): of v_x and of r w_y, each over v_t.
+struct PhasedErrors {
+  double vx = 0.0, spin = 0.0;
+};
+inline PhasedErrors phasedPlaneErrors(const WorldSettings& s, double r, double vt, double vn,
+                                      double expectedVx, double expectedWy, double tc) {
+  PhasedErrors out;
+  for (int phase = 0; phase < 4; ++phase) {
+    const PlaneRebound b = planeRebound(s, r, {vt, 0, -vn}, {}, (0.1 + 0.25 * phase) * vn * s.dt, tc);
+    out.vx = std::max(out.vx, std::fabs(b.velocity.x - expectedVx) / vt);
+    out.spin = std::max(out.spin, std::fabs(b.spin.y - expectedWy) * r / vt);
+  }
+  return out;
 }
 
 struct HeadOn {

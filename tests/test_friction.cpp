@@ -61,13 +61,8 @@ std::vector<double> largestObliqueErrors(WorldSettings s, const ObliqueImpact& r
     const ObliqueImpact::Rebound expected = reference.rebound(tangent * vn, -vn);
     for (int d = 0; d < count; ++d) {
       s.dt = tc / (50.0 * double(1 << d));
-      for (int phase = 0; phase < 4; ++phase) {
-        const auto [v, spin] =
-            planeRebound(s, r, {tangent * vn, 0, -vn}, {}, (0.1 + 0.25 * phase) * vn * s.dt, tc);
-        const double error =
-            std::max(std::fabs(v.x - expected.vx), r * std::fabs(spin.y - expected.wy)) / (tangent * vn);
-        worst[std::size_t(d)] = std::max(worst[std::size_t(d)], error);
-      }
+      const PhasedErrors e = phasedPlaneErrors(s, r, tangent * vn, vn, expected.vx, expected.wy, tc);
+      worst[std::size_t(d)] = std::max({worst[std::size_t(d)], e.vx, e.spin});
     }
   }
   return worst;

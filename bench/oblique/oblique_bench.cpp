@@ -19,9 +19,7 @@ namespace {
 
 using gd::Vec3;
 
-struct Errors {
-  double vx = 0.0, spin = 0.0;  // |engine - reference| / v_t, for v_x and r w_y
-};
+using Errors = gd::test::PhasedErrors;  // |engine - reference| / v_t, for v_x and r w_y
 
 // e_t < 0: gamma_t = gamma_n (the paper's choice); else gamma_t from e_t (scenes' tangential_restitution).
 Errors impact(double e, double tangent, int divisions, double et = -1.0) {
@@ -43,14 +41,7 @@ Errors impact(double e, double tangent, int divisions, double et = -1.0) {
   // engine's (at e = 1 there is no c_n: only gamma_t = gamma_n = 0 is run).
   if (et >= 0.0) reference.tangentialDampingRatio = gd::test::dampingRatio(et) / gd::test::dampingRatio(e);
   const auto expected = reference.rebound(vt, -vn);
-  Errors out;
-  for (int phase = 0; phase < 4; ++phase) {
-    const auto [v, spin] = gd::test::planeRebound(s, r, {vt, 0, -vn}, {}, (0.1 + 0.25 * phase) * vn * s.dt,
-                                                  tc);  // touches in the first step
-    out.vx = std::max(out.vx, std::fabs(v.x - expected.vx) / vt);
-    out.spin = std::max(out.spin, std::fabs(spin.y - expected.wy) * r / vt);
-  }
-  return out;
+  return gd::test::phasedPlaneErrors(s, r, vt, vn, expected.vx, expected.wy, tc);
 }
 
 }  // namespace
