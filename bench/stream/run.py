@@ -10,8 +10,9 @@ timings on a shared VM swing by more than the differences measured here):
   hopper    the same state with the sink raised to 1 mm below the aperture: the stream is deleted at once
             and only the dense hopper (and a 1 mm stub of stream) remains;
 and derives the cost of a grain-step in the dense hopper and, from the difference, in the stream, per stage
-(pair finding, forces, integration). The same on 2 threads with F_coh = 0 from the same checkpoint: without
-cohesion the stream's clusters come apart within the window, so this is the cost of a dilute spray.
+(pair finding, forces, integration). The same with F_coh = 0 from the same checkpoint, on one thread and on two:
+without cohesion the stream's clusters come apart within the window, so this is the cost of a dilute spray (on
+one thread no split of the grains between the threads enters the difference).
 Then projects the wall time of the paper's full run on 2 cores: filling and settling (from the fill run's
 summary, when given), the 0.2 s the first grains need to fall 20 cm, and each further second of stream.
 Last, a sweep of the skin references (one skin for all, speed-dependent skins, free-fall paths of several
@@ -111,7 +112,8 @@ def main():
     dry = ("--set", "material.cohesion_force=0.0")
     cases = {"full_1": ("full", 1, ()), "hopper_1": ("hopper", 1, sink), "full_2": ("full", 2, ()),
              "hopper_2": ("hopper", 2, sink), "dry_full_2": ("full, F_coh = 0", 2, dry),
-             "dry_hopper_2": ("hopper, F_coh = 0", 2, dry + sink)}
+             "dry_hopper_2": ("hopper, F_coh = 0", 2, dry + sink), "dry_full_1": ("full, F_coh = 0", 1, dry),
+             "dry_hopper_1": ("hopper, F_coh = 0", 1, dry + sink)}
     reps = {k: [] for k in cases}
     dt = tc = None
     for _ in range(a.repeat):
@@ -120,7 +122,8 @@ def main():
             reps[k].append(row(case, threads, s))
             dt, tc = s["dt"], s["contact_time_s"]
     rows = {k: dict(median_row(v), dt=dt) for k, v in reps.items()}
-    pairs = {"1": ("full_1", "hopper_1"), "2": ("full_2", "hopper_2"), "2, F_coh = 0": ("dry_full_2", "dry_hopper_2")}
+    pairs = {"1": ("full_1", "hopper_1"), "2": ("full_2", "hopper_2"), "2, F_coh = 0": ("dry_full_2", "dry_hopper_2"),
+             "1, F_coh = 0": ("dry_full_1", "dry_hopper_1")}
     costs = {t: per_grain_step(rows[f], rows[h]) for t, (f, h) in pairs.items()}
     # The same ratio within each repetition (a full run and its hopper-only run, back to back): the VM's speed
     # swings between minutes, and the medians of the two runs may come from different swings.
@@ -130,7 +133,7 @@ def main():
     # Within one run (summary.json -> hopper.force_cost_ns_per_grain_step): each block's force-pass time shared
     # among its grains above and below the aperture; no difference of two runs, so no swing between them.
     within = {}
-    for t, f in (("1", "full_1"), ("2", "full_2"), ("2, F_coh = 0", "dry_full_2")):
+    for t, f in (("1", "full_1"), ("2", "full_2"), ("2, F_coh = 0", "dry_full_2"), ("1, F_coh = 0", "dry_full_1")):
         c = [x["force_cost"] for x in reps[f] if x.get("force_cost")]
         if c:
             within[t] = {k: [x[k] for x in c] for k in ("hopper", "stream", "stream_over_hopper")}
