@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Hopper discharge validation (issue "The hopper stream").
 
-    validation/hopper/run.py [--threads 1] [--flow 0.1] [--seeds 11,12,13]
+    validation/hopper/run.py [--threads 1] [--flow 0.1] [--seeds 11,12,13,14,15]
 
 1. Fills and settles the plugged hopper of beverloo.toml once per seed (checkpoint), into
    renders/validation_hopper/seed_<seed>/settled.
@@ -67,7 +67,7 @@ def main():
     ap.add_argument("--threads", default="1")
     ap.add_argument("--flow", type=float, default=0.1, help="s of flow per aperture")
     ap.add_argument("--transient", type=float, default=0.03, help="s after the opening left out of the means")
-    ap.add_argument("--seeds", default="11,12,13",
+    ap.add_argument("--seeds", default="11,12,13,14,15",
                     help="comma-separated simulation.seed of the fills: one settled bed per seed, every aperture "
                          "opened from each")
     ap.add_argument("--stream", default=os.path.join(ROOT, "renders", "stream_200um_flow"),
