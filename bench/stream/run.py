@@ -110,10 +110,13 @@ def main():
         a.fill_summary = a.fill_summary or os.path.join(out, "summary.json")
     sink = ("--set", "hopper.sink_depth=0.001")
     dry = ("--set", "material.cohesion_force=0.0")
-    cases = {"full_1": ("full", 1, ()), "hopper_1": ("hopper", 1, sink), "full_2": ("full", 2, ()),
-             "hopper_2": ("hopper", 2, sink), "dry_full_2": ("full, F_coh = 0", 2, dry),
-             "dry_hopper_2": ("hopper, F_coh = 0", 2, dry + sink), "dry_full_1": ("full, F_coh = 0", 1, dry),
-             "dry_hopper_1": ("hopper, F_coh = 0", 1, dry + sink)}
+    # Each variant (threads, cohesion) as a full run and its hopper-only run, back to back in this order.
+    pairs, cases = {}, {}
+    for threads, cohesion in ((1, True), (2, True), (2, False), (1, False)):
+        extra, key, label = ((), "", "") if cohesion else (dry, "dry_", ", F_coh = 0")
+        full, hopper = f"{key}full_{threads}", f"{key}hopper_{threads}"
+        cases[full], cases[hopper] = ("full" + label, threads, extra), ("hopper" + label, threads, extra + sink)
+        pairs[f"{threads}{label}"] = (full, hopper)
     reps = {k: [] for k in cases}
     dt = tc = None
     for _ in range(a.repeat):
@@ -122,8 +125,6 @@ def main():
             reps[k].append(row(case, threads, s))
             dt, tc = s["dt"], s["contact_time_s"]
     rows = {k: dict(median_row(v), dt=dt) for k, v in reps.items()}
-    pairs = {"1": ("full_1", "hopper_1"), "2": ("full_2", "hopper_2"), "2, F_coh = 0": ("dry_full_2", "dry_hopper_2"),
-             "1, F_coh = 0": ("dry_full_1", "dry_hopper_1")}
     costs = {t: per_grain_step(rows[f], rows[h]) for t, (f, h) in pairs.items()}
     # The same ratio within each repetition (a full run and its hopper-only run, back to back): the VM's speed
     # swings between minutes, and the medians of the two runs may come from different swings.
@@ -133,7 +134,7 @@ def main():
     # Within one run (summary.json -> hopper.force_cost_ns_per_grain_step): each block's force-pass time shared
     # among its grains above and below the aperture; no difference of two runs, so no swing between them.
     within = {}
-    for t, f in (("1", "full_1"), ("2", "full_2"), ("2, F_coh = 0", "dry_full_2"), ("1, F_coh = 0", "dry_full_1")):
+    for t, (f, _) in pairs.items():
         c = [x["force_cost"] for x in reps[f] if x.get("force_cost")]
         if c:
             within[t] = {k: [x[k] for x in c] for k in ("hopper", "stream", "stream_over_hopper")}
